@@ -1,0 +1,1 @@
+"""MCAP recorder, replay, info, topic tools, Foxglove bridge and component re-testing."""

@@ -1,0 +1,1 @@
+"""McConnell-Payne cerebral autoregulation (pure model) and the CAM node."""

@@ -1,0 +1,162 @@
+"""Table A2 territory parameters (Payne 2006; McConnell & Payne 2017) and the split over a
+territory's outlets.
+
+Units: volume mL, compliance and gain mL/mmHg, resistance mmHg·s/mL, pressure mmHg.
+
+Split (docs/model.md, "CAM split"): outlet j of a territory gets the weight w_j ∝ r_j³ (r_j the
+radius of the segment feeding the outlet; Murray's law makes r³ proportional to flow), Σ w_j = 1.
+Extensive quantities scale with w_j (V_sa,0, G_q, C_a,0, ΔC_a±) and resistances with 1/w_j
+(R_sa,0, R_v). Then Σ_j 1/R_j = 1/R_territory, Σ_j V_j = V_territory, and Eq 5 of an outlet is
+w_j times Eq 5 of the territory: at equal pressures and relative flows the parallel outlets
+behave exactly as the tabulated territory bed.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+
+from cow_interfaces.errors import ConfigError
+from cow_interfaces.labels import TERRITORIES
+
+P_V = 5.0      # venous pressure, mmHg (Table A2)
+P_IC = 10.0    # intracranial pressure, mmHg (Table A2)
+P_H = 108.0    # reference arterial pressure of Table A2, mmHg (reported, not used by Eq 5)
+
+
+@dataclass(frozen=True)
+class BedParameters:
+    V_sa0: float      # baseline arteriolar volume, mL
+    G_q: float        # flow-feedback gain, mL/mmHg
+    C_a0: float       # baseline arteriolar compliance, mL/mmHg
+    dC_plus: float    # ΔC_a⁺, dilation range, mL/mmHg
+    dC_minus: float   # ΔC_a⁻, constriction range, mL/mmHg
+    R_sa0: float      # baseline arteriolar resistance, mmHg·s/mL
+    R_v: float        # venous resistance, mmHg·s/mL
+    P_v: float = P_V
+    P_ic: float = P_IC
+    impaired: bool = False   # autoregulation off: fixed bed R_sa0 + R_v
+
+    @property
+    def R_bed0(self) -> float:
+        return self.R_sa0 + self.R_v
+
+    def scaled(self, w: float) -> "BedParameters":
+        """The share w of the territory bed (extensive × w, resistances / w)."""
+        return replace(self, V_sa0=self.V_sa0 * w, G_q=self.G_q * w, C_a0=self.C_a0 * w,
+                       dC_plus=self.dC_plus * w, dC_minus=self.dC_minus * w,
+                       R_sa0=self.R_sa0 / w, R_v=self.R_v / w)
+
+
+TABLE_A2 = {
+    "MCA": BedParameters(V_sa0=4.71, G_q=1.18, C_a0=0.08, dC_plus=1.13, dC_minus=0.06,
+                         R_sa0=32.60, R_v=12.18),
+    "PCA": BedParameters(V_sa0=3.46, G_q=0.87, C_a0=0.06, dC_plus=0.83, dC_minus=0.05,
+                         R_sa0=60.50, R_v=22.61),
+    "ACA": BedParameters(V_sa0=3.96, G_q=0.99, C_a0=0.07, dC_plus=0.95, dC_minus=0.05,
+                         R_sa0=46.31, R_v=17.30),
+}
+
+OVERRIDABLE = ("V_sa0", "G_q", "C_a0", "dC_plus", "dC_minus", "R_sa0", "R_v", "P_v", "P_ic",
+               "impaired")
+
+
+def territory_parameters(territory: str, overrides: dict | None = None,
+                         where: str = "cam") -> BedParameters:
+    """Table A2 row of a territory (RACA → ACA, …) with validated scenario overrides."""
+    if territory not in TERRITORIES:
+        raise ConfigError(f"{where}: unknown territory {territory!r}")
+    base = TABLE_A2[territory[1:]]
+    if not overrides:
+        return base
+    if not isinstance(overrides, dict):
+        raise ConfigError(f"{where}.territories.{territory}: must be a mapping")
+    changes = {}
+    for key, val in overrides.items():
+        if key not in OVERRIDABLE:
+            raise ConfigError(f"{where}.territories.{territory}: unknown parameter {key!r} "
+                              f"(allowed: {', '.join(OVERRIDABLE)})")
+        if key == "impaired":
+            if not isinstance(val, bool):
+                raise ConfigError(f"{where}.territories.{territory}.impaired must be true/false")
+            changes[key] = val
+            continue
+        if isinstance(val, bool) or not isinstance(val, (int, float)) or not np.isfinite(val):
+            raise ConfigError(f"{where}.territories.{territory}.{key}: must be a number "
+                              f"(got {val!r})")
+        changes[key] = float(val)
+    params = replace(base, **changes)
+    check_parameters(params, f"{where}.territories.{territory}")
+    return params
+
+
+def check_parameters(p: BedParameters, where: str):
+    for name in ("V_sa0", "R_sa0"):
+        if getattr(p, name) <= 0:
+            raise ConfigError(f"{where}: {name} must be > 0 (got {getattr(p, name)})")
+    for name in ("G_q", "C_a0", "dC_plus", "dC_minus", "R_v"):
+        if getattr(p, name) < 0:
+            raise ConfigError(f"{where}: {name} must be >= 0 (got {getattr(p, name)})")
+    if p.C_a0 - 0.5 * p.dC_minus < 0:
+        raise ConfigError(f"{where}: C_a0 - dC_minus/2 = {p.C_a0 - 0.5 * p.dC_minus:.4g} "
+                          f"mL/mmHg; the compliance would become negative under constriction")
+    if p.P_ic < 0 or p.P_v < 0:
+        raise ConfigError(f"{where}: P_v and P_ic must be >= 0 mmHg")
+
+
+def split_weights(radii) -> np.ndarray:
+    """w_j ∝ r_j³, Σ w_j = 1 (Murray's law: flow ∝ r³)."""
+    r3 = np.asarray(radii, dtype=float) ** 3
+    if np.any(r3 <= 0):
+        raise ConfigError("cam split: outlet radii must be > 0")
+    return r3 / r3.sum()
+
+
+@dataclass
+class OutletBeds:
+    """Per-outlet bed parameters as arrays (one entry per outlet, topology order)."""
+
+    territory: np.ndarray
+    weight: np.ndarray
+    V_sa0: np.ndarray
+    G_q: np.ndarray
+    C_a0: np.ndarray
+    dC_plus: np.ndarray
+    dC_minus: np.ndarray
+    R_sa0: np.ndarray
+    R_v: np.ndarray
+    P_v: np.ndarray
+    P_ic: np.ndarray
+    impaired: np.ndarray
+
+    @property
+    def R_bed0(self):
+        return self.R_sa0 + self.R_v
+
+    def __len__(self):
+        return len(self.weight)
+
+
+def outlet_beds(territories, radii, overrides: dict | None = None,
+                where: str = "cam") -> OutletBeds:
+    """Split each territory's Table A2 bed over its outlets (weights ∝ r³ within a territory)."""
+    territories = list(territories)
+    radii = np.asarray(radii, dtype=float)
+    overrides = overrides or {}
+    if not isinstance(overrides, dict):
+        raise ConfigError(f"{where}.territories: must be a mapping territory → parameters")
+    for key in overrides:
+        if key not in TERRITORIES:
+            raise ConfigError(f"{where}.territories: unknown territory {key!r}")
+    rows = [None] * len(territories)
+    weights = np.zeros(len(territories))
+    for terr in sorted(set(territories)):
+        idx = [i for i, t in enumerate(territories) if t == terr]
+        w = split_weights(radii[idx])
+        params = territory_parameters(terr, overrides.get(terr), where)
+        for i, wi in zip(idx, w):
+            rows[i] = params.scaled(wi)
+            weights[i] = wi
+    cols = {f.name: np.array([getattr(r, f.name) for r in rows])
+            for f in fields(BedParameters)}
+    return OutletBeds(territory=np.array(territories), weight=weights, **cols)

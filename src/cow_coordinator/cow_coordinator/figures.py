@@ -1,0 +1,95 @@
+"""Figures of a run (PNG, matplotlib Agg): the network coloured by flow with CoW arrows
+(Fig 3a counterpart) and the Zarrinkoob comparison (Fig 3b counterpart)."""
+from __future__ import annotations
+
+import os
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
+
+from cow_interfaces.labels import SEGMENTS  # noqa: E402
+
+
+def network_map(topology, values, path, title, cmap="viridis", label="mean flow (mL/s)",
+                reversed_ids=(), symmetric=False):
+    """Top view (x: right→left of the patient, y: posterior→anterior) of the 1D segments."""
+    xyz = {n["id"]: n["xyz"] for n in topology["nodes"]}
+    segs, vals, widths, arrows = [], [], [], []
+    for s, v in zip(topology["segments"], values):
+        if s["model"] != "1d":
+            continue
+        a, b = xyz[s["from"]], xyz[s["to"]]
+        segs.append([(a[0], a[1]), (b[0], b[1])])
+        vals.append(v)
+        widths.append(0.6 + 1.6 * s["radius_mm"])
+        if s.get("label") in SEGMENTS:
+            arrows.append((a, b, v, s["label"], s["id"] in reversed_ids))
+    vals = np.array(vals)
+    fig, ax = plt.subplots(figsize=(7.5, 7.5))
+    if symmetric:
+        lim = max(np.max(np.abs(vals)), 1e-12)
+        norm = matplotlib.colors.Normalize(-lim, lim)
+    else:
+        norm = matplotlib.colors.Normalize(np.min(vals), np.max(vals))
+    lc = LineCollection(segs, cmap=cmap, norm=norm, linewidths=widths)
+    lc.set_array(vals)
+    ax.add_collection(lc)
+    for a, b, v, lab, rev in arrows:
+        mx, my = (a[0] + b[0]) / 2, (a[1] + b[1]) / 2
+        dx, dy = (b[0] - a[0]), (b[1] - a[1])
+        n = np.hypot(dx, dy) or 1.0
+        sgn = 1.0 if v >= 0 else -1.0
+        ax.annotate("", xy=(mx + sgn * dx / n * 2.5, my + sgn * dy / n * 2.5),
+                    xytext=(mx - sgn * dx / n * 2.5, my - sgn * dy / n * 2.5),
+                    arrowprops=dict(arrowstyle="->", color="red" if rev else "black", lw=1.2))
+        ax.text(mx, my, (" ↻" if rev else "") + " " + lab, fontsize=6, color="0.25")
+    ax.autoscale()
+    ax.set_aspect("equal")
+    ax.invert_xaxis()
+    ax.set_xlabel("x (mm, patient left →)")
+    ax.set_ylabel("y (mm, anterior →)")
+    ax.set_title(title)
+    fig.colorbar(lc, ax=ax, label=label, shrink=0.7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def zarrinkoob_bars(block, path, title, extra=None):
+    rows = list(block["rows"].items())
+    x = np.arange(len(rows))
+    fig, ax = plt.subplots(figsize=(9, 4))
+    mean = [r["mean_pct"] for _, r in rows]
+    sd = [r["sd_pct"] for _, r in rows]
+    ax.bar(x, mean, yerr=sd, color="0.8", capsize=3, label="Zarrinkoob 2015 mean ± SD")
+    ax.plot(x, [r["model_pct"] for _, r in rows], "o", color="tab:red", label="model (CAM)"
+            if extra else "model")
+    if extra:
+        ax.plot(x, [extra["rows"][k]["model_pct"] for k, _ in rows], "^", color="tab:green",
+                label="model (no CAM)")
+    for i, (_, r) in enumerate(rows):
+        ax.text(i, max(r["model_pct"], r["mean_pct"] + r["sd_pct"]) + 1.0,
+                "✓" if r["within"] else "✗", ha="center", color="green" if r["within"] else "red")
+    ax.set_xticks(x, [f"{k}\n{r['row'].replace('_', ' ')}" for k, r in rows], fontsize=7)
+    ax.set_ylabel("% of inlet / outlet total")
+    ax.set_title(f"{title}: {block['passed']}/{block['total']} within mean ± SD")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def run_figures(rec, summ, fig_dir):
+    rev = set()
+    if rec.baseline_flow:
+        q = rec.mean_flow
+        rev = {s["id"] for i, s in enumerate(rec.topology["segments"])
+               if rec.baseline_flow.get(s["id"], 0.0) * q[i] < 0}
+    network_map(rec.topology, rec.mean_flow, os.path.join(fig_dir, "network_flow.png"),
+                f"{summ['scenario']}: mean segment flow", reversed_ids=rev)
+    zarrinkoob_bars(summ["zarrinkoob"], os.path.join(fig_dir, "zarrinkoob.png"),
+                    f"{summ['scenario']} vs Zarrinkoob 2015 ({summ['condition']})")

@@ -1,0 +1,143 @@
+"""Process launcher: one OS process per node, on the run's ROS domain, stopped on every exit
+path (normal end, error, Ctrl-C, parent death).
+
+ROS 2 from PyPI has no ``launch``; this module is cowsim's. Children are started with an argv
+list (never a shell), in their own session, with ``COWSIM_PARENT_PID`` so they exit by themselves
+if the launcher dies (checked by :func:`cow_interfaces.node_base.spin_node`)."""
+from __future__ import annotations
+
+import contextlib
+import glob
+import os
+import signal
+import subprocess
+import sys
+import time
+
+NODE_MODULES = {
+    "heart": "cow_heart.node",
+    "network": "cow_network.node",
+    "cam": "cow_cam.node",
+    "inversion": "cow_inversion.node",
+    "recorder": "cow_bag.recorder",
+}
+
+
+def ros_env(domain_id: int, discovery: str = "localhost", base=None) -> dict:
+    env = dict(os.environ if base is None else base)
+    env["ROS_DOMAIN_ID"] = str(int(domain_id))
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST" if discovery == "localhost" else "SUBNET"
+    env.pop("ROS_STATIC_PEERS", None) if discovery == "localhost" else None
+    env.setdefault("RCUTILS_LOGGING_USE_STDOUT", "0")
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+@contextlib.contextmanager
+def reserved_domain(requested=None):
+    """A ROS_DOMAIN_ID for this run: the requested one, or one reserved machine-wide (a bound
+    port per id, ros-jazzy-domain-coordinator) for the lifetime of the run."""
+    if requested is not None:
+        yield int(requested)
+        return
+    from domain_coordinator import domain_id
+
+    with domain_id() as did:
+        yield did
+
+
+class Launcher:
+    def __init__(self, env: dict, log_dir: str):
+        self.env = env
+        self.log_dir = log_dir
+        self.procs = {}
+        self._logs = []
+        os.makedirs(log_dir, exist_ok=True)
+
+    def start(self, name: str, extra_args=()):
+        module = NODE_MODULES[name]
+        env = dict(self.env)
+        env["COWSIM_PARENT_PID"] = str(os.getpid())
+        env["COWSIM_NODE"] = name
+        log = open(os.path.join(self.log_dir, f"{name}.log"), "wb")
+        self._logs.append(log)
+        proc = subprocess.Popen([sys.executable, "-m", module, *extra_args], env=env,
+                                stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                start_new_session=True)
+        self.procs[name] = proc
+        return proc
+
+    def dead(self):
+        """Children that exited: {name: returncode}."""
+        return {n: p.returncode for n, p in self.procs.items() if p.poll() is not None}
+
+    def stop(self, grace_s: float = 5.0):
+        """Wait for commanded exits, then SIGTERM, then SIGKILL; returns exit codes."""
+        deadline = time.monotonic() + grace_s
+        for p in self.procs.values():
+            left = deadline - time.monotonic()
+            if left > 0:
+                try:
+                    p.wait(timeout=left)
+                except subprocess.TimeoutExpired:
+                    pass
+        for sig, wait in ((signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            alive = [p for p in self.procs.values() if p.poll() is None]
+            if not alive:
+                break
+            for p in alive:
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(p.pid, sig)
+            for p in alive:
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    p.wait(timeout=wait)
+        for log in self._logs:
+            log.close()
+        return {n: p.returncode for n, p in self.procs.items()}
+
+
+def clean_shared_memory(pids=()):
+    """Remove Fast DDS shared-memory files (segments, port locks, semaphores) that no live
+    process maps or holds open — what a SIGKILLed participant leaves behind in /dev/shm.
+    (`fastdds shm clean` does the same but is not shipped in the PyPI wheels.)"""
+    files = glob.glob("/dev/shm/fastrtps_*") + glob.glob("/dev/shm/sem.fastrtps_*")
+    if not files:
+        return 0
+    in_use = _files_in_use()
+    removed = 0
+    for path in files:
+        if os.path.realpath(path) in in_use:
+            continue
+        try:
+            os.unlink(path)
+            removed += 1
+        except OSError:
+            pass
+    return removed
+
+
+def _files_in_use() -> set:
+    used = set()
+    for proc in glob.glob("/proc/[0-9]*"):
+        try:
+            with open(os.path.join(proc, "maps")) as f:
+                for line in f:
+                    if "/dev/shm/" in line:
+                        used.add(line.split(None, 5)[-1].strip().replace(" (deleted)", ""))
+            for fd in os.listdir(os.path.join(proc, "fd")):
+                try:
+                    link = os.readlink(os.path.join(proc, "fd", fd))
+                except OSError:
+                    continue
+                if link.startswith("/dev/shm/"):
+                    used.add(link)
+        except OSError:
+            continue
+    return used
+
+
+def stop_signals():
+    """Turn SIGTERM into KeyboardInterrupt so every exit path runs the same cleanup."""
+    def _raise(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+    signal.signal(signal.SIGTERM, _raise)

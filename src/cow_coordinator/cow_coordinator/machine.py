@@ -1,0 +1,316 @@
+"""The coupling loop of the paper's Fig. 2 as an explicit state machine (pure, no rclpy).
+
+    CONFIGURE ─► HEART ─► CAM_INIT ─► NETWORK_MEAN ─► CAM_UPDATE ─┐  (Eq 5–6, until
+                   ▲                       ▲                      │   max|ΔP_out| < ε)
+                   │                       └──────── not converged┘
+                   │                                              │ converged
+                   │                                       NETWORK_CYCLE (Eq 2, 7)
+                   │                                              │
+                   │                                    ONED (Eq 8–10; if enabled)
+                   │      not converged                           │
+                   └───────────────────────────────────── CHECK (J_n < ε, heart periodic)
+                                                                  │ converged
+                            next condition (baseline first, when CAM set-points are needed)
+                                                                  │
+                                                  INVERSION (Eq 13–16) ─► FINALIZE ─► DONE
+
+Each state issues one request to one node and moves on when that node acknowledges it. The
+machine never talks to ROS: :class:`cow_coordinator.node.CoordinatorNode` publishes the
+requests, waits for acknowledgements (and the data they announce), enforces timeouts and
+feeds the results back through :meth:`RunMachine.on_done`.
+"""
+from __future__ import annotations
+
+import enum
+import itertools
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cow_interfaces import topics as T
+
+
+class Phase(enum.Enum):
+    STARTUP = "startup"
+    CONFIGURE = "configure"
+    HEART = "heart"
+    CAM_INIT = "cam_init"
+    NETWORK_MEAN = "network_mean"
+    CAM_UPDATE = "cam_update"
+    NETWORK_CYCLE = "network_cycle"
+    ONED = "oned"
+    CHECK = "check"
+    INVERSION = "inversion"
+    FINALIZE = "finalize"
+    DONE = "done"
+    FAILED = "failed"
+
+
+@dataclass
+class Request:
+    request_id: int
+    target: str
+    phase: str
+    inputs: dict = field(default_factory=dict)
+    params: dict = field(default_factory=dict)
+    iteration: str = ""
+    expects: tuple = ()          # data topics the acknowledgement announces (same request id)
+    timeout_s: float = 300.0
+
+    def command(self) -> dict:
+        return {"target": self.target, "phase": self.phase, "inputs": self.inputs,
+                "params": self.params, "iteration": self.iteration}
+
+
+@dataclass
+class Condition:
+    """One pass of the loop: the baseline (to get CAM set-points) or the scenario itself."""
+
+    name: str                    # "baseline" | "scenario"
+    network: dict                # network node configure params
+    heart: dict
+    cam: dict                    # cam configure params except set-points
+    setpoint_mode: bool          # CAM at fixed beds; the final outlet flows become Q_0
+    oned: bool
+
+
+@dataclass
+class Plan:
+    conditions: list
+    inversion: dict | None
+    max_outer: int = 30
+    heart_tolerance: float = 1e-3
+    oned_tolerance: float = 0.01
+    closed_loop: bool = False
+    cam_max_iterations: int = 100
+    phase_timeout_s: float = 300.0
+    setpoints: np.ndarray | None = None      # given (from an earlier baseline run)
+
+
+@dataclass
+class ConditionResult:
+    name: str
+    topology_rid: int | None = None
+    cycle_rid: int | None = None
+    mean_rid: int | None = None
+    cam_rid: int | None = None
+    heart_rid: int | None = None
+    outer_iterations: int = 0
+    J: list = field(default_factory=list)
+    cam_iterations: list = field(default_factory=list)
+    cam_residuals: list = field(default_factory=list)
+    heart_changes: list = field(default_factory=list)
+    converged: bool = False
+    setpoints: np.ndarray | None = None
+
+
+class RunFailed(Exception):
+    pass
+
+
+class RunMachine:
+    def __init__(self, plan: Plan, store):
+        """``store.get(topic, request_id)`` returns the decoded data message (or None)."""
+        self.plan = plan
+        self.store = store
+        self.phase = Phase.STARTUP
+        self.ids = itertools.count(1)
+        self.ci = 0                     # condition index
+        self.results = []
+        self.error = None
+        self.setpoints = plan.setpoints
+        self.inversion_rid = None
+        self.history = []               # (phase, request id) for the status topic
+
+    # ---- helpers -----------------------------------------------------------------------
+    @property
+    def condition(self) -> Condition:
+        return self.plan.conditions[self.ci]
+
+    @property
+    def result(self) -> ConditionResult:
+        return self.results[-1]
+
+    def _req(self, phase, target, step, inputs=None, params=None, expects=(), iteration=""):
+        self.phase = phase
+        r = Request(next(self.ids), target, step, inputs or {}, params or {}, iteration,
+                    tuple(expects), self.plan.phase_timeout_s)
+        self.pending = r
+        self.history.append((phase.value, r.request_id))
+        return [r]
+
+    def _it(self):
+        res = self.result
+        return f"{self.condition.name}:{res.outer_iterations}.{len(res.cam_iterations)}"
+
+    # ---- transitions -------------------------------------------------------------------
+    def start(self):
+        return self._configure()
+
+    def _configure(self):
+        """CONFIGURE: heart, network (→ topology), cam (needs the topology), inversion."""
+        cond = self.condition
+        self.results.append(ConditionResult(cond.name))
+        self._config_queue = [("heart", cond.heart, (), None),
+                              ("network", cond.network, (T.TOPOLOGY.name,), None),
+                              ("cam", None, (T.CAM_SETPOINT.name,), "topology")]
+        if self.plan.inversion is not None and self.ci == len(self.plan.conditions) - 1:
+            self._config_queue.append(("inversion", self.plan.inversion, (), "topology"))
+        return self._next_config()
+
+    def _next_config(self):
+        target, params, expects, needs = self._config_queue.pop(0)
+        inputs = {}
+        if needs == "topology":
+            inputs = {T.TOPOLOGY.name: self.result.topology_rid}
+        if target == "cam":
+            cond = self.condition
+            params = dict(cond.cam)
+            sp = None if cond.setpoint_mode else self.setpoints
+            params["setpoints"] = None if sp is None else [float(v) for v in sp]
+            expects = (T.CAM_SETPOINT.name,) if sp is not None else ()
+        return self._req(Phase.CONFIGURE, target, "configure", inputs, params, expects)
+
+    def _heart(self):
+        res = self.result
+        res.outer_iterations += 1
+        inputs = {}
+        if self.plan.closed_loop and res.cycle_rid is not None:
+            inputs = {T.CEREBRAL_INFLOW.name: res.cycle_rid}
+        return self._req(Phase.HEART, "heart", "cycle", inputs,
+                         expects=(T.AORTIC_PRESSURE.name,),
+                         iteration=f"{self.condition.name}:{res.outer_iterations}")
+
+    def _cam_init(self):
+        self.result.cam_iterations.append(0)
+        return self._req(Phase.CAM_INIT, "cam", "init", {},
+                         expects=(T.OUTLET_PRESSURE.name, T.OUTLET_BED.name),
+                         iteration=self._it())
+
+    def _bc_inputs(self):
+        res = self.result
+        return {T.AORTIC_PRESSURE.name: res.heart_rid, T.OUTLET_PRESSURE.name: res.cam_rid,
+                T.OUTLET_BED.name: res.cam_rid}
+
+    def _network_mean(self):
+        return self._req(Phase.NETWORK_MEAN, "network", "solve_mean", self._bc_inputs(),
+                         expects=(T.OUTLET_STATE.name,), iteration=self._it())
+
+    def _cam_update(self):
+        return self._req(Phase.CAM_UPDATE, "cam", "update",
+                         {T.OUTLET_STATE.name: self.result.mean_rid},
+                         expects=(T.OUTLET_PRESSURE.name, T.OUTLET_BED.name),
+                         iteration=self._it())
+
+    def _network_cycle(self):
+        return self._req(Phase.NETWORK_CYCLE, "network", "solve_cycle", self._bc_inputs(),
+                         expects=(T.SEGMENT_FLOW.name, T.NODE_PRESSURE.name,
+                                  T.CEREBRAL_INFLOW.name, T.SEGMENT_RESISTANCE.name),
+                         iteration=self._it())
+
+    def _oned(self):
+        res = self.result
+        return self._req(Phase.ONED, "network", "solve_1d", {},
+                         {"n": res.outer_iterations, "cam_iterations": res.cam_iterations[-1],
+                          "cam_residual": res.cam_residuals[-1] if res.cam_residuals else 0.0},
+                         expects=(T.CONVERGENCE.name,), iteration=self._it())
+
+    def _check(self):
+        """CHECK: quasi-steady (J_n < ε, Eq 10) and periodic heart–brain exchange."""
+        self.phase = Phase.CHECK
+        res, cond, plan = self.result, self.condition, self.plan
+        ok_1d = (not cond.oned) or (bool(res.J) and res.J[-1] < plan.oned_tolerance)
+        ok_heart = True
+        if plan.closed_loop:
+            ok_heart = bool(res.heart_changes) and res.heart_changes[-1] < plan.heart_tolerance
+        if ok_1d and ok_heart:
+            res.converged = True
+            return self._condition_done()
+        if res.outer_iterations >= plan.max_outer:
+            res.converged = False
+            return self._condition_done()
+        return self._heart()
+
+    def _condition_done(self):
+        res, cond = self.result, self.condition
+        if cond.setpoint_mode:
+            state = self.store.get(T.OUTLET_STATE.name, res.mean_rid)
+            res.setpoints = state.values[:, 0].copy()
+            if self.setpoints is None:
+                self.setpoints = res.setpoints
+        if self.ci + 1 < len(self.plan.conditions):
+            self.ci += 1
+            return self._configure()
+        if self.plan.inversion is not None:
+            res = self.result
+            return self._req(Phase.INVERSION, "inversion", "solve",
+                             {T.TOPOLOGY.name: res.topology_rid,
+                              T.SEGMENT_FLOW.name: res.cycle_rid,
+                              T.SEGMENT_RESISTANCE.name: res.cycle_rid},
+                             expects=(T.PATH_FLOW.name, T.ATTRIBUTION.name, T.PATHS.name))
+        self.phase = Phase.FINALIZE
+        return []
+
+    def on_done(self, request: Request, info: dict):
+        """Advance after ``request`` was acknowledged (and its announced data arrived)."""
+        phase, res = self.phase, self.result
+        rid = request.request_id
+        if phase is Phase.CONFIGURE:
+            if request.target == "network":
+                res.topology_rid = rid
+            if self._config_queue:
+                return self._next_config()
+            return self._heart()
+        if phase is Phase.HEART:
+            if self.plan.closed_loop and res.heart_rid is not None:
+                prev = self.store.get(T.AORTIC_PRESSURE.name, res.heart_rid).values
+                new = self.store.get(T.AORTIC_PRESSURE.name, rid).values
+                res.heart_changes.append(float(np.max(np.abs(new - prev)) /
+                                               max(np.max(np.abs(prev)), 1e-12)))
+            res.heart_rid = rid
+            return self._cam_init()
+        if phase is Phase.CAM_INIT:
+            res.cam_rid = rid
+            return self._network_mean()
+        if phase is Phase.NETWORK_MEAN:
+            res.mean_rid = rid
+            return self._cam_update()
+        if phase is Phase.CAM_UPDATE:
+            res.cam_rid = rid
+            res.cam_iterations[-1] = int(info.get("k", res.cam_iterations[-1] + 1))
+            residual = float(info.get("residual", np.inf))
+            if info.get("converged"):
+                res.cam_residuals.append(residual)
+                return self._network_cycle()
+            if res.cam_iterations[-1] >= self.plan.cam_max_iterations:
+                raise RunFailed(
+                    f"phase cam_update: CAM did not converge in {res.cam_iterations[-1]} "
+                    f"iterations (max |dP_outlet| = {residual:.3g} mmHg at outlet "
+                    f"{info.get('worst_outlet', '?')})")
+            return self._network_mean()
+        if phase is Phase.NETWORK_CYCLE:
+            res.cycle_rid = rid
+            if self.condition.oned:
+                return self._oned()
+            return self._check()
+        if phase is Phase.ONED:
+            conv = self.store.get(T.CONVERGENCE.name, rid)
+            res.J.append(float(conv.values[1]))
+            return self._check()
+        if phase is Phase.INVERSION:
+            self.inversion_rid = rid
+            self.phase = Phase.FINALIZE
+            return []
+        raise RunFailed(f"unexpected acknowledgement in phase {phase.value}")
+
+    def fail(self, message: str):
+        self.phase = Phase.FAILED
+        self.error = message
+
+    @property
+    def finished(self) -> bool:
+        return self.phase in (Phase.FINALIZE, Phase.DONE, Phase.FAILED)
+
+    @property
+    def scenario_result(self) -> ConditionResult:
+        return self.results[-1]

@@ -1,0 +1,247 @@
+"""Coordinator node: drives :class:`RunMachine` over topics only.
+
+It publishes each request on /cow/coordinator/command, waits for the target's acknowledgement
+on /cow/<node>/status plus the data messages the request announces, and enforces three
+watchdogs: the per-request timeout, the heartbeat of every node (a silent node is named within
+``heartbeat_s``) and the node's own error reports. Progress goes to /cow/coordinator/status."""
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray, String
+
+from cow_coordinator.machine import Phase, RunFailed, RunMachine
+from cow_interfaces import arrays, jsonmsg, qos
+from cow_interfaces.errors import CowError
+from cow_interfaces.topics import (ARRAY_TOPICS, COMMAND, HEART_METRICS, PATHS, STATUS, TOPOLOGY,
+                                   node_status_topic)
+
+DATA_JSON = (TOPOLOGY.name, PATHS.name, HEART_METRICS.name)
+
+
+class Store:
+    """Decoded data messages by (topic, request id), as received by the coordinator."""
+
+    def __init__(self):
+        self._d = defaultdict(dict)
+        self.counts = defaultdict(int)
+
+    def put(self, topic, rid, value):
+        self._d[topic][rid] = value
+        self.counts[topic] += 1
+
+    def get(self, topic, rid):
+        return self._d[topic].get(rid)
+
+    def has(self, topic, rid):
+        return rid in self._d[topic]
+
+
+class CoordinatorNode(Node):
+    def __init__(self, nodes, heartbeat_s=3.0, startup_s=30.0, log=print):
+        super().__init__("cow_coordinator")
+        self.nodes = list(nodes)            # node names of the run (heart, network, ...)
+        self.heartbeat_s = heartbeat_s
+        self.startup_s = startup_s
+        self.log = log
+        self.store = Store()
+        self.status = {}                    # node -> last status body
+        self.last_seen = {}
+        self.pids = {}
+        self.timing = defaultdict(float)    # node -> compute seconds
+        self.transport_s = 0.0
+        self.bad_inputs = []
+        self.commands_sent = 0
+        self._acks = {}                     # request id -> status body
+        self._cmd_pub = self.create_publisher(String, COMMAND.name, qos.profile(COMMAND.name))
+        self._status_pub = self.create_publisher(String, STATUS.name, qos.profile(STATUS.name))
+        for n in self.nodes:
+            t = node_status_topic(n)
+            self.create_subscription(String, t, lambda m, t=t: self._on_status(t, m),
+                                     qos.profile(t))
+        for t in ARRAY_TOPICS:
+            self.create_subscription(Float64MultiArray, t, lambda m, t=t: self._on_array(t, m),
+                                     qos.recorder_profile(t))
+        for t in DATA_JSON:
+            self.create_subscription(String, t, lambda m, t=t: self._on_json(t, m),
+                                     qos.recorder_profile(t))
+
+    # ---- receiving ---------------------------------------------------------------------
+    def _on_status(self, topic, msg):
+        try:
+            body = jsonmsg.from_msg(topic, msg)
+        except CowError as exc:
+            self.bad_inputs.append(str(exc))
+            return
+        name = body.get("node")
+        if name not in self.nodes or topic != node_status_topic(name):
+            return
+        self.status[name] = body
+        self.last_seen[name] = time.monotonic()
+        self.pids[name] = body.get("pid")
+        rid = body.get("request_id")
+        if body.get("state") in ("done", "error") and rid is not None and (
+                body.get("timing_s") is not None or body.get("state") == "error"
+                or (body.get("info") or {}).get("phase")):
+            self._acks.setdefault(rid, body)
+        elif body.get("state") == "error" and body.get("error"):
+            self.bad_inputs.append(f"{name}: {body['error']}")
+
+    def _on_array(self, topic, msg):
+        try:
+            dec = arrays.from_msg(topic, msg)
+        except CowError as exc:
+            self.bad_inputs.append(str(exc))
+            return
+        self.store.put(topic, dec.request_id, dec)
+
+    def _on_json(self, topic, msg):
+        try:
+            body = jsonmsg.from_msg(topic, msg)
+        except CowError as exc:
+            self.bad_inputs.append(str(exc))
+            return
+        self.store.put(topic, body.get("request_id"), body)
+
+    # ---- sending -----------------------------------------------------------------------
+    def send(self, request):
+        self._cmd_pub.publish(jsonmsg.to_msg(COMMAND.name, request.command(), request.request_id))
+        self.commands_sent += 1
+
+    def publish_status(self, machine, progress=None, error=None):
+        res = machine.results[-1] if machine.results else None
+        body = {"phase": machine.phase.value, "condition": res.name if res else None,
+                "outer_iteration": res.outer_iterations if res else 0,
+                "cam_iterations": res.cam_iterations[-1] if res and res.cam_iterations else 0,
+                "J": res.J if res else [], "progress": progress or {}, "error": error,
+                "bad_inputs": len(self.bad_inputs)}
+        try:
+            self._status_pub.publish(jsonmsg.to_msg(STATUS.name, body))
+        except CowError:
+            pass
+
+    # ---- driving -----------------------------------------------------------------------
+    def wait_for_nodes(self, spin, expect_links):
+        """STARTUP: every node alive, matched to the command topic and to its producers."""
+        deadline = time.monotonic() + self.startup_s
+        while time.monotonic() < deadline:
+            spin(0.05)
+            missing = [n for n in self.nodes if n not in self.status]
+            if missing:
+                continue
+            if any(self.status[n].get("command_matched", 0) < 1 for n in self.nodes):
+                continue
+            if not all(self._links_ok(n, topics) for n, topics in expect_links.items()):
+                continue
+            if self.count_subscribers(COMMAND.name) < len(self.nodes):
+                continue
+            return
+        missing = [n for n in self.nodes if n not in self.status]
+        if missing:
+            raise RunFailed(f"phase startup: node(s) {', '.join(missing)} did not come up "
+                            f"within {self.startup_s:g} s")
+        raise RunFailed(f"phase startup: nodes did not discover each other within "
+                        f"{self.startup_s:g} s")
+
+    def _links_ok(self, node, topics):
+        st = self.status.get(node, {})
+        if node == "recorder":
+            rec = (st.get("info") or {}).get("recording", {})
+            return all(rec.get(t, 0) >= 1 for t in topics)
+        matched = st.get("inputs_matched", {})
+        return all(matched.get(t, 0) >= 1 for t in topics)
+
+    def execute(self, machine: RunMachine, spin, on_progress=None):
+        """Run the machine to FINALIZE (or FAILED); returns the machine."""
+        try:
+            requests = machine.start()
+            while requests:
+                req = requests[0]
+                info = self._round_trip(req, spin, machine)
+                requests = machine.on_done(req, info)
+                self.publish_status(machine)
+                if on_progress:
+                    on_progress(machine)
+        except RunFailed as exc:
+            machine.fail(str(exc))
+            self.publish_status(machine, error=str(exc))
+        return machine
+
+    def _round_trip(self, req, spin, machine):
+        self.send(req)
+        t0 = time.monotonic()
+        deadline = t0 + req.timeout_s
+        nudged = t0
+        while True:
+            spin(0.01)
+            now = time.monotonic()
+            ack = self._acks.pop(req.request_id, None) if req.request_id in self._acks else None
+            if ack is not None:
+                if ack.get("state") == "error":
+                    raise RunFailed(f"phase {machine.phase.value}: {req.target} node failed: "
+                                    f"{ack.get('error')}")
+                while not all(self.store.has(t, req.request_id) for t in req.expects):
+                    spin(0.005)
+                    if time.monotonic() > deadline:
+                        lost = [t for t in req.expects if not self.store.has(t, req.request_id)]
+                        raise RunFailed(f"phase {machine.phase.value}: {req.target} node "
+                                        f"acknowledged request {req.request_id} but "
+                                        f"{', '.join(lost)} never arrived")
+                compute = float(ack.get("timing_s") or 0.0)
+                wall = time.monotonic() - t0
+                self.timing[req.target] += compute
+                self.timing[f"{req.target}.{req.phase}"] += compute
+                self.transport_s += max(wall - compute, 0.0)
+                return ack.get("info") or {}
+            self._check_alive(machine, now)
+            if now > deadline:
+                raise RunFailed(f"phase {machine.phase.value}: {req.target} node did not answer "
+                                f"'{req.phase}' (request {req.request_id}) within "
+                                f"{req.timeout_s:g} s")
+            if now - nudged > 1.0:
+                nudged = now
+                self._nudge(req)
+
+    def _check_alive(self, machine, now):
+        for n in self.nodes:
+            seen = self.last_seen.get(n)
+            if seen is not None and now - seen > self.heartbeat_s:
+                raise RunFailed(f"phase {machine.phase.value}: {n} node stopped responding "
+                                f"(no heartbeat for {now - seen:.1f} s)")
+
+    def _nudge(self, req):
+        """A target waiting for an input that was lost: ask its producer to send it again."""
+        from cow_interfaces.topics import ALL_TOPICS
+
+        waiting = (self.status.get(req.target) or {}).get("waiting_for") or {}
+        for topic, rid in waiting.items():
+            producer = getattr(ALL_TOPICS.get(topic), "producer", None)
+            if producer in self.nodes:
+                self._cmd_pub.publish(jsonmsg.to_msg(COMMAND.name, {
+                    "target": producer, "phase": "republish", "inputs": {},
+                    "params": {"topic": topic, "request_id": rid}}, 10 ** 9 + rid))
+
+    def shutdown_nodes(self, spin, timeout_s=5.0, request_id=None):
+        """Ask every node to stop; returns the names that acknowledged."""
+        rid = request_id or 10 ** 9 - 1
+        self._cmd_pub.publish(jsonmsg.to_msg(COMMAND.name, {"target": "all", "phase": "shutdown",
+                                                            "inputs": {}, "params": {}}, rid))
+        deadline = time.monotonic() + timeout_s
+        done = set()
+        while time.monotonic() < deadline and len(done) < len(self.nodes):
+            spin(0.02)
+            for n in self.nodes:
+                st = self.status.get(n, {})
+                if st.get("request_id") == rid and st.get("state") == "done":
+                    done.add(n)
+        return done
+
+    def flush_recorder(self, spin, machine, timeout_s=10.0):
+        counts = {t: n for t, n in self.store.counts.items()}
+        counts[COMMAND.name] = self.commands_sent
+        req = machine._req(Phase.FINALIZE, "recorder", "flush",
+                           params={"counts": counts, "timeout_s": timeout_s})[0]
+        req.timeout_s = timeout_s + 5.0
+        return self._round_trip(req, spin, machine)

@@ -1,0 +1,188 @@
+"""Files of a run directory (architecture.md, "Outputs of a run"): summary.json (schema
+cowsim.summary/1), flows.csv, paths.csv, attribution.csv and figures/*.png."""
+from __future__ import annotations
+
+import csv
+import json
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cow_coordinator import zarrinkoob
+from cow_interfaces.labels import COMMUNICATING, SEGMENTS, SOURCES, TERRITORIES, direction
+
+SCHEMA = "cowsim.summary/1"
+
+
+@dataclass
+class RunRecord:
+    scenario: object
+    topology: dict
+    segment_flow: np.ndarray          # (segments, nt) mL/s
+    node_pressure: np.ndarray         # (nodes, nt) mmHg
+    period: float
+    outlet_flow: np.ndarray           # (outlets,) cycle mean
+    outlet_pressure: np.ndarray       # (outlets,)
+    converged: bool
+    outer_iterations: int
+    J: list
+    cam_iterations: list
+    cam_residuals: list
+    setpoints: np.ndarray | None
+    setpoint_source: str
+    heart: dict | None = None
+    inversion: dict | None = None     # path_flow, attribution, paths, ensemble, residual
+    timing: dict = field(default_factory=dict)
+    processes: dict = field(default_factory=dict)
+    baseline_flow: dict | None = None  # {segment id: mean flow} of the baseline anatomy
+    mode: str = "processes"
+    domain_id: int | None = None
+    heart_changes: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)
+
+    @property
+    def mean_flow(self) -> np.ndarray:
+        return self.segment_flow.mean(axis=1)
+
+    def label_flows(self) -> dict:
+        seg = self.topology["segments"]
+        q = self.mean_flow
+        return {s["label"]: float(q[i]) for i, s in enumerate(seg) if s.get("label")}
+
+    def id_flows(self) -> dict:
+        q = self.mean_flow
+        return {s["id"]: float(q[i]) for i, s in enumerate(self.topology["segments"])}
+
+
+def _safe_join(out_dir: str, name: str) -> str:
+    """Outputs never escape the run directory (docs/security.md)."""
+    if os.path.isabs(name) or ".." in name.replace("\\", "/").split("/"):
+        raise ValueError(f"output name {name!r} escapes the run directory")
+    return os.path.join(out_dir, name)
+
+
+def summary(rec: RunRecord) -> dict:
+    scen = rec.scenario
+    flows = rec.label_flows()
+    vessels = {lab: {"mean_flow_ml_s": flows[lab]} for lab in SEGMENTS if lab in flows}
+    ipsi = scen["ipsilateral"] if "ipsilateral" in scen.data else "R"
+    comm = {}
+    base = rec.baseline_flow or {}
+    labels = rec.topology.get("labels", {})
+    for lab in COMMUNICATING:
+        if lab in flows:
+            b = base.get(labels.get(lab, lab))
+            comm[lab] = {"mean_flow_ml_s": flows[lab], "direction": direction(lab, flows[lab]),
+                         "reversed_vs_baseline": bool(b is not None and b * flows[lab] < 0)}
+    out = {
+        "schema": SCHEMA,
+        "scenario": scen.name,
+        "scenario_file": os.path.abspath(scen.path),
+        "network": rec.topology.get("network"),
+        "condition": scen["condition"],
+        "cam": bool(scen["cam"]["enabled"]),
+        "oned": bool(scen["oned"]["enabled"]),
+        "heart_mode": scen["heart"]["mode"],
+        "converged": bool(rec.converged),
+        "outer_iterations": int(rec.outer_iterations),
+        "J": [float(j) for j in rec.J],
+        "cam_iterations": [int(k) for k in rec.cam_iterations],
+        "cam_residual_mmHg": [float(r) for r in rec.cam_residuals],
+        "vessels": vessels,
+        "zarrinkoob": zarrinkoob.compare(flows, scen["condition"], ipsi),
+        "communicating": comm,
+        "total_cerebral_flow_ml_s": float(np.sum(rec.outlet_flow)),
+        "territories": territory_flows(rec),
+        "cam_setpoints": {"source": rec.setpoint_source,
+                          "outlets": [k["node"] for k in rec.topology["sinks"]],
+                          "q0_ml_s": None if rec.setpoints is None
+                          else [float(v) for v in rec.setpoints]},
+        "timing_s": {k: float(v) for k, v in rec.timing.items()},
+        "processes": rec.processes,
+        "run": {"mode": rec.mode, "domain_id": rec.domain_id},
+        "mass_residual": mass_residual(rec),
+    }
+    if rec.heart is not None:
+        out["heart"] = rec.heart
+    if rec.inversion is not None:
+        inv = rec.inversion
+        out["attribution"] = inv["territory_attribution"]
+        out["inversion"] = {"paths": int(inv["paths"]), "active_paths": int(inv["active_paths"]),
+                            "residual_rel": float(inv["residual_rel"]),
+                            "solver": inv.get("solver"), "status": inv.get("status")}
+        if inv.get("ensemble"):
+            out["inversion"]["ensemble"] = inv["ensemble"]
+    if rec.warnings:
+        out["warnings"] = list(rec.warnings)
+    return out
+
+
+def territory_flows(rec: RunRecord) -> dict:
+    terr = {}
+    for k, q in zip(rec.topology["sinks"], rec.outlet_flow):
+        terr[k["territory"]] = terr.get(k["territory"], 0.0) + float(q)
+    return {t: {"mean_flow_ml_s": terr[t]} for t in TERRITORIES if t in terr}
+
+
+def mass_residual(rec: RunRecord) -> float:
+    """max over nodes and samples of |Σ Q_in − Σ Q_out| relative to the largest flow."""
+    topo = rec.topology
+    idx = {n["id"]: i for i, n in enumerate(topo["nodes"])}
+    bal = np.zeros((len(idx), rec.segment_flow.shape[1]))
+    for i, s in enumerate(topo["segments"]):
+        bal[idx[s["from"]]] -= rec.segment_flow[i]
+        bal[idx[s["to"]]] += rec.segment_flow[i]
+    skip = {idx[topo["aortic_node"]]} | {idx[k["node"]] for k in topo["sinks"]}
+    keep = [i for i in range(len(idx)) if i not in skip]
+    scale = max(np.max(np.abs(rec.segment_flow)), 1e-300)
+    return float(np.max(np.abs(bal[keep])) / scale) if keep else 0.0
+
+
+def write_flows_csv(rec: RunRecord, path: str):
+    base = rec.baseline_flow
+    q = rec.mean_flow
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["segment", "label", "from", "to", "mean_flow_ml_s", "baseline_mean_flow_ml_s",
+                    "direction_change_vs_baseline"])
+        for i, s in enumerate(rec.topology["segments"]):
+            b = None if base is None else base.get(s["id"])
+            change = "" if b is None else str(bool(b * q[i] < 0)).lower()
+            w.writerow([s["id"], s.get("label") or "", s["from"], s["to"], f"{q[i]:.9g}",
+                        "" if b is None else f"{b:.9g}", change])
+
+
+def write_inversion_csvs(rec: RunRecord, out_dir: str):
+    inv = rec.inversion
+    with open(_safe_join(out_dir, "paths.csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["path", "source", "sink", "territory", "segments", "x_p_ml_s"])
+        for p, x in zip(inv["path_list"], inv["path_flow"]):
+            w.writerow([p["id"], p["source"], p["sink"], p["territory"], " ".join(p["segments"]),
+                        f"{x:.9g}"])
+    with open(_safe_join(out_dir, "attribution.csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["level", "name", "territory", *SOURCES])
+        for k, row in zip(rec.topology["sinks"], inv["attribution"]):
+            w.writerow(["sink", k["node"], k["territory"], *[f"{v:.9g}" for v in row]])
+        for t, d in inv["territory_attribution"].items():
+            w.writerow(["territory", t, t, *[f"{d[s]:.9g}" for s in SOURCES]])
+
+
+def write_outputs(rec: RunRecord, out_dir: str, figures=True) -> dict:
+    os.makedirs(out_dir, exist_ok=True)
+    summ = summary(rec)
+    tmp = _safe_join(out_dir, "summary.json.tmp")
+    with open(tmp, "w") as f:
+        json.dump(summ, f, indent=2, sort_keys=False)
+    os.replace(tmp, _safe_join(out_dir, "summary.json"))
+    write_flows_csv(rec, _safe_join(out_dir, "flows.csv"))
+    if rec.inversion is not None:
+        write_inversion_csvs(rec, out_dir)
+    if figures:
+        from cow_coordinator import figures as figs
+        fig_dir = _safe_join(out_dir, "figures")
+        os.makedirs(fig_dir, exist_ok=True)
+        figs.run_figures(rec, summ, fig_dir)
+    return summ

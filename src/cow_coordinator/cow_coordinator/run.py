@@ -1,0 +1,351 @@
+"""`cow run SCENARIO --out DIR`: validate, launch the nodes, drive Fig. 2, write the outputs.
+
+Every exit path — success, a failing node, a timeout, Ctrl-C/SIGTERM — ends the same way: the
+recorder is asked to flush and close run.mcap, every node is told to stop (then terminated),
+Fast DDS shared memory left by dead processes is removed, and the domain id is released."""
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+from cow_coordinator.machine import Condition, Plan, RunFailed, RunMachine
+from cow_coordinator.outputs import RunRecord, write_outputs
+from cow_coordinator.scenario import load_scenario
+from cow_interfaces import topics as T
+from cow_interfaces.errors import ConfigError, CowError
+
+RUN_NODES = ("heart", "network", "cam", "inversion", "recorder")
+
+
+class RunError(CowError):
+    pass
+
+
+def _network_document(scen):
+    from cow_network.build import resolve_network
+    from cow_network.loader import parse_network, read_document
+
+    path = resolve_network(scen.network_path)
+    doc = read_document(path)
+    parse_network(doc, path)                      # validate now, before any process starts
+    return doc, path
+
+
+def _validate_edits(scen, doc, path):
+    from cow_network.loader import parse_network
+    from cow_network.model import NetworkModel, parse_stenoses
+    from cow_network.variants import apply_variant
+
+    net = apply_variant(parse_network(doc, path), scen["variant"], f"{scen.path}: variant")
+    NetworkModel(net, parse_stenoses(scen["stenosis"], f"{scen.path}: stenosis"))
+    from cow_cam.territories import outlet_beds
+    outlet_beds([k.territory for k in net.sinks],
+                [net.terminal_segment(k.node).radius for k in net.sinks],
+                scen["cam"]["territories"], f"{scen.path}: cam")
+    if scen["heart"]["mode"] == "model":
+        from cow_heart.build import build_heart
+        build_heart(dict(scen["heart"]), scen["samples_per_cycle"])
+    return net
+
+
+def _baseline_from_run(run_dir: str, where: str):
+    path = os.path.join(run_dir, "summary.json")
+    try:
+        with open(path) as f:
+            summ = json.load(f)
+        sp = summ["cam_setpoints"]
+        q0 = np.array(sp["q0_ml_s"], dtype=float)
+        outlets = list(sp["outlets"])
+    except (OSError, ValueError, KeyError, TypeError):
+        raise ConfigError(f"{where}: cam.baseline: {path} is not a cowsim run summary with "
+                          f"set-points") from None
+    flows = {}
+    try:
+        import csv
+        with open(os.path.join(run_dir, "flows.csv")) as f:
+            for row in csv.DictReader(f):
+                flows[row["segment"]] = float(row["mean_flow_ml_s"])
+    except (OSError, ValueError, KeyError):
+        flows = None
+    return q0, outlets, flows
+
+
+def build_plan(scen, doc, path, net):
+    samples = scen["samples_per_cycle"]
+    oned = dict(scen["oned"])
+    common = {"network": doc, "network_file": path, "samples": samples, "oned": oned}
+    heart = {**scen["heart"], "samples": samples}
+    cam = {k: v for k, v in scen["cam"].items() if k != "baseline"}
+    base_cond = Condition("baseline", {**common, "variant": [], "stenosis": [],
+                                       "condition": "complete"},
+                          heart, {**cam, "enabled": False}, True, oned["enabled"])
+    target = Condition("scenario", {**common, "variant": scen["variant"],
+                                    "stenosis": scen["stenosis"],
+                                    "condition": scen["condition"]}, heart, cam, False,
+                       oned["enabled"])
+    setpoints, baseline_flows, source = None, None, "auto"
+    baseline = scen["cam"]["baseline"]
+    if scen.is_baseline_anatomy():
+        target.setpoint_mode = True
+        conditions = [target]
+        source = "this run (baseline anatomy: CAM at its set-point)"
+    elif baseline == "auto":
+        conditions = [base_cond, target]
+        source = "baseline condition run first in this run"
+    else:
+        run_dir = baseline if os.path.isabs(baseline) else os.path.join(
+            os.path.dirname(os.path.abspath(scen.path)), baseline)
+        if not os.path.isdir(run_dir) and os.path.isdir(baseline):
+            run_dir = baseline
+        q0, outlets, baseline_flows = _baseline_from_run(run_dir, scen.path)
+        mine = [k.node for k in net.sinks]
+        if outlets != mine:
+            raise ConfigError(f"{scen.path}: cam.baseline: outlets of {run_dir} do not match "
+                              f"this network's outlets")
+        setpoints, conditions, source = q0, [target], os.path.abspath(run_dir)
+    inv = dict(scen["inversion"]) if scen["inversion"]["enabled"] else None
+    plan = Plan(conditions=conditions, inversion=inv,
+                max_outer=scen["outer"]["max_iterations"],
+                heart_tolerance=scen["outer"]["heart_tolerance"],
+                oned_tolerance=oned["tolerance"],
+                closed_loop=scen["heart"]["mode"] == "model",
+                cam_max_iterations=scen["cam"]["max_iterations"],
+                phase_timeout_s=scen["timeouts"]["phase_s"], setpoints=setpoints)
+    return plan, source, baseline_flows
+
+
+def prepare(scenario_name: str):
+    """Load and check everything a run needs, raising one-line ConfigErrors."""
+    scen = load_scenario(scenario_name)
+    doc, path = _network_document(scen)
+    net = _validate_edits(scen, doc, path)
+    plan, source, baseline_flows = build_plan(scen, doc, path, net)
+    return scen, plan, source, baseline_flows
+
+
+def expected_links(nodes):
+    links = {
+        "heart": [T.CEREBRAL_INFLOW.name],
+        "network": [T.AORTIC_PRESSURE.name, T.OUTLET_PRESSURE.name, T.OUTLET_BED.name],
+        "cam": [T.TOPOLOGY.name, T.OUTLET_STATE.name],
+        "inversion": [T.TOPOLOGY.name, T.SEGMENT_FLOW.name, T.SEGMENT_RESISTANCE.name],
+    }
+    out = {n: v for n, v in links.items() if n in nodes}
+    if "recorder" in nodes:
+        out["recorder"] = [T.COMMAND.name, T.AORTIC_PRESSURE.name, T.OUTLET_STATE.name,
+                           T.OUTLET_PRESSURE.name]
+    return out
+
+
+class Progress:
+    def __init__(self, quiet=False, stream=None):
+        self.quiet = quiet
+        self.stream = stream or sys.stderr
+        self.t0 = time.monotonic()
+        self._last = ""
+
+    def __call__(self, machine):
+        if self.quiet:
+            return
+        res = machine.results[-1]
+        j = f" J={res.J[-1]:.3g}" if res.J else ""
+        line = (f"[{time.monotonic() - self.t0:6.1f} s] {res.name}: outer {res.outer_iterations}"
+                f" · CAM iter {res.cam_iterations[-1] if res.cam_iterations else 0}{j} · "
+                f"{machine.phase.value}")
+        if line != self._last:
+            self.stream.write("\r" + line.ljust(78))
+            self.stream.flush()
+            self._last = line
+
+    def done(self):
+        if not self.quiet:
+            self.stream.write("\n")
+
+
+def run(scenario_name, out_dir, single_process=False, domain=None, discovery="localhost",
+        quiet=False, foxglove=None):
+    """Run a scenario; returns (exit code, summary dict or None, error message or None)."""
+    scen, plan, source, baseline_flows = prepare(scenario_name)
+    nodes = [n for n in RUN_NODES if n != "inversion" or plan.inversion is not None]
+    out_dir = os.path.abspath(out_dir)
+    os.makedirs(out_dir, exist_ok=True)
+    for stale in ("run.mcap", "summary.json", "flows.csv", "paths.csv", "attribution.csv"):
+        p = os.path.join(out_dir, stale)
+        if os.path.exists(p):
+            os.remove(p)
+    mcap_path = os.path.join(out_dir, "run.mcap")
+    from cow_coordinator.launcher import Launcher, clean_shared_memory, reserved_domain, ros_env
+    from cow_coordinator.launcher import stop_signals
+
+    stop_signals()
+    t_start = time.monotonic()
+    with reserved_domain(domain) as did:
+        env = ros_env(did, discovery)
+        os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        from cow_coordinator.node import CoordinatorNode
+
+        launcher = None
+        rclpy.init()
+        executor = SingleThreadedExecutor()
+        local_nodes = []
+        code, error, summ = 0, None, None
+        machine = None
+        progress = Progress(quiet)
+        bridge = None
+        try:
+            if single_process:
+                local_nodes = _local_nodes(nodes, mcap_path)
+                for n in local_nodes:
+                    executor.add_node(n)
+            else:
+                launcher = Launcher(env, os.path.join(out_dir, "logs"))
+                for n in nodes:
+                    launcher.start(n, ("--out", mcap_path) if n == "recorder" else ())
+            coord = CoordinatorNode([n for n in nodes], scen["timeouts"]["heartbeat_s"],
+                                    scen["timeouts"]["startup_s"])
+            executor.add_node(coord)
+            if foxglove is not None:
+                from cow_bag.foxglove_bridge import FoxgloveBridge
+                bridge = FoxgloveBridge(port=foxglove)
+                executor.add_node(bridge)
+
+            def spin(t):
+                executor.spin_once(timeout_sec=t)
+                if launcher is not None:
+                    dead = launcher.dead()
+                    if dead:
+                        name, rc = next(iter(dead.items()))
+                        raise RunFailed(f"phase {machine.phase.value if machine else 'startup'}: "
+                                        f"{name} node process exited (code {rc})")
+
+            coord.wait_for_nodes(spin, expected_links(nodes))
+            machine = RunMachine(plan, coord.store)
+            coord.execute(machine, spin, progress)
+            progress.done()
+            if machine.error:
+                raise RunFailed(machine.error)
+            rec = _record(scen, plan, machine, coord, source, baseline_flows, single_process,
+                          did, nodes, time.monotonic() - t_start)
+            summ = write_outputs(rec, out_dir)
+            coord.flush_recorder(spin, machine)
+            if not rec.converged:
+                code = 3
+                error = (f"run did not converge in {plan.max_outer} outer iterations "
+                         f"(J = {rec.J[-1] if rec.J else 'n/a'})")
+        except KeyboardInterrupt:
+            progress.done()
+            code, error = 130, "interrupted"
+        except RunFailed as exc:
+            progress.done()
+            code, error = 1, str(exc)
+        except CowError as exc:
+            progress.done()
+            code, error = 1, str(exc)
+        finally:
+            try:
+                if launcher is None or "recorder" not in launcher.dead():
+                    _shutdown(executor, locals().get("coord"), launcher)
+            finally:
+                for n in local_nodes:
+                    n.close()
+                    n.destroy_node()
+                if bridge is not None:
+                    bridge.close()
+                if rclpy.ok():
+                    rclpy.shutdown()
+                pids = []
+                if launcher is not None:
+                    launcher.stop()
+                    pids = [p.pid for p in launcher.procs.values()]
+                clean_shared_memory(pids)
+    return code, summ, error
+
+
+def _shutdown(executor, coord, launcher):
+    if coord is None:
+        return
+    try:
+        coord.shutdown_nodes(lambda t: executor.spin_once(timeout_sec=t), timeout_s=5.0)
+    except Exception:  # noqa: BLE001 — best effort; the launcher terminates what is left
+        pass
+
+
+def _local_nodes(nodes, mcap_path):
+    made = []
+    for n in nodes:
+        if n == "heart":
+            from cow_heart.node import HeartNode
+            made.append(HeartNode())
+        elif n == "network":
+            from cow_network.node import NetworkNode
+            made.append(NetworkNode())
+        elif n == "cam":
+            from cow_cam.node import CamNode
+            made.append(CamNode())
+        elif n == "inversion":
+            from cow_inversion.node import InversionNode
+            made.append(InversionNode())
+        elif n == "recorder":
+            from cow_bag.recorder import RecorderNode
+            made.append(RecorderNode(mcap_path))
+    return made
+
+
+def _record(scen, plan, machine, coord, source, baseline_flows, single_process, did, nodes,
+            total_s):
+    res = machine.scenario_result
+    store = coord.store
+    flow = store.get(T.SEGMENT_FLOW.name, res.cycle_rid)
+    press = store.get(T.NODE_PRESSURE.name, res.cycle_rid)
+    state = store.get(T.OUTLET_STATE.name, res.mean_rid)
+    topo = store.get(T.TOPOLOGY.name, res.topology_rid)
+    if flow is None or state is None or topo is None:
+        raise RunFailed("phase finalize: results of the last cycle are missing")
+    if baseline_flows is None:
+        if len(machine.results) > 1:
+            b = machine.results[0]
+            bflow = store.get(T.SEGMENT_FLOW.name, b.cycle_rid)
+            btopo = store.get(T.TOPOLOGY.name, b.topology_rid)
+            q = bflow.values.mean(axis=1)
+            baseline_flows = {s["id"]: float(q[i]) for i, s in enumerate(btopo["segments"])}
+        elif scen.is_baseline_anatomy():
+            q = flow.values.mean(axis=1)
+            baseline_flows = {s["id"]: float(q[i]) for i, s in enumerate(topo["segments"])}
+    setpoints = machine.setpoints
+    heart = store.get(T.HEART_METRICS.name, res.heart_rid)
+    heart_block = None
+    if heart is not None and scen["heart"]["mode"] == "model":
+        heart_block = {k: v for k, v in heart.items() if k not in ("version", "request_id")}
+        heart_block["exchange_changes"] = res.heart_changes
+    elif heart is not None:
+        heart_block = {k: v for k, v in heart.items() if k not in ("version", "request_id")}
+    inversion = None
+    if plan.inversion is not None and machine.inversion_rid is not None:
+        from cow_coordinator.inversion_results import collect
+        inversion = collect(store, machine.inversion_rid, topo)
+    tm = coord.timing
+    timing = {"total": total_s, "heart": tm.get("heart", 0.0),
+              "network_0d": sum(v for k, v in tm.items() if k.startswith("network.")
+                                and k != "network.solve_1d"),
+              "network_1d": tm.get("network.solve_1d", 0.0), "cam": tm.get("cam", 0.0),
+              "inversion": tm.get("inversion", 0.0), "transport": coord.transport_s}
+    procs = {"coordinator": os.getpid()}
+    for n in nodes:
+        procs[n] = coord.pids.get(n)
+    return RunRecord(
+        scenario=scen, topology=topo, segment_flow=flow.values, node_pressure=press.values,
+        period=flow.period, outlet_flow=state.values[:, 0], outlet_pressure=state.values[:, 1],
+        converged=res.converged, outer_iterations=res.outer_iterations, J=res.J,
+        cam_iterations=res.cam_iterations, cam_residuals=res.cam_residuals, setpoints=setpoints,
+        setpoint_source=source, heart=heart_block, inversion=inversion, timing=timing,
+        processes=procs, baseline_flow=baseline_flows,
+        mode="single-process" if single_process else "processes", domain_id=did,
+        heart_changes=res.heart_changes,
+        warnings=list(coord.bad_inputs[:20]))

@@ -1,0 +1,298 @@
+"""Common behaviour of every cowsim node (docs/topics.md, "Node protocol").
+
+A node
+* publishes a heartbeat on ``/cow/<node>/status`` every ``heartbeat_s`` (state, pid, matched
+  publishers of its inputs, the inputs it waits for) and an acknowledgement after each command;
+* runs the command addressed to it on ``/cow/coordinator/command`` once every input the command
+  names (topic → request id) has arrived, and publishes its outputs stamped with the command's
+  request id;
+* checks every message it receives against the contract; a bad message is logged, reported as an
+  error status naming the topic and the problem, and dropped — the node keeps serving;
+* keeps its last output per topic, so the coordinator can ask for it again ("republish").
+
+The model work lives in plain classes; subclasses only map commands to model calls.
+"""
+from __future__ import annotations
+
+import os
+import time
+import traceback
+from collections import OrderedDict
+
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray, String
+
+from cow_interfaces import arrays, jsonmsg, qos
+from cow_interfaces.errors import ContractError, CowError
+from cow_interfaces.topics import ARRAY_TOPICS, COMMAND, node_status_topic
+
+HEARTBEAT_S = 0.25
+CACHE_PER_TOPIC = 64
+
+
+DEFERRED = object()   # a handler's return value: the acknowledgement comes later (finish())
+
+
+class CowNode(Node):
+    #: input topics → (message class); filled by subclasses
+    inputs: tuple = ()
+    #: output topics
+    outputs: tuple = ()
+
+    def __init__(self, name: str, heartbeat_s: float = HEARTBEAT_S):
+        super().__init__(f"cow_{name}")
+        self.cow_name = name
+        self.state = "ready"
+        self.error = None
+        self.last_request = None
+        self.seq = 0
+        self.shutdown_requested = False
+        self.started = time.time()
+        self._pending = OrderedDict()        # request_id -> command
+        self._done = set()
+        self._cache = {t: OrderedDict() for t in self.inputs}
+        self._last_out = {}
+        self._pubs = {}
+        self._status_pub = self.create_publisher(String, node_status_topic(name),
+                                                 qos.profile(node_status_topic(name)))
+        for topic in self.outputs:
+            cls = Float64MultiArray if topic in ARRAY_TOPICS else String
+            self._pubs[topic] = self.create_publisher(cls, topic, qos.profile(topic))
+        self.create_subscription(String, COMMAND.name, self._on_command,
+                                 qos.profile(COMMAND.name))
+        for topic in self.inputs:
+            cls = Float64MultiArray if topic in ARRAY_TOPICS else String
+            self.create_subscription(cls, topic, lambda m, t=topic: self._on_input(t, m),
+                                     qos.profile(topic))
+        self.create_timer(heartbeat_s, self._heartbeat)
+
+    # ---- publishing ------------------------------------------------------------------
+    def publish_array(self, topic, values, request_id, iteration="", period=None):
+        msg = arrays.to_msg(topic, values, request_id, iteration, period)
+        self._last_out[topic] = msg
+        self._pubs[topic].publish(msg)
+
+    def publish_json(self, topic, payload, request_id):
+        msg = jsonmsg.to_msg(topic, payload, request_id)
+        self._last_out[topic] = msg
+        self._pubs[topic].publish(msg)
+
+    def publish_status(self, state, request_id=None, error=None, info=None, timing=None):
+        self.seq += 1
+        body = {"node": self.cow_name, "state": state, "seq": self.seq, "pid": os.getpid(),
+                "error": error, "info": info if info is not None else self.heartbeat_info(),
+                "timing_s": timing,
+                "inputs_matched": {t: self.count_publishers(t) for t in self.inputs},
+                "command_matched": self.count_publishers(COMMAND.name),
+                "waiting_for": self._waiting_for(),
+                "uptime_s": round(time.time() - self.started, 3)}
+        self._status_pub.publish(jsonmsg.to_msg(node_status_topic(self.cow_name), body,
+                                                request_id))
+
+    def heartbeat_info(self) -> dict:
+        """Extra fields of a heartbeat (subclasses)."""
+        return {}
+
+    def _heartbeat(self):
+        try:
+            self.publish_status(self.state, self.last_request, self.error)
+        except Exception:  # noqa: BLE001 — a heartbeat must never end the node
+            pass
+
+    def report_error(self, message, request_id=None):
+        self.get_logger().error(message)
+        self.error = message
+        self.publish_status("error", request_id, message)
+
+    # ---- inputs ----------------------------------------------------------------------
+    def _on_input(self, topic, msg):
+        try:
+            if topic in ARRAY_TOPICS:
+                decoded = arrays.from_msg(topic, msg)
+                rid = decoded.request_id
+            else:
+                decoded = jsonmsg.from_msg(topic, msg)
+                rid = decoded.get("request_id")
+            self.validate_input(topic, decoded)
+        except CowError as exc:
+            self.report_error(str(exc))
+            return
+        except Exception as exc:  # noqa: BLE001
+            self.report_error(f"topic {topic}: unreadable message ({type(exc).__name__}: {exc})")
+            return
+        cache = self._cache[topic]
+        if rid in cache:
+            self.get_logger().warning(f"topic {topic}: duplicate request id {rid} ignored")
+            return
+        cache[rid] = decoded
+        while len(cache) > CACHE_PER_TOPIC:
+            cache.popitem(last=False)
+        self._run_pending()
+
+    def validate_input(self, topic, decoded):
+        """Subclasses check shapes against their model (raise ContractError)."""
+
+    def input(self, topic, request_id):
+        return self._cache[topic].get(request_id)
+
+    def latest(self, topic):
+        cache = self._cache[topic]
+        return next(reversed(cache.values())) if cache else None
+
+    def _waiting_for(self):
+        out = {}
+        for cmd in self._pending.values():
+            for topic, rid in (cmd.get("inputs") or {}).items():
+                if rid is not None and topic in self._cache and rid not in self._cache[topic]:
+                    out[topic] = rid
+        return out
+
+    # ---- commands --------------------------------------------------------------------
+    def _on_command(self, msg):
+        try:
+            cmd = jsonmsg.from_msg(COMMAND.name, msg)
+        except CowError as exc:
+            self.report_error(str(exc))
+            return
+        target = cmd.get("target")
+        if target not in (self.cow_name, "all"):
+            return
+        rid = cmd.get("request_id")
+        if not isinstance(rid, int):
+            self.report_error(f"topic {COMMAND.name}: command without request_id")
+            return
+        if rid in self._done or rid in self._pending:
+            return                                      # duplicate delivery
+        inputs = cmd.get("inputs") or {}
+        if not isinstance(inputs, dict):
+            self.report_error(f"topic {COMMAND.name}: 'inputs' must be a mapping", rid)
+            return
+        for topic in inputs:
+            if topic not in self._cache:
+                self.report_error(f"topic {COMMAND.name}: command {cmd.get('phase')!r} names "
+                                  f"input {topic!r} that node {self.cow_name} does not read", rid)
+                return
+        if cmd.get("phase") == "republish":
+            self._republish(cmd)
+            return
+        self._pending[rid] = cmd
+        self._run_pending()
+
+    def _run_pending(self):
+        for rid in list(self._pending):
+            cmd = self._pending[rid]
+            inputs = cmd.get("inputs") or {}
+            if any(r is not None and r not in self._cache[t] for t, r in inputs.items()):
+                continue
+            del self._pending[rid]
+            self._execute(cmd)
+
+    def _execute(self, cmd):
+        rid = cmd["request_id"]
+        phase = cmd.get("phase")
+        handler = getattr(self, f"on_{phase}", None) if isinstance(phase, str) else None
+        self._done.add(rid)
+        self.last_request = rid
+        if phase == "shutdown":
+            self.state = "stopping"
+            self.close()
+            self.publish_status("done", rid, info={"phase": phase})
+            self.shutdown_requested = True
+            return
+        if handler is None:
+            self.report_error(f"node {self.cow_name}: unknown phase {phase!r}", rid)
+            return
+        self.state = "busy"
+        t0 = time.perf_counter()
+        try:
+            info = handler(cmd) or {}
+        except CowError as exc:
+            self.state = "ready"
+            self.report_error(str(exc), rid)
+            return
+        except Exception as exc:  # noqa: BLE001 — report, keep serving
+            self.state = "ready"
+            self.get_logger().error(traceback.format_exc())
+            self.report_error(f"node {self.cow_name}: internal error in {phase!r}: "
+                              f"{type(exc).__name__}: {exc}", rid)
+            return
+        if info is DEFERRED:
+            self._deferred = (rid, phase, t0)
+            return
+        self.state = "ready"
+        self.error = None
+        self.publish_status("done", rid, info={"phase": phase, **info},
+                            timing=time.perf_counter() - t0)
+
+    def finish(self, info=None, error=None):
+        """Acknowledge the deferred command (see DEFERRED)."""
+        rid, phase, t0 = self._deferred
+        self._deferred = None
+        self.state = "ready"
+        if error:
+            self.report_error(error, rid)
+            return
+        self.publish_status("done", rid, info={"phase": phase, **(info or {})},
+                            timing=time.perf_counter() - t0)
+
+    def _republish(self, cmd):
+        topic = (cmd.get("params") or {}).get("topic")
+        msg = self._last_out.get(topic)
+        if msg is not None:
+            self._pubs[topic].publish(msg)
+
+    def close(self):
+        """Release resources once (commanded shutdown, signal or error exit)."""
+        if not getattr(self, "_closed", False):
+            self._closed = True
+            self.on_shutdown()
+
+    def on_shutdown(self):
+        """Subclasses release resources here (called once, by :meth:`close`)."""
+
+
+def params_of(cmd: dict) -> dict:
+    p = cmd.get("params") or {}
+    if not isinstance(p, dict):
+        raise ContractError(f"topic {COMMAND.name}: 'params' must be a mapping")
+    return p
+
+
+def spin_node(node_factory, args=None):
+    """Process entry point: init, spin until shutdown is commanded or SIGTERM/SIGINT, clean up.
+
+    Exits 0 after a commanded shutdown, 1 otherwise."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    rclpy.init(args=args)
+    node = node_factory()
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    code = 1
+    parent = int(os.environ.get("COWSIM_PARENT_PID", "0") or 0)
+    try:
+        while rclpy.ok() and not node.shutdown_requested:
+            ex.spin_once(timeout_sec=0.1)
+            if parent and os.getppid() != parent:
+                node.get_logger().error("launcher process is gone; exiting")
+                break
+        code = 0 if node.shutdown_requested else 1
+        if node.shutdown_requested:
+            # let the final acknowledgement leave before the participant goes away
+            end = time.time() + 0.2
+            while time.time() < end and rclpy.ok():
+                ex.spin_once(timeout_sec=0.02)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 1
+    finally:
+        try:
+            node.close()
+        except Exception:  # noqa: BLE001
+            pass
+        ex.remove_node(node)
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return code
+

@@ -1,0 +1,21 @@
+from setuptools import find_packages, setup
+
+package_name = "cow_interfaces"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    package_data={package_name: ["data/*"]},
+    install_requires=["setuptools", "numpy"],
+    zip_safe=False,
+    maintainer="cowsim developers",
+    maintainer_email="cowsim@example.org",
+    description="cowsim contract: topics, array layouts, QoS, encode/decode and checks",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+)

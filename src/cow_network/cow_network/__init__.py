@@ -1,0 +1,1 @@
+"""Cerebral arterial network model (pure numpy/scipy) and the network node."""

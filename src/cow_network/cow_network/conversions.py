@@ -1,0 +1,46 @@
+"""Network model ⇄ messages: the topology payload and the CAM's bed law."""
+from __future__ import annotations
+
+import numpy as np
+
+from cow_interfaces.errors import ContractError
+from cow_network.model import BedLaw
+
+TOPOLOGY_UNITS = {"length": "mm", "radius": "mm", "coordinates": "mm",
+                  "resistance": "mmHg*s/mL", "pressure": "mmHg", "flow": "mL/s"}
+
+
+def topology_payload(model, condition: str = "") -> dict:
+    """/cow/network/topology: everything a consumer needs to read the arrays of a run."""
+    net = model.net
+    segs = []
+    for i, s in enumerate(net.segments):
+        segs.append({"id": s.id, "label": s.label, "from": s.a, "to": s.b,
+                     "length_mm": s.length * 1e3, "radius_mm": s.radius * 1e3,
+                     "model": s.model, "resistance": float(model.base_resistance[i])})
+    by_id = {s.id: s for s in net.segments}
+    return {
+        "network": net.name, "condition": condition, "units": TOPOLOGY_UNITS,
+        "aortic_node": net.aortic_node,
+        "nodes": [{"id": n, "xyz": list(xyz)} for n, xyz in net.nodes.items()],
+        "segments": segs,
+        "sources": [{"segment": sid, "label": by_id[sid].name, "node": by_id[sid].a}
+                    for sid in net.sources],
+        "sinks": [{"node": k.node, "territory": k.territory, "label": k.label,
+                   "radius_mm": net.terminal_segment(k.node).radius * 1e3} for k in net.sinks],
+        "labels": net.label_map(),
+        "stenoses": [{"segment": net.segments[i].id, "a": a, "b": b}
+                     for i, a, b in model.stenoses],
+    }
+
+
+def bed_law(p_out_msg, bed_msg, n_outlets: int) -> BedLaw:
+    """BedLaw from /cow/cam/outlet_pressure and /cow/cam/outlet_bed (same request id)."""
+    p = p_out_msg.values
+    b = bed_msg.values
+    if p.shape != (n_outlets,) or b.shape != (n_outlets, 3):
+        raise ContractError(f"topic /cow/cam/outlet_bed: {b.shape[0]} outlets, network has "
+                            f"{n_outlets}")
+    if np.any(b[:, 0] <= 0) or np.any(b[:, 1] <= 0) or np.any(b[:, 2] <= 0):
+        raise ContractError("topic /cow/cam/outlet_bed: slopes, resistances and flows must be > 0")
+    return BedLaw(p.copy(), b[:, 0].copy(), b[:, 1].copy(), b[:, 2].copy())

@@ -1,0 +1,399 @@
+"""Strict loader of network files (docs/network-format.md).
+
+Every problem is reported as one line naming the file, the element and the problem, via
+:class:`NetworkFileError`; the first problem found stops the load. Files are parsed with
+``json`` or ``yaml.safe_load`` only."""
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections import defaultdict, deque
+
+from cow_interfaces.errors import ConfigError
+from cow_interfaces.labels import TERRITORIES
+from cow_interfaces.units import MMHG_PA, RES_MMHG_S_ML
+from cow_network.network import Network, Segment, Sink
+
+FORMAT = "cowsim.network/1"
+MAX_FILE_BYTES = 50 * 1024 * 1024
+
+LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6}
+MODULUS_UNITS = {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6}
+PRESSURE_UNITS = {"Pa": 1.0, "kPa": 1e3, "mmHg": MMHG_PA}
+RESISTANCE_UNITS = {"mmHg*s/mL": 1.0, "Pa*s/m^3": 1.0 / RES_MMHG_S_ML}
+UNIT_TABLES = {"length": LENGTH_UNITS, "radius": LENGTH_UNITS, "coordinates": LENGTH_UNITS,
+               "wall_thickness": LENGTH_UNITS, "youngs_modulus": MODULUS_UNITS,
+               "pressure": PRESSURE_UNITS, "resistance": RESISTANCE_UNITS}
+REQUIRED_UNITS = ("length", "radius", "pressure")
+
+# plausible ranges after conversion to SI: a value outside means a unit mistake
+RANGES = {"length": (1e-5, 5.0), "radius": (1e-6, 0.05), "youngs_modulus": (1e3, 1e9),
+          "wall_thickness": (1e-7, 0.02)}
+
+TOP_KEYS = {"format", "name", "description", "units", "blood", "reference_pressure",
+            "defaults", "aortic_node", "nodes", "segments", "sources", "sinks", "provenance"}
+SEGMENT_KEYS = {"id", "from", "to", "length", "radius", "label", "model", "youngs_modulus",
+                "wall_thickness", "resistance", "note"}
+NODE_KEYS = {"id", "xyz", "note"}
+SINK_KEYS = {"node", "territory", "label"}
+
+
+class NetworkFileError(ConfigError):
+    pass
+
+
+def read_document(path: str) -> dict:
+    """Read a JSON or YAML file with safe parsers; one-line errors."""
+    if not os.path.exists(path):
+        raise NetworkFileError(f"{path}: file not found")
+    if os.path.isdir(path):
+        raise NetworkFileError(f"{path}: is a directory, expected a network file")
+    if os.path.getsize(path) > MAX_FILE_BYTES:
+        raise NetworkFileError(f"{path}: file larger than {MAX_FILE_BYTES // 2**20} MiB")
+    try:
+        with open(path, "rb") as f:
+            raw = f.read()
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise NetworkFileError(f"{path}: not a UTF-8 text file") from None
+    except OSError as exc:
+        raise NetworkFileError(f"{path}: cannot read ({exc.strerror})") from None
+    if path.endswith((".yaml", ".yml")):
+        import yaml
+        try:
+            doc = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            where = f" at line {mark.line + 1}" if mark else ""
+            raise NetworkFileError(f"{path}: invalid YAML{where}") from None
+    else:
+        try:
+            doc = json.loads(text, parse_constant=_no_constant)
+        except (ValueError, RecursionError) as exc:
+            raise NetworkFileError(f"{path}: invalid JSON ({exc})") from None
+    return doc
+
+
+def _no_constant(name):
+    raise ValueError(f"{name} is not a number")
+
+
+def load_network(path: str) -> Network:
+    """Load and validate a network file."""
+    return parse_network(read_document(path), path)
+
+
+class _Ctx:
+    def __init__(self, where):
+        self.where = where
+
+    def fail(self, element, problem):
+        raise NetworkFileError(f"{self.where}: {element}: {problem}" if element
+                               else f"{self.where}: {problem}")
+
+
+def _number(ctx, element, field, value, positive=True, allow_zero=False):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        ctx.fail(element, f"field '{field}' must be a number (got {value!r})")
+    if not math.isfinite(value):
+        ctx.fail(element, f"field '{field}' must be finite (got {value!r})")
+    if positive and (value < 0 or (value == 0 and not allow_zero)):
+        ctx.fail(element, f"field '{field}' must be {'>= 0' if allow_zero else '> 0'} "
+                          f"(got {value})")
+    return float(value)
+
+
+def _string(ctx, element, field, value):
+    if not isinstance(value, str) or not value.strip():
+        ctx.fail(element, f"field '{field}' must be a non-empty string (got {value!r})")
+    return value
+
+
+def parse_network(doc, where: str = "<network>") -> Network:
+    ctx = _Ctx(where)
+    if not isinstance(doc, dict):
+        ctx.fail("", "top level must be a mapping (object)")
+    if doc.get("format") != FORMAT:
+        ctx.fail("", f"field 'format' must be '{FORMAT}' (got {doc.get('format')!r})")
+    unknown = set(doc) - TOP_KEYS
+    if unknown:
+        ctx.fail("", f"unknown top-level field(s) {', '.join(sorted(map(str, unknown)))}")
+    for key in ("name", "units", "aortic_node", "nodes", "segments", "sources", "sinks"):
+        if key not in doc:
+            ctx.fail("", f"missing field '{key}'")
+    name = _string(ctx, "", "name", doc["name"])
+
+    # --- units ---------------------------------------------------------------------------
+    units = doc["units"]
+    if not isinstance(units, dict):
+        ctx.fail("units", "must be a mapping")
+    for key in REQUIRED_UNITS:
+        if key not in units:
+            ctx.fail("units", f"missing unit for '{key}'")
+    scale = {}
+    for key, val in units.items():
+        table = UNIT_TABLES.get(key)
+        if table is None:
+            ctx.fail("units", f"unknown quantity '{key}'")
+        if val not in table:
+            ctx.fail("units", f"unit '{val}' for {key} not recognised "
+                              f"(use one of {', '.join(table)})")
+        scale[key] = table[val]
+    scale.setdefault("coordinates", scale["length"])
+    scale.setdefault("wall_thickness", scale["radius"])
+    scale.setdefault("youngs_modulus", None)
+    scale.setdefault("resistance", 1.0)
+
+    blood = doc.get("blood", {}) or {}
+    if not isinstance(blood, dict):
+        ctx.fail("blood", "must be a mapping")
+    density = _number(ctx, "blood", "density", blood.get("density", 1050.0))
+    viscosity = _number(ctx, "blood", "viscosity", blood.get("viscosity", 0.0045))
+    if not 500 <= density <= 2000:
+        ctx.fail("blood", f"density {density} kg/m^3 out of range 500-2000 (unit mismatch?)")
+    if not 1e-4 <= viscosity <= 0.1:
+        ctx.fail("blood", f"viscosity {viscosity} Pa*s out of range 1e-4..0.1 (unit mismatch?)")
+    p_ref = _number(ctx, "", "reference_pressure", doc.get("reference_pressure", 0.0),
+                    positive=False) * scale["pressure"]
+
+    defaults = doc.get("defaults", {}) or {}
+    if not isinstance(defaults, dict):
+        ctx.fail("defaults", "must be a mapping")
+    unknown = set(defaults) - {"youngs_modulus", "wall_thickness_ratio", "model"}
+    if unknown:
+        ctx.fail("defaults", f"unknown field(s) {', '.join(sorted(map(str, unknown)))}")
+    if "youngs_modulus" in defaults and scale["youngs_modulus"] is None:
+        ctx.fail("units", "missing unit for 'youngs_modulus'")
+    default_e = (_number(ctx, "defaults", "youngs_modulus", defaults["youngs_modulus"])
+                 * scale["youngs_modulus"]) if "youngs_modulus" in defaults else 1.6e6
+    default_h_ratio = _number(ctx, "defaults", "wall_thickness_ratio",
+                              defaults.get("wall_thickness_ratio", 0.25))
+    default_model = defaults.get("model", "1d")
+    if default_model not in ("1d", "0d"):
+        ctx.fail("defaults", f"model must be '1d' or '0d' (got {default_model!r})")
+
+    # --- nodes ---------------------------------------------------------------------------
+    if not isinstance(doc["nodes"], list) or not doc["nodes"]:
+        ctx.fail("nodes", "must be a non-empty list")
+    nodes = {}
+    for i, nd in enumerate(doc["nodes"]):
+        el = f"nodes[{i}]"
+        if not isinstance(nd, dict):
+            ctx.fail(el, "must be a mapping")
+        if "id" not in nd:
+            ctx.fail(el, "missing field 'id'")
+        nid = nd["id"]
+        if not isinstance(nid, str) or not nid:
+            ctx.fail(el, f"field 'id' must be a non-empty string (got {nid!r})")
+        el = f"node '{nid}'"
+        unknown = set(nd) - NODE_KEYS
+        if unknown:
+            ctx.fail(el, f"unknown field(s) {', '.join(sorted(map(str, unknown)))}")
+        if nid in nodes:
+            ctx.fail(el, "duplicate node id")
+        xyz = nd.get("xyz", [0.0, 0.0, 0.0])
+        if not isinstance(xyz, list) or len(xyz) != 3:
+            ctx.fail(el, "field 'xyz' must be a list of 3 numbers")
+        nodes[nid] = tuple(_number(ctx, el, "xyz", v, positive=False) * scale["coordinates"]
+                           * 1e3 for v in xyz)      # stored in mm
+
+    # --- segments ------------------------------------------------------------------------
+    if not isinstance(doc["segments"], list) or not doc["segments"]:
+        ctx.fail("segments", "must be a non-empty list")
+    segments, seen, labels = [], set(), {}
+    for i, sd in enumerate(doc["segments"]):
+        el = f"segments[{i}]"
+        if not isinstance(sd, dict):
+            ctx.fail(el, "must be a mapping")
+        if "id" not in sd:
+            ctx.fail(el, "missing field 'id'")
+        sid = sd["id"]
+        if not isinstance(sid, str) or not sid:
+            ctx.fail(el, f"field 'id' must be a non-empty string (got {sid!r})")
+        el = f"segment '{sid}'"
+        unknown = set(sd) - SEGMENT_KEYS
+        if unknown:
+            ctx.fail(el, f"unknown field(s) {', '.join(sorted(map(str, unknown)))}")
+        if sid in seen:
+            ctx.fail(el, "duplicate segment id")
+        seen.add(sid)
+        for key in ("from", "to", "length", "radius"):
+            if key not in sd:
+                ctx.fail(el, f"missing field '{key}'")
+        a, b = sd["from"], sd["to"]
+        for key, nid in (("from", a), ("to", b)):
+            if not isinstance(nid, str) or nid not in nodes:
+                ctx.fail(el, f"field '{key}' names unknown node {nid!r}")
+        if a == b:
+            ctx.fail(el, f"'from' and 'to' are the same node {a!r}")
+        length = _number(ctx, el, "length", sd["length"]) * scale["length"]
+        radius = _number(ctx, el, "radius", sd["radius"]) * scale["radius"]
+        for key, val in (("length", length), ("radius", radius)):
+            lo, hi = RANGES[key]
+            if not lo <= val <= hi:
+                ctx.fail(el, f"{key} {val:.4g} m outside the plausible range {lo:g}-{hi:g} m "
+                             f"(unit mismatch?)")
+        model = sd.get("model", default_model)
+        if model not in ("1d", "0d"):
+            ctx.fail(el, f"field 'model' must be '1d' or '0d' (got {model!r})")
+        label = sd.get("label")
+        if label is not None:
+            label = _string(ctx, el, "label", label)
+            if label in labels:
+                ctx.fail(el, f"label '{label}' already used by segment '{labels[label]}'")
+            labels[label] = sid
+        if "youngs_modulus" in sd:
+            if scale["youngs_modulus"] is None:
+                ctx.fail("units", "missing unit for 'youngs_modulus'")
+            e_mod = _number(ctx, el, "youngs_modulus", sd["youngs_modulus"]) \
+                * scale["youngs_modulus"]
+        else:
+            e_mod = default_e
+        lo, hi = RANGES["youngs_modulus"]
+        if not lo <= e_mod <= hi:
+            ctx.fail(el, f"youngs_modulus {e_mod:.4g} Pa outside {lo:g}-{hi:g} Pa "
+                         f"(unit mismatch?)")
+        if "wall_thickness" in sd:
+            h = _number(ctx, el, "wall_thickness", sd["wall_thickness"]) * scale["wall_thickness"]
+            lo, hi = RANGES["wall_thickness"]
+            if not lo <= h <= hi:
+                ctx.fail(el, f"wall_thickness {h:.4g} m outside {lo:g}-{hi:g} m "
+                             f"(unit mismatch?)")
+        else:
+            h = default_h_ratio * radius
+        res = None
+        if sd.get("resistance") is not None:
+            res = _number(ctx, el, "resistance", sd["resistance"]) * scale["resistance"]
+        segments.append(Segment(sid, a, b, length, radius, model, label, e_mod, h, res))
+    label_to_id = {s.label: s.id for s in segments if s.label}
+    by_id = {s.id: s for s in segments}
+
+    # --- aortic node, sources, sinks ------------------------------------------------------
+    aortic = doc["aortic_node"]
+    if not isinstance(aortic, str) or aortic not in nodes:
+        ctx.fail("aortic_node", f"names unknown node {aortic!r}")
+    if not isinstance(doc["sources"], list) or not doc["sources"]:
+        ctx.fail("sources", "must be a non-empty list of inflow segment ids or labels")
+    sources = []
+    for i, key in enumerate(doc["sources"]):
+        sid = label_to_id.get(key, key) if isinstance(key, str) else None
+        if sid not in by_id:
+            ctx.fail(f"sources[{i}]", f"names unknown segment {key!r}")
+        if sid in sources:
+            ctx.fail(f"sources[{i}]", f"segment {key!r} listed twice")
+        sources.append(sid)
+    if not isinstance(doc["sinks"], list) or not doc["sinks"]:
+        ctx.fail("sinks", "must be a non-empty list")
+    sinks, sink_nodes = [], set()
+    for i, kd in enumerate(doc["sinks"]):
+        el = f"sinks[{i}]"
+        if not isinstance(kd, dict):
+            ctx.fail(el, "must be a mapping with 'node' and 'territory'")
+        unknown = set(kd) - SINK_KEYS
+        if unknown:
+            ctx.fail(el, f"unknown field(s) {', '.join(sorted(map(str, unknown)))}")
+        node = kd.get("node")
+        if not isinstance(node, str) or node not in nodes:
+            ctx.fail(el, f"field 'node' names unknown node {node!r}")
+        el = f"sink '{node}'"
+        if node in sink_nodes:
+            ctx.fail(el, "duplicate sink node")
+        sink_nodes.add(node)
+        terr = kd.get("territory")
+        if terr is None:
+            ctx.fail(el, "sink without territory (field 'territory')")
+        if terr not in TERRITORIES:
+            ctx.fail(el, f"territory {terr!r} is not one of {', '.join(TERRITORIES)}")
+        sinks.append(Sink(node, terr, kd.get("label")))
+
+    net = Network(name=name, nodes=nodes, segments=segments, aortic_node=aortic,
+                  sources=sources, sinks=sinks, density=density, viscosity=viscosity,
+                  reference_pressure=p_ref, description=str(doc.get("description", "")),
+                  provenance=doc.get("provenance", {}) or {}, source_file=where)
+    check_topology(net, where)
+    return net
+
+
+def check_topology(net: Network, where: str = "<network>"):
+    """Connectivity checks shared by the loader and the variant editor."""
+    ctx = _Ctx(where)
+    adj = defaultdict(list)
+    for s in net.segments:
+        adj[s.a].append((s.b, s.id))
+        adj[s.b].append((s.a, s.id))
+    if net.aortic_node in net.sink_nodes:
+        ctx.fail(f"sink '{net.aortic_node}'", "the aortic node cannot be a sink")
+    # every node reachable from the aortic node
+    seen = {net.aortic_node}
+    queue = deque([net.aortic_node])
+    while queue:
+        n = queue.popleft()
+        for m, _ in adj[n]:
+            if m not in seen:
+                seen.add(m)
+                queue.append(m)
+    lost = [n for n in net.nodes if n not in seen]
+    if lost:
+        more = f" and {len(lost) - 3} more" if len(lost) > 3 else ""
+        ctx.fail("", f"disconnected part: node(s) {', '.join(lost[:3])}{more} not connected "
+                     f"to the aortic node '{net.aortic_node}'")
+    sinks = set(net.sink_nodes)
+    for node in sinks:
+        if len(adj[node]) != 1:
+            ctx.fail(f"sink '{node}'", f"a sink must be a terminal node with one segment "
+                                       f"(has {len(adj[node])})")
+    for node in net.nodes:
+        if node != net.aortic_node and len(adj[node]) == 1 and node not in sinks:
+            ctx.fail(f"node '{node}'", "dead end that is not a sink (add it to 'sinks' or "
+                                       "remove the segment)")
+    # every source reaches a sink through the cerebral side (not back through the aorta)
+    by_id = {s.id: s for s in net.segments}
+    for sid in net.sources:
+        src = by_id[sid]
+        seen = {src.a, src.b}
+        queue = deque([src.b])
+        found = False
+        while queue and not found:
+            n = queue.popleft()
+            if n in sinks:
+                found = True
+                break
+            for m, seg in adj[n]:
+                if seg == sid or m in seen or by_id[seg].model == "0d":
+                    continue
+                seen.add(m)
+                queue.append(m)
+        if not found:
+            ctx.fail(f"source '{src.name}'", "no path to any sink downstream of the source")
+
+
+def to_document(net: Network) -> dict:
+    """The network as a file document (mm, MPa, mmHg), the inverse of :func:`parse_network`."""
+    segs = []
+    for s in net.segments:
+        d = {"id": s.id, "from": s.a, "to": s.b, "length": round(s.length * 1e3, 6),
+             "radius": round(s.radius * 1e3, 6)}
+        if s.label:
+            d["label"] = s.label
+        if s.model != "1d":
+            d["model"] = s.model
+        d["youngs_modulus"] = round(s.youngs_modulus / 1e6, 6)
+        d["wall_thickness"] = round(net.wall_thickness(s) * 1e3, 6)
+        if s.resistance is not None:
+            d["resistance"] = s.resistance
+        segs.append(d)
+    return {
+        "format": FORMAT, "name": net.name, "description": net.description,
+        "units": {"length": "mm", "radius": "mm", "coordinates": "mm", "wall_thickness": "mm",
+                  "youngs_modulus": "MPa", "pressure": "mmHg", "resistance": "mmHg*s/mL"},
+        "blood": {"density": net.density, "viscosity": net.viscosity},
+        "reference_pressure": net.reference_pressure / MMHG_PA,
+        "aortic_node": net.aortic_node,
+        "nodes": [{"id": n, "xyz": [round(v, 4) for v in xyz]} for n, xyz in net.nodes.items()],
+        "segments": segs,
+        "sources": list(net.sources),
+        "sinks": [{"node": k.node, "territory": k.territory, **({"label": k.label} if k.label
+                                                                  else {})} for k in net.sinks],
+        "provenance": net.provenance,
+    }

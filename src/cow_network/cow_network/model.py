@@ -1,0 +1,177 @@
+"""The network model the network node drives: 0D solves with outlet bed laws from the CAM,
+flow-dependent stenosis resistances, and the 0D–1D resistance update.
+
+Units: mmHg, mL/s, mmHg·s/mL; waveforms are sampled uniformly over one cardiac cycle.
+
+A solve has two parts (docs/model.md, "0D solve"):
+
+1. the cycle-mean problem, where the CAM's bed law enters linearised (P_j = P_out,j +
+   dP/dQ_j (Q_j − Q_lin,j): one Newton step of the Eq 6 iteration) and every stenosed segment
+   carries its Eq 11 resistance, solved by Newton on ΔP_s = a Q + b |Q| Q;
+2. the pulsatile problem for all samples of the cycle at once, with each outlet a resistance
+   R_bed,j (the bed's instantaneous resistance) to the pressure that reproduces the mean
+   solution, and each stenosis at its secant resistance a + b|Q̄| (Eq 11 as R_eff(Q̄)).
+
+Because both problems are linear with the same matrix structure, the mean of the pulsatile
+solution equals the mean solution exactly.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cow_interfaces.errors import ConfigError, NumericalError
+from cow_network.stenosis import Stenosis, excess_coefficients
+from cow_network.zerod import ZeroDNetwork, segment_resistances
+
+
+@dataclass
+class BedLaw:
+    """Outlet boundary condition sent by the CAM node (one entry per outlet)."""
+
+    p_out: np.ndarray        # P_out,k, mmHg
+    slope: np.ndarray        # dP_out/dQ at q_lin, mmHg·s/mL
+    resistance: np.ndarray   # instantaneous bed resistance, mmHg·s/mL
+    q_lin: np.ndarray        # linearisation flow, mL/s
+
+    @classmethod
+    def fixed(cls, p_v, resistance, q_lin=None):
+        r = np.asarray(resistance, float)
+        q = np.ones_like(r) if q_lin is None else np.asarray(q_lin, float)
+        return cls(np.asarray(p_v, float) + r * q, r.copy(), r.copy(), q)
+
+
+@dataclass
+class MeanState:
+    flow: np.ndarray          # (segments,) mL/s
+    pressure: np.ndarray      # (nodes,) mmHg
+    outlet_flow: np.ndarray   # (outlets,)
+    outlet_pressure: np.ndarray
+    inflow: float
+    resistance: np.ndarray    # effective segment resistances incl. stenoses (secant)
+    stenosis_iterations: int
+    residual: float
+
+
+@dataclass
+class CycleState:
+    flow: np.ndarray          # (segments, nt)
+    pressure: np.ndarray      # (nodes, nt)
+    outlet_flow: np.ndarray   # (outlets, nt)
+    inflow: np.ndarray        # (nt,)
+    residual: float
+
+
+class NetworkModel:
+    def __init__(self, net, stenoses=()):
+        self.net = net
+        self.zerod = ZeroDNetwork(net)
+        self.base_resistance = segment_resistances(net)       # Eq 1
+        self.resistance = self.base_resistance.copy()          # updated by Eq 9
+        self.seg_index = net.segment_index
+        self.sink_nodes = np.array([net.node_index[k.node] for k in net.sinks])
+        self.stenoses = []
+        for st in stenoses:
+            if not net.has_segment(st.segment):
+                raise ConfigError(f"stenosis: segment {st.segment!r} is not in network "
+                                  f"'{net.name}'")
+            seg = net.segment(st.segment)
+            if st.length > seg.length:
+                raise ConfigError(f"stenosis on '{seg.name}': length {st.length * 1e3:.3g} mm "
+                                  f"exceeds the segment length {seg.length * 1e3:.3g} mm")
+            a, b = excess_coefficients(seg.radius, st.length, st.severity_pct, net.density,
+                                       net.viscosity)
+            self.stenoses.append((self.seg_index[seg.id], a, b))
+
+    @property
+    def n_outlets(self):
+        return len(self.net.sinks)
+
+    def stenosis_extra(self, q_mean):
+        """Secant stenosis resistances a + b|Q̄| (Eq 11) added to the segment resistances."""
+        extra = np.zeros_like(self.resistance)
+        for i, a, b in self.stenoses:
+            extra[i] += a + b * abs(q_mean[i])
+        return extra
+
+    def solve_mean(self, p_aortic_mean: float, bed: BedLaw, q_guess=None, tol=1e-10,
+                   max_iter=100) -> MeanState:
+        """Cycle-mean solve with the linearised bed law and Newton on the stenoses."""
+        intercept = bed.p_out - bed.slope * bed.q_lin
+        q = np.zeros(len(self.resistance)) if q_guess is None else np.array(q_guess, float)
+        it = 0
+        for it in range(1, max_iter + 1):
+            r = self.resistance.copy()
+            offsets = np.zeros_like(r)
+            for i, a, b in self.stenoses:       # ΔP = aQ + b|Q|Q linearised at q[i]
+                r[i] += a + 2.0 * b * abs(q[i])
+                offsets[i] = -b * abs(q[i]) * q[i]
+            self.zerod.factor(r, bed.slope)
+            sol = self.zerod.solve(np.array([p_aortic_mean]), intercept,
+                                   offsets if self.stenoses else None)
+            q_new = sol.flow[:, 0]
+            if not self.stenoses:
+                q = q_new
+                break
+            change = np.max(np.abs(q_new - q)) / max(np.max(np.abs(q_new)), 1e-12)
+            q = q_new
+            if change < tol:
+                break
+        else:
+            raise NumericalError(f"network: stenosis Newton iteration did not converge in "
+                                 f"{max_iter} iterations")
+        r_eff = self.resistance + self.stenosis_extra(q)
+        return MeanState(q, sol.pressure[:, 0], sol.outlet_flow[:, 0],
+                         sol.pressure[self.sink_nodes, 0], float(sol.inflow[0]), r_eff, it,
+                         sol.residual)
+
+    def solve_cycle(self, p_aortic: np.ndarray, bed: BedLaw, mean: MeanState) -> CycleState:
+        """Pulsatile solve of all samples at once, consistent with ``mean``."""
+        r_bed = np.asarray(bed.resistance, float)
+        intercept = mean.outlet_pressure - r_bed * mean.outlet_flow
+        self.zerod.factor(mean.resistance, r_bed)
+        sol = self.zerod.solve(p_aortic, intercept)
+        return CycleState(sol.flow, sol.pressure, sol.outlet_flow, sol.inflow, sol.residual)
+
+    def update_resistance(self, r_eff_1d, gamma, mask=None):
+        """Eq 9: R^{n+1} = (1 − γ) R^n + γ R^eff for the 1D segments (mask)."""
+        if not 0.0 < gamma <= 1.0:
+            raise ConfigError(f"oned.gamma must be in (0, 1] (got {gamma})")
+        r_new = self.resistance.copy()
+        m = np.ones_like(r_new, bool) if mask is None else mask
+        r_new[m] = (1.0 - gamma) * self.resistance[m] + gamma * r_eff_1d[m]
+        if not np.all(np.isfinite(r_new) & (r_new > 0)):
+            bad = int(np.flatnonzero(~(np.isfinite(r_new) & (r_new > 0)))[0])
+            raise NumericalError(f"network: Eq 9 update gave an invalid resistance in "
+                                 f"segment '{self.net.segments[bad].name}'")
+        self.resistance = r_new
+
+
+def parse_stenoses(items, where="stenosis"):
+    """Scenario ``stenosis`` list → [Stenosis]."""
+    if items is None:
+        return []
+    if not isinstance(items, list):
+        raise ConfigError(f"{where}: must be a list")
+    out = []
+    for i, it in enumerate(items):
+        w = f"{where}[{i}]"
+        if not isinstance(it, dict):
+            raise ConfigError(f"{w}: must be a mapping with segment, severity_pct, length_mm")
+        unknown = set(it) - {"segment", "severity_pct", "length_mm"}
+        if unknown:
+            raise ConfigError(f"{w}: unknown field(s) {', '.join(sorted(map(str, unknown)))}")
+        seg = it.get("segment")
+        sev = it.get("severity_pct")
+        ls = it.get("length_mm", 5.0)
+        if not isinstance(seg, str):
+            raise ConfigError(f"{w}: field 'segment' must be a segment label or id")
+        for name, v in (("severity_pct", sev), ("length_mm", ls)):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
+                raise ConfigError(f"{w}: field '{name}' must be a number (got {v!r})")
+        try:
+            out.append(Stenosis(seg, float(sev), float(ls) * 1e-3))
+        except ConfigError as exc:
+            raise ConfigError(f"{w}: {exc}") from None
+    return out

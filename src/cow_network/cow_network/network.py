@@ -1,0 +1,117 @@
+"""The cerebral arterial network as data: nodes, segments, the aortic coupling node, inflow
+sources and outlet sinks with their territories (docs/network-format.md).
+
+Geometry is held in SI (m, Pa); a network is immutable in use — variants (:mod:`variants`)
+return edited copies."""
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cow_interfaces.units import MMHG_PA
+
+
+@dataclass
+class Segment:
+    id: str
+    a: str                      # 'from' node: positive flow runs a → b (anatomically downstream)
+    b: str                      # 'to' node
+    length: float               # m
+    radius: float               # m, reference (lumen) radius at the reference pressure
+    model: str = "1d"           # "1d": Navier–Stokes segment; "0d": lumped coupling element
+    label: str | None = None    # canonical or descriptive label, unique within the network
+    youngs_modulus: float = 1.6e6   # Pa
+    wall_thickness: float | None = None  # m
+    resistance: float | None = None  # explicit 0D resistance, mmHg·s/mL (overrides Eq 1)
+
+    @property
+    def name(self) -> str:
+        return self.label or self.id
+
+
+@dataclass
+class Sink:
+    node: str
+    territory: str
+    label: str | None = None
+
+
+@dataclass
+class Network:
+    name: str
+    nodes: dict                         # id -> (x, y, z) in mm (for drawing)
+    segments: list                      # [Segment]
+    aortic_node: str                    # node where P_ao(t) is applied
+    sources: list                       # inflow segment ids (RICA, LICA, RVA, LVA)
+    sinks: list                         # [Sink]
+    density: float = 1050.0             # kg/m³
+    viscosity: float = 0.0045           # Pa·s
+    reference_pressure: float = 0.0     # Pa, P_0 of the tube law (A = A_0 at P = P_0)
+    description: str = ""
+    provenance: dict = field(default_factory=dict)
+    source_file: str = "<memory>"
+
+    # --- index helpers -----------------------------------------------------------------
+    @property
+    def node_ids(self) -> list:
+        return list(self.nodes)
+
+    @property
+    def node_index(self) -> dict:
+        return {n: i for i, n in enumerate(self.nodes)}
+
+    @property
+    def segment_ids(self) -> list:
+        return [s.id for s in self.segments]
+
+    @property
+    def segment_index(self) -> dict:
+        return {s.id: i for i, s in enumerate(self.segments)}
+
+    def segment(self, key: str) -> Segment:
+        """A segment by id or label."""
+        for s in self.segments:
+            if s.id == key or s.label == key:
+                return s
+        raise KeyError(key)
+
+    def has_segment(self, key: str) -> bool:
+        return any(s.id == key or s.label == key for s in self.segments)
+
+    def label_map(self) -> dict:
+        """label -> segment id for every labelled segment."""
+        return {s.label: s.id for s in self.segments if s.label}
+
+    @property
+    def sink_nodes(self) -> list:
+        return [k.node for k in self.sinks]
+
+    def incidence(self):
+        """(from_idx, to_idx) integer arrays of the segments."""
+        idx = self.node_index
+        a = np.array([idx[s.a] for s in self.segments], dtype=np.int64)
+        b = np.array([idx[s.b] for s in self.segments], dtype=np.int64)
+        return a, b
+
+    def terminal_segment(self, node: str) -> Segment:
+        """The (single) segment ending at a sink node."""
+        for s in self.segments:
+            if s.b == node or s.a == node:
+                return s
+        raise KeyError(node)
+
+    def copy(self) -> "Network":
+        return copy.deepcopy(self)
+
+    def wall_thickness(self, seg: Segment) -> float:
+        return seg.wall_thickness if seg.wall_thickness is not None else 0.25 * seg.radius
+
+    @property
+    def reference_pressure_mmhg(self) -> float:
+        return self.reference_pressure / MMHG_PA
+
+    def cerebral_segments(self) -> list:
+        """Segments downstream of the inflow sources (the 1D cerebral network)."""
+        return [s for s in self.segments if s.model == "1d"]

@@ -1,0 +1,87 @@
+"""CoW variants as scenario edits — never code edits (docs/network-format.md, "Variants").
+
+An edit list is applied in order to a copy of the network:
+
+* ``{remove: LABEL}``                       a missing vessel (fetal-type PCA = P1 absent, absent A1)
+* ``{hypoplastic: LABEL}``                  radius set to 0.35 mm (diameter 0.7 mm < 0.8 mm,
+                                            Krabbe-Hartkamp 1998) unless ``radius_mm`` is given
+* ``{set_radius: {segment: LABEL, radius_mm: R}}``
+* ``{scale_radius: {segment: LABEL, factor: F}}``
+
+Every edit is checked; the edited network must still pass the loader's topology checks."""
+from __future__ import annotations
+
+from cow_interfaces.errors import ConfigError
+from cow_network.loader import NetworkFileError, check_topology
+
+HYPOPLASTIC_RADIUS_M = 0.35e-3
+HYPOPLASTIC_LIMIT_DIAMETER_M = 0.8e-3
+EDIT_KINDS = ("remove", "hypoplastic", "set_radius", "scale_radius")
+
+
+def _target(net, where, key):
+    if not isinstance(key, str) or not net.has_segment(key):
+        raise ConfigError(f"{where}: segment {key!r} is not in network '{net.name}'")
+    return net.segment(key)
+
+
+def _positive(where, name, value, lo, hi):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo < value <= hi:
+        raise ConfigError(f"{where}: {name} must be a number in ({lo:g}, {hi:g}] "
+                          f"(got {value!r})")
+    return float(value)
+
+
+def apply_variant(net, edits, where="variant"):
+    """Return an edited copy of ``net``; ``edits`` is the scenario's ``variant`` list."""
+    if edits is None:
+        return net
+    if not isinstance(edits, list):
+        raise ConfigError(f"{where}: must be a list of edits")
+    out = net.copy()
+    for i, edit in enumerate(edits):
+        w = f"{where}[{i}]"
+        if not isinstance(edit, dict) or len(edit) != 1:
+            raise ConfigError(f"{w}: each edit is a mapping with one key of "
+                              f"{', '.join(EDIT_KINDS)}")
+        (kind, arg), = edit.items()
+        if kind == "remove":
+            seg = _target(out, w, arg)
+            if seg.id in out.sources:
+                raise ConfigError(f"{w}: cannot remove inflow source '{seg.name}'")
+            out.segments = [s for s in out.segments if s.id != seg.id]
+            used = {s.a for s in out.segments} | {s.b for s in out.segments}
+            out.nodes = {n: xyz for n, xyz in out.nodes.items() if n in used}
+            out.sinks = [k for k in out.sinks if k.node in used]
+        elif kind == "hypoplastic":
+            if isinstance(arg, dict):
+                seg = _target(out, w, arg.get("segment"))
+                r = _positive(w, "radius_mm", arg.get("radius_mm", HYPOPLASTIC_RADIUS_M * 1e3),
+                              0.0, HYPOPLASTIC_LIMIT_DIAMETER_M * 1e3 / 2) * 1e-3
+            else:
+                seg = _target(out, w, arg)
+                r = HYPOPLASTIC_RADIUS_M
+            seg.radius = r
+            seg.wall_thickness = 0.25 * r
+        elif kind == "set_radius":
+            if not isinstance(arg, dict):
+                raise ConfigError(f"{w}: set_radius needs {{segment, radius_mm}}")
+            seg = _target(out, w, arg.get("segment"))
+            r = _positive(w, "radius_mm", arg.get("radius_mm"), 0.0, 50.0) * 1e-3
+            ratio = out.wall_thickness(seg) / seg.radius
+            seg.radius, seg.wall_thickness = r, ratio * r
+        elif kind == "scale_radius":
+            if not isinstance(arg, dict):
+                raise ConfigError(f"{w}: scale_radius needs {{segment, factor}}")
+            seg = _target(out, w, arg.get("segment"))
+            f = _positive(w, "factor", arg.get("factor"), 0.0, 10.0)
+            ratio = out.wall_thickness(seg) / seg.radius
+            seg.radius *= f
+            seg.wall_thickness = ratio * seg.radius
+        else:
+            raise ConfigError(f"{w}: unknown edit '{kind}' (use one of {', '.join(EDIT_KINDS)})")
+    try:
+        check_topology(out, where)
+    except NetworkFileError as exc:
+        raise ConfigError(f"{where}: the edited network is invalid: {exc}") from None
+    return out

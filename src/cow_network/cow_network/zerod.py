@@ -1,0 +1,139 @@
+"""0D resistance network: Poiseuille resistances (Eq 1), nodal mass balance (Eq 2) and
+segment flows (Eq 7).
+
+Units: pressure mmHg, flow mL/s, resistance mmHg·s/mL.
+
+Eq 2 is the mass balance at every node with the aortic pressure source (Dirichlet) and the
+outlet boundary conditions. We solve it in reduced (nodal) form: with the incidence matrix
+A (segments × nodes, +1 at the 'from' node, −1 at the 'to' node), branch conductances
+G = diag(1/R), branch pressure offsets e (used by the linearised stenosis element) and, at each
+outlet j, the affine bed law P_j = a_j + s_j Q_j (a Robin condition; s_j = 0 would be the
+paper's pure Dirichlet P_outlet), Kirchhoff's current law reads
+
+    (Aᵀ G A + D) P = Aᵀ G e + D a,        D = diag(1/s_j) on the outlet nodes,
+
+with the aortic node's pressure prescribed. The matrix depends only on the resistance set, so it
+is factorised once (sparse LU) and every time sample of a cycle is solved at once as columns of
+one right-hand side. Segment flows follow Eq 7: Q_ij = G_ij (P_i − P_j − e_ij).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from cow_interfaces.errors import NumericalError
+from cow_interfaces.units import MMHG_PA, ML_M3
+
+
+def poiseuille_resistance(length, radius, viscosity):
+    """Eq 1: R_ij = 8 μ l_ij / (π r_ij⁴), lengths in m, μ in Pa·s → mmHg·s/mL."""
+    r_si = 8.0 * viscosity * np.asarray(length) / (np.pi * np.asarray(radius) ** 4)
+    return r_si * ML_M3 / MMHG_PA
+
+
+def segment_resistances(net) -> np.ndarray:
+    """Base resistance of every segment: the explicit value of the file or Eq 1."""
+    return np.array([s.resistance if s.resistance is not None
+                     else poiseuille_resistance(s.length, s.radius, net.viscosity)
+                     for s in net.segments], dtype=float)
+
+
+@dataclass
+class ZeroDSolution:
+    pressure: np.ndarray        # (nodes, nt) mmHg
+    flow: np.ndarray            # (segments, nt) mL/s, positive from → to
+    outlet_flow: np.ndarray     # (outlets, nt) mL/s leaving the network
+    inflow: np.ndarray          # (nt,) mL/s drawn from the aortic node
+    residual: float             # max relative nodal mass imbalance
+
+
+class ZeroDNetwork:
+    """Eq 2 for one network; :meth:`factor` per resistance set, :meth:`solve` per load."""
+
+    def __init__(self, net):
+        self.net = net
+        idx = net.node_index
+        self.n_nodes = len(idx)
+        self.n_seg = len(net.segments)
+        self.a_idx, self.b_idx = net.incidence()
+        self.aortic = idx[net.aortic_node]
+        self.sink_idx = np.array([idx[k.node] for k in net.sinks], dtype=np.int64)
+        rows = np.repeat(np.arange(self.n_seg), 2)
+        cols = np.column_stack([self.a_idx, self.b_idx]).ravel()
+        vals = np.tile([1.0, -1.0], self.n_seg)
+        self.A = sp.csr_matrix((vals, (rows, cols)), shape=(self.n_seg, self.n_nodes))
+        self.free = np.array([i for i in range(self.n_nodes) if i != self.aortic])
+        self._lu = None
+        self._key = None
+
+    def factor(self, resistance, bed_slope):
+        """Factorise Aᵀ G A + D for segment resistances (mmHg·s/mL) and outlet slopes s_j."""
+        resistance = np.asarray(resistance, dtype=float)
+        bed_slope = np.asarray(bed_slope, dtype=float)
+        if resistance.shape != (self.n_seg,) or not np.all(np.isfinite(resistance)) \
+                or np.any(resistance <= 0):
+            bad = int(np.flatnonzero(~(np.isfinite(resistance) & (resistance > 0)))[0]) \
+                if resistance.shape == (self.n_seg,) else -1
+            name = self.net.segments[bad].name if bad >= 0 else "?"
+            raise NumericalError(f"0D solve: segment '{name}' has a non-positive or non-finite "
+                                 f"resistance")
+        if bed_slope.shape != (len(self.sink_idx),) or np.any(~np.isfinite(bed_slope)) \
+                or np.any(bed_slope <= 0):
+            raise NumericalError("0D solve: outlet bed slopes must be finite and > 0")
+        key = (resistance.tobytes(), bed_slope.tobytes())
+        if key == self._key:
+            return
+        self.G = 1.0 / resistance
+        L = (self.A.T @ sp.diags(self.G) @ self.A).tolil()
+        for j, node in enumerate(self.sink_idx):
+            L[node, node] += 1.0 / bed_slope[j]
+        L = L.tocsc()
+        self.L = L
+        self.L_ff = L[self.free][:, self.free].tocsc()
+        self.L_fd = L[self.free][:, [self.aortic]].toarray()
+        self.bed_slope = bed_slope
+        try:
+            self._lu = spla.splu(self.L_ff)
+        except RuntimeError as exc:
+            raise NumericalError(f"0D solve: singular network matrix ({exc})") from None
+        self._key = key
+
+    def solve(self, p_aortic, bed_intercept, offsets=None) -> ZeroDSolution:
+        """Solve all time samples at once.
+
+        p_aortic: (nt,) aortic pressure; bed_intercept: (outlets,) or (outlets, nt) values a_j
+        of the bed law P_j = a_j + s_j Q_j; offsets: optional (segments,) branch offsets e.
+        """
+        if self._lu is None:
+            raise RuntimeError("factor() first")
+        p_ao = np.atleast_1d(np.asarray(p_aortic, dtype=float))
+        nt = p_ao.shape[0]
+        a = np.asarray(bed_intercept, dtype=float)
+        if a.ndim == 1:
+            a = np.repeat(a[:, None], nt, axis=1)
+        rhs = np.zeros((self.n_nodes, nt))
+        rhs[self.sink_idx] += a / self.bed_slope[:, None]
+        if offsets is not None:
+            e = np.asarray(offsets, dtype=float)
+            rhs += (self.A.T @ (self.G * e))[:, None]
+        b = rhs[self.free] - self.L_fd @ p_ao[None, :]
+        p = np.empty((self.n_nodes, nt))
+        p[self.aortic] = p_ao
+        p[self.free] = self._lu.solve(b)
+        if not np.all(np.isfinite(p)):
+            raise NumericalError("0D solve: non-finite nodal pressure")
+        dp = self.A @ p
+        if offsets is not None:
+            dp = dp - np.asarray(offsets, dtype=float)[:, None]
+        q = self.G[:, None] * dp                                   # Eq 7
+        q_out = (p[self.sink_idx] - a) / self.bed_slope[:, None]
+        net_out = self.A.T @ q                                     # outflow per node
+        net_out[self.sink_idx] += q_out
+        inflow = net_out[self.aortic].copy()
+        net_out[self.aortic] = 0.0
+        scale = max(np.max(np.abs(q)), 1e-300)
+        residual = float(np.max(np.abs(net_out)) / scale)
+        return ZeroDSolution(p, q, q_out, inflow, residual)

@@ -1,0 +1,18 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>cow_network</name>
+  <version>0.1.0</version>
+  <description>Cerebral arterial network: loader, variants, 0D resistance solve (Eq 1, 2, 7), 1D Navier-Stokes (Eq 8-10), Young-Tsai stenosis (Eq 11-12), default network data and the network node.</description>
+  <maintainer email="cowsim@example.org">cowsim developers</maintainer>
+  <license>Apache-2.0</license>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>cow_interfaces</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

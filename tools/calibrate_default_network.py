@@ -1,0 +1,86 @@
+"""Calibrate and write the default network (src/cow_network/cow_network/data/default_network.json).
+
+The only calibrated quantities are the length/radius ratios λ of the distal trees per territory
+type (cow_network.anatomy.DEFAULT_TREE). Calibration uses the baseline only (complete CoW, no
+stenosis, cycle-mean 0D with the Table A2 beds at the default prescribed aortic pressure): it
+minimises Σ z² of the 10 Zarrinkoob rows, z = (model − mean)/SD, subject to the autoregulation
+plateau (every territory flow within ±14.5 % of its baseline at mean aortic pressure 60 and
+120 mmHg with CAM — the ±15 % requirement with a 0.5 % margin). The variants are not looked at.
+
+    .venv/bin/python tools/calibrate_default_network.py [--quick]
+"""
+import argparse
+import itertools
+import json
+import os
+import sys
+
+import numpy as np
+
+from cow_coordinator import zarrinkoob
+from cow_coordinator.steady import solve_steady
+from cow_heart.prescribed import PrescribedHeart
+from cow_network.anatomy import DEFAULT_SEED, build_default_network
+from cow_network.build import default_network_path
+from cow_network.loader import parse_network, to_document
+
+GRID = {"MCA": [10, 15, 20, 30], "ACA": [20, 40, 60, 70, 80, 90, 100, 120],
+        "PCA": [10, 20, 40, 60]}
+PLATEAU = (60.0, 120.0)
+LIMIT = 0.145
+
+
+def evaluate(tree, p_mean):
+    net = build_default_network(tree)
+    base = solve_steady(net, p_mean)
+    labels = {s.label: float(base.mean.flow[i]) for i, s in enumerate(net.segments) if s.label}
+    block = zarrinkoob.compare(labels, "complete", "R")
+    z2 = sum(((r["model_pct"] - r["mean_pct"]) / r["sd_pct"]) ** 2 for r in block["rows"].values())
+    q0 = base.mean.outlet_flow
+    t0 = base.territory_flows()
+    worst = 0.0
+    for p in PLATEAU:
+        res = solve_steady(net, p, q0=q0, cam=True)
+        tf = res.territory_flows()
+        worst = max(worst, max(abs(tf[t] / t0[t] - 1.0) for t in t0))
+    return z2, worst, block
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true", help="evaluate the current defaults only")
+    args = ap.parse_args()
+    p_mean = float(PrescribedHeart(None, 1.0, 1000).p_ao.mean())
+    best = None
+    combos = [(20, 80, 40)] if args.quick else itertools.product(GRID["MCA"], GRID["ACA"],
+                                                                 GRID["PCA"])
+    for lm, la, lp in combos:
+        tree = {"MCA": {"lam": lm}, "ACA": {"lam": la, "generations": 3}, "PCA": {"lam": lp}}
+        z2, worst, block = evaluate(tree, p_mean)
+        ok = worst <= LIMIT
+        print(f"lambda MCA {lm:4} ACA {la:4} PCA {lp:4}  z2 {z2:7.3f}  plateau dev {worst:.3f}"
+              f"  {'ok' if ok else 'violates'}  baseline {block['passed']}/10", flush=True)
+        if ok and (best is None or z2 < best[0]):
+            best = (z2, worst, tree, block)
+    if best is None:
+        sys.exit("no grid point satisfies the plateau constraint")
+    z2, worst, tree, block = best
+    net = build_default_network(tree)
+    net.provenance["calibration"] = {
+        "tool": "tools/calibrate_default_network.py", "objective": "sum z^2, 10 baseline rows",
+        "constraint": f"territory flow within +/-{LIMIT:.0%} at mean P_ao {PLATEAU} mmHg with CAM",
+        "result": {"z2": round(z2, 4), "plateau_max_deviation": round(worst, 4),
+                   "baseline_rows_within": block["passed"]},
+        "mean_aortic_pressure_mmHg": round(p_mean, 3)}
+    doc = to_document(net)
+    parse_network(doc, "calibrated")       # must load
+    path = default_network_path()
+    with open(path, "w") as f:
+        json.dump(doc, f, indent=1)
+        f.write("\n")
+    print(f"best: {tree}  z2 {z2:.3f}  plateau {worst:.3f}  -> {os.path.relpath(path)}")
+    print(f"seed {DEFAULT_SEED}, {len(net.segments)} segments, {len(net.sinks)} outlets")
+
+
+if __name__ == "__main__":
+    main()
