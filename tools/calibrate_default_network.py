@@ -20,7 +20,7 @@ import numpy as np
 from cow_coordinator import zarrinkoob
 from cow_coordinator.steady import solve_steady
 from cow_heart.prescribed import PrescribedHeart
-from cow_network.anatomy import DEFAULT_SEED, build_default_network
+from cow_network.anatomy import DEFAULT_SEED, DEFAULT_TREE, build_default_network
 from cow_network.build import default_network_path
 from cow_network.loader import parse_network, to_document
 
@@ -48,12 +48,13 @@ def evaluate(tree, p_mean):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--quick", action="store_true", help="evaluate the current defaults only")
+    ap.add_argument("--quick", action="store_true",
+                    help="evaluate (and write) the builder's DEFAULT_TREE only")
     args = ap.parse_args()
     p_mean = float(PrescribedHeart(None, 1.0, 1000).p_ao.mean())
     best = None
-    combos = [(20, 80, 40)] if args.quick else itertools.product(GRID["MCA"], GRID["ACA"],
-                                                                 GRID["PCA"])
+    combos = [tuple(DEFAULT_TREE[k]["lam"] for k in ("MCA", "ACA", "PCA"))] if args.quick \
+        else itertools.product(GRID["MCA"], GRID["ACA"], GRID["PCA"])
     for lm, la, lp in combos:
         tree = {"MCA": {"lam": lm}, "ACA": {"lam": la, "generations": 3}, "PCA": {"lam": lp}}
         z2, worst, block = evaluate(tree, p_mean)
