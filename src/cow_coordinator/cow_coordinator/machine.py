@@ -141,7 +141,8 @@ class RunMachine:
 
     def _it(self):
         res = self.result
-        return f"{self.condition.name}:{res.outer_iterations}.{len(res.cam_iterations)}"
+        k = res.cam_iterations[-1] if res.cam_iterations else 0
+        return f"{self.condition.name}:{res.outer_iterations}.{k}"
 
     # ---- transitions -------------------------------------------------------------------
     def start(self):

@@ -258,8 +258,14 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
                     n.destroy_node()
                 if bridge is not None:
                     bridge.close()
+                coord_node = locals().get("coord")
+                executor.shutdown()
+                if coord_node is not None:
+                    coord_node.destroy_node()
                 if rclpy.ok():
                     rclpy.shutdown()
+                import gc
+                gc.collect()
                 pids = []
                 if launcher is not None:
                     launcher.stop()

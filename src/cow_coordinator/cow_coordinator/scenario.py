@@ -107,7 +107,7 @@ def _merge(where, defaults, given, prefix=""):
                 continue
             raise ConfigError(f"{where}: unknown field '{full}' (known: "
                               f"{', '.join(sorted(defaults))})")
-        if isinstance(defaults[key], dict) and full not in OPEN_SECTIONS:
+        if isinstance(defaults[key], dict):
             out[key] = _merge(where, defaults[key], val if val is not None else {}, full + ".")
         else:
             out[key] = val

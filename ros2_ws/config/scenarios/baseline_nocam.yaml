@@ -1,0 +1,14 @@
+# Baseline without autoregulation: every outlet a fixed bed R_sa,0 + R_v (Table A2).
+# Fig 3). At baseline the CAM sits at its set-point (Q = Q_0), so this run also defines the
+description: complete CoW, no stenosis, CAM off
+network: default
+condition: complete
+heart:
+  mode: prescribed
+  period_s: 1.0
+cam:
+  enabled: false
+oned:
+  enabled: false
+inversion:
+  enabled: false

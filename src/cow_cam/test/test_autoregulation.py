@@ -1,0 +1,164 @@
+"""CAM (Eq 5, 5b, 6): identity at the set-point, the compliance branches, the slope used by
+the Newton step, the split over outlets, bad parameters, and the single-bed plateau."""
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from cow_cam.autoregulation import (Autoregulation, Eq6Iteration, compliance, eq5_residual,
+                                    solve_outlet_pressure)
+from cow_cam.territories import TABLE_A2, outlet_beds, split_weights, territory_parameters
+from cow_interfaces.errors import ConfigError, NumericalError
+
+TERRS = ["RMCA", "RMCA", "RMCA", "LACA", "LACA", "RPCA"]
+RADII = [1.0e-3, 0.8e-3, 0.6e-3, 0.9e-3, 0.7e-3, 0.75e-3]
+
+
+@pytest.fixture
+def beds():
+    return outlet_beds(TERRS, RADII)
+
+
+def test_identity_at_setpoint(beds):
+    q0 = np.array([1.1, 0.6, 0.3, 0.8, 0.4, 0.5])
+    auto = Autoregulation(beds, q0)
+    upd = auto.update(q0)
+    assert np.max(np.abs(upd.p_out - auto.p0)) < 1e-10
+    assert np.allclose(upd.r_sa, beds.R_sa0, rtol=1e-10)
+    assert np.allclose(upd.compliance, beds.C_a0)
+
+
+def test_compliance_branches(beds):
+    q0 = np.ones(len(beds))
+    c_low = compliance(0.5 * q0, q0, beds)
+    c_high = compliance(1.5 * q0, q0, beds)
+    assert np.all(c_low > beds.C_a0) and np.all(c_high < beds.C_a0)   # dilation / constriction
+    assert np.all(c_low < beds.C_a0 + 0.5 * beds.dC_plus)              # tanh saturation
+    assert np.all(c_high >= beds.C_a0 - 0.5 * beds.dC_minus)
+    eps = 1e-9                                                          # continuous at Q_0
+    assert np.allclose(compliance((1 - eps) * q0, q0, beds),
+                       compliance((1 + eps) * q0, q0, beds), atol=1e-7)
+
+
+def test_root_is_unique_and_matches_brentq(beds):
+    q0 = np.ones(len(beds))
+    auto = Autoregulation(beds, q0)
+    q = np.array([0.5, 0.8, 1.0, 1.2, 1.5, 2.0])
+    c = compliance(q, q0, beds)
+    p = solve_outlet_pressure(q, q0, auto.p0, beds, c)
+    for j in range(len(q)):
+        bj = outlet_beds([TERRS[j]], [RADII[j]])
+        scale = beds.weight[j] / bj.weight[0]
+        assert scale > 0
+        f = lambda x: eq5_residual(np.array([x]), q[j:j + 1], c[j:j + 1], q0[j:j + 1],
+                                   auto.p0[j:j + 1], _row(beds, j))[0]
+        lo = beds.P_v[j] + q[j] * beds.R_v[j] + 1e-9
+        assert p[j] == pytest.approx(brentq(f, lo, 1e5, xtol=1e-13), abs=1e-9)
+
+
+def _row(beds, j):
+    from dataclasses import fields, replace
+    return replace(beds, **{f.name: getattr(beds, f.name)[j:j + 1] for f in fields(beds)})
+
+
+def test_slope_matches_finite_difference(beds):
+    q0 = (96.0 - 5.0) / beds.R_bed0            # each outlet's own baseline flow
+    auto = Autoregulation(beds, q0)
+    for x in (0.5, 0.9, 1.0, 1.1, 1.6):
+        q = x * q0
+        h = 1e-6
+        fd = (auto.update(q + h).p_out - auto.update(q - h).p_out) / (2 * h)
+        assert np.allclose(auto.update(q).slope, fd, rtol=1e-5)
+
+
+def test_split_reproduces_territory(beds):
+    # weights ∝ r³ within a territory; parallel resistances and summed volumes = Table A2
+    w = split_weights([1.0, 0.8, 0.6])
+    assert w.sum() == pytest.approx(1.0) and w[0] / w[1] == pytest.approx(1 / 0.8 ** 3)
+    mca = [i for i, t in enumerate(TERRS) if t == "RMCA"]
+    t = TABLE_A2["MCA"]
+    assert 1 / np.sum(1 / beds.R_sa0[mca]) == pytest.approx(t.R_sa0)
+    assert 1 / np.sum(1 / beds.R_v[mca]) == pytest.approx(t.R_v)
+    assert np.sum(beds.V_sa0[mca]) == pytest.approx(t.V_sa0)
+    assert np.sum(beds.C_a0[mca]) == pytest.approx(t.C_a0)
+    # the split outlets at common pressure and relative flow behave as the territory bed
+    terr = outlet_beds(["RMCA"], [1e-3])
+    q0 = beds.weight[mca] * 2.0
+    split = Autoregulation(_sub(beds, mca), q0)
+    whole = Autoregulation(terr, np.array([2.0]))
+    for x in (0.7, 1.0, 1.3):
+        assert np.allclose(split.update(x * q0).p_out, whole.update(np.array([x * 2.0])).p_out,
+                           rtol=1e-10)
+
+
+def _sub(beds, idx):
+    from dataclasses import fields, replace
+    return replace(beds, **{f.name: getattr(beds, f.name)[idx] for f in fields(beds)})
+
+
+def test_single_bed_plateau():
+    """A single MCA bed behind 5 mmHg·s/mL: −12 %…+3 % of Q_0 for 60–120 mmHg (model-notes)."""
+    bed = outlet_beds(["RMCA"], [1e-3])
+    r_up, pa0 = 5.0, 95.0
+    q0 = (pa0 - bed.P_v[0]) / (r_up + bed.R_bed0[0])
+    auto = Autoregulation(bed, np.array([q0]))
+    ratios = []
+    for pa in (60.0, 80.0, 100.0, 120.0):
+        g = lambda q: (pa - auto.update(np.array([q])).p_out[0]) / r_up - q
+        ratios.append(brentq(g, 0.05 * q0, 3 * q0) / q0)
+    assert 0.87 < ratios[0] < 0.92 and 1.0 < ratios[-1] < 1.06
+    assert all(a < b for a, b in zip(ratios, ratios[1:]))
+
+
+def test_fixed_bed_without_cam(beds):
+    q0 = np.ones(len(beds))
+    auto = Autoregulation(beds, q0, enabled=False)
+    upd = auto.update(0.5 * q0)
+    assert np.allclose(upd.p_out, beds.P_v + 0.5 * beds.R_bed0)
+    assert np.allclose(upd.slope, beds.R_bed0)
+
+
+def test_impaired_territory_is_fixed():
+    b = outlet_beds(TERRS, RADII, {"RMCA": {"impaired": True}})
+    auto = Autoregulation(b, np.ones(len(b)))
+    upd = auto.update(0.5 * np.ones(len(b)))
+    mca = np.array([t == "RMCA" for t in TERRS])
+    assert np.allclose(upd.resistance[mca], b.R_bed0[mca])
+    assert np.all(upd.resistance[~mca] < b.R_bed0[~mca])        # the others dilate
+
+
+@pytest.mark.parametrize("override, problem", [
+    ({"C_a0": -0.1}, "C_a0 must be >= 0"),
+    ({"V_sa0": 0.0}, "V_sa0 must be > 0"),
+    ({"dC_minus": 1.0}, "compliance would become negative"),
+    ({"R_v": -1.0}, "R_v must be >= 0"),
+    ({"gain": 1.0}, "unknown parameter"),
+    ({"G_q": "high"}, "must be a number"),
+    ({"impaired": "yes"}, "true/false"),
+])
+def test_bad_parameters(override, problem):
+    with pytest.raises(ConfigError) as e:
+        territory_parameters("RMCA", override, "scenario.yaml: cam")
+    assert problem in str(e.value) and "RMCA" in str(e.value)
+
+
+def test_pv_above_outlet_pressure_is_rejected():
+    with pytest.raises(NumericalError, match="no Eq 5 root"):
+        b = outlet_beds(["RMCA"], [1e-3])
+        Autoregulation(b, np.array([1.0])).update(np.array([-0.5]))
+
+
+def test_eq6_iteration_counts_and_converges(beds):
+    # a single outlet behind a resistance: the Newton iteration with trust region converges
+    b = outlet_beds(["RMCA"], [1e-3])
+    r_up = 5.0
+    q0 = np.array([(96.0 - 5.0) / (r_up + b.R_bed0[0])])
+    it = Eq6Iteration(Autoregulation(b, q0), tolerance=1e-8)
+    upd = it.initial()
+    for _ in range(100):
+        a = upd.p_out - upd.slope * upd.q
+        q = (70.0 - a) / (r_up + upd.slope)             # network: P_up = 70 mmHg
+        upd = it.step(q)
+        if it.converged:
+            break
+    assert it.converged and it.k < 40
+    assert 0.85 < upd.q[0] / q0[0] < 1.0

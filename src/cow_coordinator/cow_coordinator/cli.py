@@ -1,0 +1,159 @@
+"""The ``cow`` command line (docs/cli.md). Every expected failure prints one line
+``cow: error: <what>`` and exits non-zero (2: bad input, 1: run failed, 3: not converged,
+130: interrupted); never a traceback."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+from cow_interfaces.errors import CowError
+
+EXIT_BAD_INPUT = 2
+
+
+class OneLineParser(argparse.ArgumentParser):
+    def error(self, message):
+        sys.stderr.write(f"cow: error: {self.prog}: {message}\n")
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
+def _levels(text):
+    try:
+        vals = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"levels must be comma-separated numbers (got {text!r})")
+    if not vals:
+        raise argparse.ArgumentTypeError("at least one level is required")
+    return vals
+
+
+def _domain(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"domain must be an integer 0-232 (got {text!r})")
+    if not 0 <= v <= 232:
+        raise argparse.ArgumentTypeError(f"domain must be in 0-232 (got {v})")
+    return v
+
+
+def parser():
+    p = OneLineParser(prog="cow", description="cowsim: multiscale Circle of Willis simulator "
+                                              "on ROS 2 (see README.md)")
+    sub = p.add_subparsers(dest="cmd", parser_class=OneLineParser, metavar="COMMAND")
+    sub.required = True
+
+    r = sub.add_parser("run", help="run a scenario, every node in its own process")
+    r.add_argument("scenario", help="scenario name (ros2_ws/config/scenarios) or YAML path")
+    r.add_argument("--out", required=True, help="output directory")
+    r.add_argument("--single-process", action="store_true",
+                   help="all nodes in one process (same numbers bit for bit)")
+    r.add_argument("--domain", type=_domain, help="ROS_DOMAIN_ID (default: a free one)")
+    r.add_argument("--discovery", choices=("localhost", "subnet"), default="localhost",
+                   help="DDS discovery range (default localhost: nothing leaves the machine)")
+    r.add_argument("--foxglove", nargs="?", const=8765, type=int, metavar="PORT",
+                   help="serve the run live to Foxglove on 127.0.0.1:PORT (default 8765)")
+    r.add_argument("--quiet", action="store_true", help="no progress line")
+
+    s = sub.add_parser("sweep", help="progressive stenosis: one full run per severity level")
+    s.add_argument("scenario")
+    s.add_argument("--segment", required=True, help="stenosed segment label, e.g. RP1")
+    s.add_argument("--levels", required=True, type=_levels, help="severities %%, e.g. 0,20,50,80")
+    s.add_argument("--length-mm", type=float, default=None, help="stenosis length (default: "
+                                                                  "half the segment, ≤ 10 mm)")
+    s.add_argument("--out", required=True)
+    s.add_argument("--single-process", action="store_true")
+    s.add_argument("--quiet", action="store_true")
+
+    n = sub.add_parser("network", help="validate, describe or generate network files")
+    nsub = n.add_subparsers(dest="ncmd", parser_class=OneLineParser, metavar="ACTION")
+    nsub.required = True
+    v = nsub.add_parser("validate", help="check a network file")
+    v.add_argument("file")
+    i = nsub.add_parser("info", help="describe a network file")
+    i.add_argument("file")
+    i.add_argument("--json", action="store_true")
+    g = nsub.add_parser("generate", help="write a synthetic network of a given size")
+    g.add_argument("--outlets", type=int, required=True)
+    g.add_argument("--seed", type=int, default=1)
+    g.add_argument("--out", required=True)
+
+    from cow_coordinator import cli_tools
+    cli_tools.add_subcommands(sub)
+    return p
+
+
+def main(argv=None):
+    args = parser().parse_args(argv)
+    try:
+        return _dispatch(args)
+    except CowError as exc:
+        sys.stderr.write(f"cow: error: {exc}\n")
+        return EXIT_BAD_INPUT if exc.__class__.__name__ in (
+            "ConfigError", "NetworkFileError", "ContractError") else 1
+    except KeyboardInterrupt:
+        sys.stderr.write("cow: interrupted\n")
+        return 130
+    except BrokenPipeError:
+        return 0
+
+
+def _dispatch(args):
+    if args.cmd == "run":
+        return cmd_run(args)
+    if args.cmd == "sweep":
+        from cow_coordinator.sweep import cmd_sweep
+        return cmd_sweep(args)
+    if args.cmd == "network":
+        return cmd_network(args)
+    from cow_coordinator import cli_tools
+    return cli_tools.dispatch(args)
+
+
+def cmd_run(args):
+    from cow_coordinator.report_text import print_run
+    from cow_coordinator.run import run
+
+    code, summ, error = run(args.scenario, args.out, single_process=args.single_process,
+                            domain=args.domain, discovery=args.discovery, quiet=args.quiet,
+                            foxglove=args.foxglove)
+    if summ is not None:
+        print_run(summ, args.out)
+    if error:
+        sys.stderr.write(f"cow: error: {error}\n")
+        if os.path.exists(os.path.join(args.out, "run.mcap")):
+            sys.stderr.write(f"cow: the recording up to the fault is in "
+                             f"{os.path.join(args.out, 'run.mcap')}\n")
+    return code
+
+
+def cmd_network(args):
+    from cow_network.loader import load_network
+
+    if args.ncmd == "validate":
+        net = load_network(args.file)
+        print(f"{args.file}: valid network '{net.name}': {len(net.nodes)} nodes, "
+              f"{len(net.segments)} segments, {len(net.sources)} sources, {len(net.sinks)} sinks")
+        return 0
+    if args.ncmd == "info":
+        from cow_network.describe import describe
+        info = describe(load_network(args.file))
+        if args.json:
+            print(json.dumps(info, indent=2))
+        else:
+            from cow_network.describe import format_info
+            print(format_info(info))
+        return 0
+    if args.ncmd == "generate":
+        from cow_network.generate import write_generated
+        path, net = write_generated(args.outlets, args.seed, args.out)
+        print(f"{path}: {len(net.segments)} segments, {len(net.sinks)} outlets, "
+              f"{sum(1 for s in net.segments if s.model == '1d')} 1D segments")
+        return 0
+    return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,54 @@
+"""Shared fixtures: the `cow` command as a subprocess on an isolated ROS domain, and checks
+that a run leaves no process behind."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+COW = os.path.join(os.path.dirname(sys.executable), "cow")
+
+
+def cow(*args, timeout=900, env=None, check=False):
+    """Run the cow CLI; returns CompletedProcess (text)."""
+    e = dict(os.environ)
+    e["COWSIM_WORKSPACE"] = os.path.join(ROOT, "ros2_ws")
+    e.update(env or {})
+    proc = subprocess.run([COW, *args], capture_output=True, text=True, timeout=timeout, env=e,
+                          cwd=ROOT)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"cow {' '.join(args)} failed ({proc.returncode}):\n{proc.stderr}")
+    return proc
+
+
+def load_summary(out_dir):
+    with open(os.path.join(out_dir, "summary.json")) as f:
+        return json.load(f)
+
+
+def cowsim_processes():
+    """PIDs of live cowsim node processes (python -m cow_*.node / cow_bag.recorder)."""
+    pids = []
+    for d in os.listdir("/proc"):
+        if not d.isdigit():
+            continue
+        try:
+            with open(f"/proc/{d}/cmdline", "rb") as f:
+                cmd = f.read().split(b"\0")
+        except OSError:
+            continue
+        if b"-m" in cmd and any(c.startswith(b"cow_") for c in cmd):
+            pids.append(int(d))
+    return pids
+
+
+@pytest.fixture
+def cow_cli():
+    return cow
+
+
+@pytest.fixture
+def run_dir(tmp_path):
+    return str(tmp_path / "run")

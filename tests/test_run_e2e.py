@@ -1,0 +1,230 @@
+"""End to end over ROS 2: the baseline scenario with every node in its own process, its outputs
+and recording, and the same scenario in one process giving identical numbers."""
+import json
+import os
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+
+from conftest import COW, ROOT, cow, load_summary
+from cow_bag.mcap_io import bag_info, deserialize, read_messages
+from cow_interfaces import arrays
+from cow_interfaces.labels import COMMUNICATING, SEGMENTS
+
+pytestmark = pytest.mark.ros
+
+PHYSICS_KEYS = ("vessels", "zarrinkoob", "communicating", "territories", "J", "cam_iterations",
+                "total_cerebral_flow_ml_s", "cam_setpoints", "converged", "outer_iterations")
+
+
+@pytest.fixture(scope="module")
+def baseline_runs(tmp_path_factory):
+    base = tmp_path_factory.mktemp("baseline")
+    multi, single = str(base / "multi"), str(base / "single")
+    p1 = cow("run", "baseline", "--out", multi, "--quiet")
+    p2 = cow("run", "baseline", "--out", single, "--quiet", "--single-process")
+    return (multi, p1), (single, p2)
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    with open(f"/proc/{pid}/stat") as f:
+        return f.read().split()[2] != "Z"
+
+
+def test_baseline_multiprocess_summary(baseline_runs):
+    (out, proc), _ = baseline_runs
+    assert proc.returncode == 0, proc.stderr
+    s = load_summary(out)
+    assert s["schema"] == "cowsim.summary/1" and s["scenario"] == "baseline"
+    assert s["network"] == "default" and s["condition"] == "complete" and s["cam"] is True
+    assert s["converged"] is True and s["outer_iterations"] >= 1 and isinstance(s["J"], list)
+    assert set(SEGMENTS) <= set(s["vessels"])
+    assert all(np.isfinite(v["mean_flow_ml_s"]) for v in s["vessels"].values())
+    z = s["zarrinkoob"]
+    assert z["condition"] == "complete" and len(z["rows"]) == 10
+    for row in z["rows"].values():
+        assert set(row) >= {"model_pct", "mean_pct", "sd_pct", "within"}
+    assert set(s["communicating"]) == set(COMMUNICATING)
+    assert set(s["timing_s"]) >= {"total", "heart", "network_0d", "network_1d", "cam",
+                                  "inversion", "transport"}
+    # every node ran in its own process
+    pids = s["processes"]
+    assert set(pids) >= {"coordinator", "heart", "network", "cam", "recorder"}
+    assert len({pids[n] for n in ("coordinator", "heart", "network", "cam", "recorder")}) == 5
+    # ... and none is left running
+    for name, pid in pids.items():
+        assert not _alive(pid), f"{name} (pid {pid}) still running"
+    # the printed table names the output directory and the comparison
+    assert out in proc.stdout and "Zarrinkoob comparison" in proc.stdout
+
+
+def test_mass_conservation_from_recorded_flows(baseline_runs):
+    (out, _), _ = baseline_runs
+    topo, flow = None, None
+    for topic, typ, _, data in read_messages(os.path.join(out, "run.mcap")):
+        msg = deserialize(typ, data)
+        if topic == "/cow/network/topology":
+            topo = json.loads(msg.data)
+        elif topic == "/cow/network/segment_flow":
+            flow = arrays.from_msg(topic, msg)
+    q = flow.values
+    idx = {n["id"]: i for i, n in enumerate(topo["nodes"])}
+    bal = np.zeros((len(idx), q.shape[1]))
+    for i, seg in enumerate(topo["segments"]):
+        bal[idx[seg["from"]]] -= q[i]
+        bal[idx[seg["to"]]] += q[i]
+    ends = {idx[topo["aortic_node"]]} | {idx[k["node"]] for k in topo["sinks"]}
+    inner = [i for i in range(len(idx)) if i not in ends]
+    assert np.max(np.abs(bal[inner])) / np.max(np.abs(q)) < 1e-10
+    # what enters at the aorta leaves through the outlets, at every sample
+    sink_in = sum(bal[idx[k["node"]]] for k in topo["sinks"])
+    assert np.allclose(-bal[idx[topo["aortic_node"]]], sink_in, rtol=1e-10)
+    assert load_summary(out)["mass_residual"] < 1e-10
+
+
+def test_mcap_contents(baseline_runs):
+    from mcap.reader import make_reader
+
+    (out, _), _ = baseline_runs
+    path = os.path.join(out, "run.mcap")
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        assert reader.get_header().profile == "ros2"
+        summary = reader.get_summary()
+        schemas = {s.name: s for s in summary.schemas.values()}
+        assert set(schemas) == {"std_msgs/msg/Float64MultiArray", "std_msgs/msg/String"}
+        assert all(s.encoding == "ros2msg" for s in schemas.values())
+        assert "MSG: std_msgs/MultiArrayLayout" in schemas["std_msgs/msg/Float64MultiArray"].data.decode()
+        assert all(c.message_encoding == "cdr" for c in summary.channels.values())
+    info = bag_info(path)
+    assert not info.truncated
+    counts = {t: c.count for t, c in info.channels.items()}
+    s = load_summary(out)
+    n_outer, cam_k = s["outer_iterations"], sum(s["cam_iterations"])
+    expect = {"/cow/network/topology": 1, "/cow/heart/aortic_pressure": n_outer,
+              "/cow/heart/metrics": n_outer, "/cow/network/outlet_state": cam_k,
+              "/cow/cam/outlet_pressure": cam_k + n_outer, "/cow/cam/outlet_bed": cam_k + n_outer,
+              "/cow/network/segment_flow": n_outer, "/cow/network/node_pressure": n_outer,
+              "/cow/network/cerebral_inflow": n_outer,
+              "/cow/network/segment_resistance": n_outer}
+    for topic, n in expect.items():
+        assert counts.get(topic) == n, (topic, counts.get(topic), n)
+    for node in ("heart", "network", "cam", "recorder"):
+        assert counts.get(f"/cow/{node}/status", 0) >= 2
+    assert counts["/cow/coordinator/command"] >= 8 and counts["/cow/coordinator/status"] >= 1
+    # every message deserialises with rclpy and decodes against the contract
+    for topic, typ, _, data in read_messages(path):
+        msg = deserialize(typ, data)
+        if topic in arrays.ARRAY_TOPICS:
+            arrays.from_msg(topic, msg)
+
+
+def test_single_process_identical(baseline_runs):
+    (multi, _), (single, proc) = baseline_runs
+    assert proc.returncode == 0, proc.stderr
+    a, b = load_summary(multi), load_summary(single)
+    for key in PHYSICS_KEYS:
+        assert a[key] == b[key], key
+    assert b["run"]["mode"] == "single-process"
+    assert len(set(b["processes"].values())) == 1
+    flows = []
+    for out in (multi, single):
+        flows.append([data for t, _, _, data in read_messages(os.path.join(out, "run.mcap"),
+                                                              ["/cow/network/segment_flow"])])
+    # same CDR payloads except the (identical) request ids → compare decoded values bit for bit
+    va = arrays.from_msg("/cow/network/segment_flow",
+                         deserialize("std_msgs/msg/Float64MultiArray", flows[0][-1])).values
+    vb = arrays.from_msg("/cow/network/segment_flow",
+                         deserialize("std_msgs/msg/Float64MultiArray", flows[1][-1])).values
+    assert np.array_equal(va, vb)
+    with open(os.path.join(multi, "flows.csv")) as f1, open(os.path.join(single, "flows.csv")) as f2:
+        assert f1.read() == f2.read()
+
+
+def test_figure_and_flows_csv(baseline_runs):
+    (out, _), _ = baseline_runs
+    assert os.path.getsize(os.path.join(out, "figures", "network_flow.png")) > 10000
+    with open(os.path.join(out, "flows.csv")) as f:
+        header = f.readline().strip().split(",")
+        rows = f.readlines()
+    assert header[:5] == ["segment", "label", "from", "to", "mean_flow_ml_s"]
+    from cow_network.build import default_network_path
+    from cow_network.loader import load_network
+    assert len(rows) == len(load_network(default_network_path()).segments)
+    # the baseline is its own reference: no direction change anywhere
+    assert all(r.strip().split(",")[-1] == "false" for r in rows)
+
+
+def _children_of(pid):
+    out = []
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as f:
+                    if int(f.read().split(") ")[1].split()[1]) == pid:
+                        out.append(int(d))
+            except (OSError, IndexError, ValueError):
+                pass
+    return out
+
+
+def _start(args, tmp):
+    env = dict(os.environ, COWSIM_WORKSPACE=os.path.join(ROOT, "ros2_ws"))
+    return subprocess.Popen([COW, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=env, cwd=ROOT)
+
+
+def test_ctrl_c_leaves_readable_mcap_and_no_processes(tmp_path):
+    out = str(tmp_path / "interrupted")
+    proc = _start(["run", "baseline_1d", "--out", out, "--quiet"], tmp_path)
+    deadline = time.time() + 60
+    kids = []
+    while time.time() < deadline:
+        kids = kids or _children_of(proc.pid)
+        log = os.path.join(out, "logs", "network.log")
+        if os.path.exists(os.path.join(out, "run.mcap")) and kids and os.path.exists(log):
+            time.sleep(4.0)
+            break
+        time.sleep(0.1)
+    kids = _children_of(proc.pid) or kids
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[0] == "cow: error: interrupted"
+    assert "Traceback" not in err
+    info = bag_info(os.path.join(out, "run.mcap"))
+    assert info.messages > 0
+    time.sleep(0.5)
+    assert kids and not any(_alive(k) for k in kids)
+
+
+def test_frozen_node_is_named(tmp_path):
+    out = str(tmp_path / "frozen")
+    proc = _start(["run", "baseline_1d", "--out", out, "--quiet"], tmp_path)
+    target = None
+    deadline = time.time() + 60
+    while time.time() < deadline and target is None:
+        for k in _children_of(proc.pid):
+            try:
+                with open(f"/proc/{k}/cmdline", "rb") as f:
+                    if b"cow_cam.node" in f.read():
+                        target = k
+            except OSError:
+                pass
+        time.sleep(0.05)
+    assert target is not None
+    time.sleep(3.0)
+    os.kill(target, signal.SIGSTOP)          # stops answering, heartbeat stops
+    t0 = time.time()
+    _, err = proc.communicate(timeout=90)
+    assert proc.returncode == 1
+    assert "cam node" in err and ("stopped responding" in err or "did not" in err), err
+    assert time.time() - t0 < 30
+    assert not _alive(target)
