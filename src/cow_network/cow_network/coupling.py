@@ -1,0 +1,116 @@
+"""0D–1D coupling (Section 2.1.4): the 0D nodal pressures drive every 1D segment over one cycle;
+the segments' effective resistances update the 0D network (Eq 9); J_n measures how much two
+consecutive cycles differ (Eq 10).
+
+* Eq 9:  R^{n+1} = (1 − γ) R^n + γ R^{eff,n},  R^eff = ∫₀ˡ 8πμ/A(x,t)² dx, averaged over the
+  cycle (the 0D network is resistive, so one resistance per segment and cycle: the network
+  matrix is factorised once per cycle).
+* Eq 10: J_n = (1/|N|) Σ_ω [max_t |Q_ω^n − Q_ω^{n−1}| / max_t |Q_ω^{n−1}|
+                            + max_t |A_ω^n − A_ω^{n−1}| / max_t |A_ω^{n−1}|],
+  with Q_ω, A_ω at each segment's middle node. Segments that carry almost no flow (a
+  communicating artery of a symmetric circle) would make the flow ratio 0/0: the denominator is
+  floored at 10⁻³ of the largest segment flow of the network.
+* Reference state: with ``reference: initial`` (default), P_0 of the tube law is the 0D pressure
+  of the segment at the start of the first coupled cycle, so the paper's initial condition
+  A(x, 0) = A_0, Q = 0 is in equilibrium with the imposed pressure; ``reference: network`` uses
+  the network file's reference pressure.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cow_interfaces.errors import ConfigError
+from cow_interfaces.units import MMHG_PA, ML_M3, RES_MMHG_S_ML
+from cow_network.oned import OneDSolver
+
+Q_FLOOR = 1e-3
+
+
+@dataclass
+class CouplingResult:
+    cycle: int
+    J: float
+    r_eff: np.ndarray          # (segments,) mmHg·s/mL of the 1D segments (nan for 0D ones)
+    mass_error: float          # max over segments |∫Q_in − ∫Q_out| / ∫|Q_in| over the cycle
+    steps: int
+    cell_steps: int
+    wall_s: float
+    cycle_data: object
+
+
+class OneDCoupling:
+    OPTIONS = ("enabled", "gamma", "tolerance", "max_cycles", "dx_max_mm", "min_cells", "cfl",
+               "tube_law", "reference")
+
+    def __init__(self, model, opts: dict):
+        unknown = set(opts) - set(self.OPTIONS)
+        if unknown:
+            raise ConfigError(f"oned: unknown option(s) {', '.join(sorted(unknown))}")
+        net = model.net
+        self.gamma = float(opts.get("gamma", 0.5))
+        self.reference = opts.get("reference", "initial")
+        if self.reference not in ("initial", "network"):
+            raise ConfigError("oned.reference must be 'initial' or 'network'")
+        self.mask = np.array([s.model == "1d" for s in net.segments])
+        self.idx = np.flatnonzero(self.mask)
+        segs = [net.segments[i] for i in self.idx]
+        self.solver = OneDSolver(
+            [s.length for s in segs], [s.radius for s in segs], [s.youngs_modulus for s in segs],
+            [net.wall_thickness(s) for s in segs], net.density, net.viscosity,
+            opts.get("tube_law", "paper"), float(opts.get("dx_max_mm", 1.0)) * 1e-3,
+            int(opts.get("min_cells", 10)), float(opts.get("cfl", 0.9)), [s.name for s in segs])
+        nidx = net.node_index
+        self.lrow = np.array([nidx[s.a] for s in segs])
+        self.rrow = np.array([nidx[s.b] for s in segs])
+        # the Eq 11 excess of a stenosed segment sits at its distal end in the 1D model
+        pos = {int(i): k for k, i in enumerate(self.idx)}
+        for i, a, b in model.stenoses:
+            if i in pos:
+                self.solver.sa[pos[i]] = a * RES_MMHG_S_ML
+                self.solver.sb[pos[i]] = b * MMHG_PA / ML_M3 ** 2
+        self.previous = None
+        self.cycle = 0
+        self.history = []
+
+    def run_cycle(self, model, node_pressure_mmhg, period) -> CouplingResult:
+        p = np.asarray(node_pressure_mmhg, float) * MMHG_PA
+        nt = p.shape[1]
+        solver = self.solver
+        if self.cycle == 0:
+            if self.reference == "initial":
+                solver.set_reference_pressure(0.5 * (p[self.lrow, 0] + p[self.rrow, 0]))
+                solver.set_state_from_pressure(solver.p_ref)
+            else:
+                solver.set_reference_pressure(model.net.reference_pressure)
+                solver.A[:] = np.repeat(solver.a0, solver.n)
+                solver.Q[:] = 0.0
+        cyc = solver.run_cycle(period, nt, p, self.lrow, self.rrow)
+        self.cycle += 1
+        r_eff = np.full(len(model.resistance), np.nan)
+        r_eff[self.idx] = cyc.r_eff / RES_MMHG_S_ML
+        full = model.resistance.copy()
+        full[self.idx] = r_eff[self.idx]
+        model.update_resistance(full, self.gamma, self.mask)
+        J = self._j(cyc)
+        self.previous = cyc
+        scale = np.maximum(np.abs(cyc.v_in), Q_FLOOR * np.max(np.abs(cyc.v_in)) + 1e-300)
+        mass = float(np.max(np.abs(cyc.v_in - cyc.v_out) / scale))
+        res = CouplingResult(self.cycle, J, r_eff, mass, int(cyc.steps.sum()), cyc.cell_steps,
+                             cyc.wall_s, cyc)
+        self.history.append(J)
+        return res
+
+    def _j(self, cyc) -> float:
+        """Eq 10 against the previous cycle (the first cycle against the initial state)."""
+        if self.previous is None:
+            q_prev = np.zeros_like(cyc.q_mid)
+            a_prev = np.repeat(self.solver.a0[:, None], cyc.a_mid.shape[1], axis=1)
+        else:
+            q_prev, a_prev = self.previous.q_mid, self.previous.a_mid
+        q_floor = Q_FLOOR * max(np.max(np.abs(cyc.q_mid)), np.max(np.abs(q_prev)), 1e-300)
+        dq = np.max(np.abs(cyc.q_mid - q_prev), axis=1) / np.maximum(
+            np.max(np.abs(q_prev), axis=1), q_floor)
+        da = np.max(np.abs(cyc.a_mid - a_prev), axis=1) / np.max(np.abs(a_prev), axis=1)
+        return float(np.mean(dq + da))

@@ -1,0 +1,122 @@
+"""1D Navier–Stokes solver over many segments (Eq 8), SI units inside.
+
+All segments live in one flat array of nodes with per-segment offsets; one compiled call
+advances every segment over a cardiac period (:mod:`cow_network.oned_kernel`).
+
+Time step. The scheme is explicit, so each segment's step obeys its own CFL limit
+Δt ≤ CFL·Δx/max(|u| + c), recomputed every step (local time stepping: segments are coupled only
+through the 0D nodal pressures, so each may march with its own Δt). The paper's Δt = 5·10⁻⁴ s
+with Δx = 1 mm would be a Courant number of ~10 at the c ≈ 15–25 m/s of intracranial arteries,
+beyond the explicit limit; we keep the paper's Δx ≤ 1 mm and ≥ 10 cells per segment and let the
+CFL condition set Δt (~3·10⁻⁵ s at Δx = 1 mm). Boundary waveforms are sampled at the exchange
+rate (``nt`` per cycle) and interpolated linearly in time.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from cow_interfaces.errors import ConfigError, NumericalError
+from cow_network import oned_kernel as K
+from cow_network.tube_law import LAWS, area, beta
+
+
+@dataclass
+class OneDCycle:
+    q_in: np.ndarray        # (segments, nt) m³/s at x = 0
+    q_out: np.ndarray       # (segments, nt) at x = L
+    q_mid: np.ndarray       # (segments, nt) at the middle node
+    a_mid: np.ndarray       # (segments, nt) m²
+    r_eff: np.ndarray       # (segments,) cycle mean of ∫ 8πμ/A² dx, Pa·s/m³
+    v_in: np.ndarray        # (segments,) ∫ Q_in dt over the cycle, m³
+    v_out: np.ndarray       # (segments,) ∫ Q_out dt
+    steps: np.ndarray       # (segments,) time steps taken
+    cell_steps: int
+    wall_s: float
+
+
+class OneDSolver:
+    def __init__(self, lengths, radii, youngs_modulus, wall_thickness, density, viscosity,
+                 law="paper", dx_max=1e-3, min_cells=10, cfl=0.9, names=None):
+        if law not in LAWS:
+            raise ConfigError(f"oned.tube_law must be one of {', '.join(LAWS)} (got {law!r})")
+        self.names = list(names) if names is not None else [str(i) for i in range(len(lengths))]
+        L = np.asarray(lengths, float)
+        r = np.asarray(radii, float)
+        self.n_seg = len(L)
+        self.law = LAWS[law]
+        self.rho = float(density)
+        self.mu = float(viscosity)
+        self.kr = 8.0 * math.pi * self.mu / self.rho
+        self.cfl = float(cfl)
+        cells = np.maximum(int(min_cells), np.ceil(L / dx_max - 1e-9).astype(np.int64))
+        self.dx = L / cells
+        self.n = (cells + 1).astype(np.int64)
+        self.lo = np.concatenate([[0], np.cumsum(self.n)[:-1]]).astype(np.int64)
+        self.a0 = math.pi * r ** 2
+        self.b = beta(self.law, youngs_modulus, wall_thickness, self.a0)
+        self.p_ref = np.zeros(self.n_seg)
+        self.sa = np.zeros(self.n_seg)
+        self.sb = np.zeros(self.n_seg)
+        total = int(self.n.sum())
+        self.A = np.repeat(self.a0, self.n)
+        self.Q = np.zeros(total)
+        self.wk = np.zeros((self.n_seg, 4))
+        self.wk_state = np.zeros(self.n_seg)
+        self.cycles = 0
+
+    @property
+    def total_nodes(self):
+        return int(self.n.sum())
+
+    @property
+    def total_cells(self):
+        return int((self.n - 1).sum())
+
+    def set_reference_pressure(self, p_ref):
+        self.p_ref = np.asarray(p_ref, float) * np.ones(self.n_seg)
+
+    def set_state_from_pressure(self, p):
+        """A(x) at pressure p (per segment), Q = 0."""
+        p = np.asarray(p, float) * np.ones(self.n_seg)
+        for s in range(self.n_seg):
+            a = area(self.law, p[s], self.a0[s], self.b[s], self.p_ref[s])
+            self.A[self.lo[s]:self.lo[s] + self.n[s]] = a
+        self.Q[:] = 0.0
+
+    def segment_slice(self, s):
+        return slice(self.lo[s], self.lo[s] + self.n[s])
+
+    def run_cycle(self, period, nt, ptab, lrow, rrow, ltype=None, rtype=None, qtab=None):
+        """Advance every segment over one period.
+
+        ptab: (rows, nt) boundary pressures in Pa; lrow/rrow: the row of each segment's inlet and
+        outlet; ltype/rtype: boundary types (default pressure); qtab: (rows, nt) inflows, m³/s."""
+        ns = self.n_seg
+        ltype = np.zeros(ns, np.int64) if ltype is None else np.asarray(ltype, np.int64)
+        rtype = np.zeros(ns, np.int64) if rtype is None else np.asarray(rtype, np.int64)
+        ptab = np.ascontiguousarray(ptab, dtype=float)
+        qtab = np.zeros((1, nt)) if qtab is None else np.ascontiguousarray(qtab, dtype=float)
+        out = {k: np.zeros((ns, nt)) for k in ("qin", "qout", "qmid", "amid")}
+        rint, vin, vout = np.zeros(ns), np.zeros(ns), np.zeros(ns)
+        steps = np.zeros(ns, np.int64)
+        status = np.zeros(ns, np.int64)
+        t0 = time.perf_counter()
+        K.run_independent(self.A, self.Q, self.lo, self.n, self.dx, self.a0, self.b, self.p_ref,
+                          self.law, self.rho, self.kr, self.cfl, float(period), int(nt),
+                          ltype, np.asarray(lrow, np.int64), rtype, np.asarray(rrow, np.int64),
+                          ptab, qtab, self.wk, self.wk_state, self.sa, self.sb, out["qin"],
+                          out["qout"], out["qmid"], out["amid"], rint, vin, vout, steps, status)
+        wall = time.perf_counter() - t0
+        if np.any(status != K.OK):
+            s = int(np.flatnonzero(status != K.OK)[0])
+            what = {K.BAD_AREA: "non-positive area or non-finite flow",
+                    K.BAD_BC: "no boundary state satisfies the boundary condition"}[int(status[s])]
+            raise NumericalError(f"1D solver: segment '{self.names[s]}': {what} in cycle "
+                                 f"{self.cycles + 1}")
+        self.cycles += 1
+        return OneDCycle(out["qin"], out["qout"], out["qmid"], out["amid"], rint / period,
+                         vin, vout, steps, int(np.sum(steps * (self.n - 1))), wall)
