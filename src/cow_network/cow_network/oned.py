@@ -90,11 +90,14 @@ class OneDSolver:
     def segment_slice(self, s):
         return slice(self.lo[s], self.lo[s] + self.n[s])
 
-    def run_cycle(self, period, nt, ptab, lrow, rrow, ltype=None, rtype=None, qtab=None):
+    def run_cycle(self, period, nt, ptab, lrow, rrow, ltype=None, rtype=None, qtab=None,
+                  junctions=None):
         """Advance every segment over one period.
 
         ptab: (rows, nt) boundary pressures in Pa; lrow/rrow: the row of each segment's inlet and
-        outlet; ltype/rtype: boundary types (default pressure); qtab: (rows, nt) inflows, m³/s."""
+        outlet; ltype/rtype: boundary types (default pressure); qtab: (rows, nt) inflows, m³/s;
+        junctions: list of [(segment, end)] (end 0 = inlet, 1 = outlet) meeting at one node —
+        with junctions all segments march on one global step (``run_coupled``)."""
         ns = self.n_seg
         ltype = np.zeros(ns, np.int64) if ltype is None else np.asarray(ltype, np.int64)
         rtype = np.zeros(ns, np.int64) if rtype is None else np.asarray(rtype, np.int64)
@@ -105,11 +108,18 @@ class OneDSolver:
         steps = np.zeros(ns, np.int64)
         status = np.zeros(ns, np.int64)
         t0 = time.perf_counter()
-        K.run_independent(self.A, self.Q, self.lo, self.n, self.dx, self.a0, self.b, self.p_ref,
-                          self.law, self.rho, self.kr, self.cfl, float(period), int(nt),
-                          ltype, np.asarray(lrow, np.int64), rtype, np.asarray(rrow, np.int64),
-                          ptab, qtab, self.wk, self.wk_state, self.sa, self.sb, out["qin"],
-                          out["qout"], out["qmid"], out["amid"], rint, vin, vout, steps, status)
+        common = (self.A, self.Q, self.lo, self.n, self.dx, self.a0, self.b, self.p_ref,
+                  self.law, self.rho, self.kr, self.cfl, float(period), int(nt), ltype,
+                  np.asarray(lrow, np.int64), rtype, np.asarray(rrow, np.int64), ptab, qtab,
+                  self.wk, self.wk_state, self.sa, self.sb)
+        results = (out["qin"], out["qout"], out["qmid"], out["amid"], rint, vin, vout, steps,
+                   status)
+        if junctions:
+            ends = [e for j in junctions for e in j]
+            jptr = np.cumsum([0] + [len(j) for j in junctions]).astype(np.int64)
+            K.run_coupled(*common, jptr, np.asarray(ends, np.int64).reshape(-1, 2), *results)
+        else:
+            K.run_independent(*common, *results)
         wall = time.perf_counter() - t0
         if np.any(status != K.OK):
             s = int(np.flatnonzero(status != K.OK)[0])

@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from cow_network.tube_law import area, phi, pressure, wave_speed
+from cow_network.tube_law import area, dpda, phi, pressure, wave_speed
 
 P_TYPE, Q_TYPE, WK_TYPE, J_TYPE = 0, 1, 2, 3
 OK, BAD_AREA, BAD_BC = 0, 1, 2
@@ -83,16 +83,32 @@ def _c_phi(law, a, a0, b, rho, kc, sq0):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _trace(A, Q, j0, j1, sign, dt, dx, law, a0, b, rho, kc, sq0):
+def _trace(A, Q, j0, j1, sign, dt, dx, law, a0, b, rho, kr, kc, sq0):
     """Outgoing invariant at an end node j0 (neighbour j1): W = u + sign·Φ traced back along
     λ = u + sign·c to time t_n and interpolated linearly between j0 and j1 (sign = −1 at the
-    inlet: W₂ = u − Φ; +1 at the outlet: W₁ = u + Φ)."""
+    inlet: W₂ = u − Φ; +1 at the outlet: W₁ = u + Φ), plus the friction acting along the
+    characteristic, dW/dt = −K_R u/A."""
     u0 = Q[j0] / A[j0]
     u1 = Q[j1] / A[j1]
     c0, f0 = _c_phi(law, A[j0], a0, b, rho, kc, sq0)
     _, f1 = _c_phi(law, A[j1], a0, b, rho, kc, sq0)
     th = min(max(abs(u0 + sign * c0) * dt / dx, 0.0), 1.0)
-    return (1.0 - th) * (u0 + sign * f0) + th * (u1 + sign * f1)
+    w = (1.0 - th) * (u0 + sign * f0) + th * (u1 + sign * f1)
+    g = (1.0 - th) * u0 / A[j0] + th * u1 / A[j1]
+    return w - dt * kr * g
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _critical_area(law, target, a0, b, rho):
+    """Area where Φ(A) + c(A) = target: the sonic point separating the subcritical branch
+    (|u| < c, the physical one) from the supercritical one. Inlet: target = −W₂; outlet: W₁."""
+    if law == 0:
+        kc = math.sqrt(b / rho)
+        s = (target / kc + 2.0 * math.sqrt(a0)) / 3.0
+    else:
+        c = (target + 4.0 * wave_speed(law, a0, a0, b, rho)) / 5.0
+        s = 2.0 * rho * a0 * c * c / b if c > 0.0 else 0.0
+    return s * s if s > 0.0 else 0.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -101,15 +117,18 @@ def _solve_area(kind, w, target, r1, sa, sb, law, a0, b, rho, p_ref, a_guess):
     kind 0 (outlet, pressure + stenosis):  P(A) − target − (sa Q + sb |Q| Q) = 0,  u = w − Φ
     kind 1 (inlet, flow):                   A (w + Φ(A)) − target = 0
     kind 2 (outlet, Windkessel):            P(A) − target − r1 Q = 0,  u = w − Φ
-    Safeguarded secant/bisection on a bracket of A; returns -1 if no bracket."""
-    lo = 1e-4 * a0
-    hi = 50.0 * a0
-    for it in range(2):
-        glo = _g(kind, lo, w, target, r1, sa, sb, law, a0, b, rho, p_ref)
-        ghi = _g(kind, hi, w, target, r1, sa, sb, law, a0, b, rho, p_ref)
+    On the subcritical branch (A above the sonic area) each residual is monotone in A; a
+    safeguarded secant/bisection finds the root. Returns -1 if there is none."""
+    ac = _critical_area(law, -w if kind == 1 else w, a0, b, rho)
+    lo = max(ac * (1.0 + 1e-9), 1e-6 * a0)
+    hi = max(50.0 * a0, 2.0 * lo)
+    glo = _g(kind, lo, w, target, r1, sa, sb, law, a0, b, rho, p_ref)
+    ghi = _g(kind, hi, w, target, r1, sa, sb, law, a0, b, rho, p_ref)
+    for it in range(8):
         if glo * ghi <= 0.0:
             break
-        hi *= 20.0
+        hi *= 10.0
+        ghi = _g(kind, hi, w, target, r1, sa, sb, law, a0, b, rho, p_ref)
     if glo * ghi > 0.0:
         return -1.0
     x = min(max(a_guess, lo), hi)
@@ -152,15 +171,19 @@ def _max_speed(A, Q, lo, hi, law, a0, b, rho):
 
 @njit(cache=True, error_model="numpy")
 def _step(s, A, Q, lo, hi, n, dt, left, right, dx, a0, b, p_ref, law, rho, kr, ltype, rtype,
-          wk, wk_state, sa, sb, Qh, F, S, check):
+          wk, wk_state, sa, sb, Qh, F, S, check, traces, trow):
     """One time step of segment s (interior + both ends) to boundary values ``left`` (pressure
     or flow) and ``right`` (pressure) at t + Δt; returns a status code."""
     kc = math.sqrt(b / rho)
     sq0 = math.sqrt(a0)
-    w_in = _trace(A, Q, lo, lo + 1, -1.0, dt, dx, law, a0, b, rho, kc, sq0)
-    w_out = _trace(A, Q, hi, hi - 1, 1.0, dt, dx, law, a0, b, rho, kc, sq0)
+    w_in = _trace(A, Q, lo, lo + 1, -1.0, dt, dx, law, a0, b, rho, kr, kc, sq0)
+    w_out = _trace(A, Q, hi, hi - 1, 1.0, dt, dx, law, a0, b, rho, kr, kc, sq0)
+    traces[trow, 0] = w_in
+    traces[trow, 1] = w_out
     _lw_interior(A, Q, lo, n, dt, dx, law, a0, b, rho, kr, Qh, F, S)
-    if ltype == P_TYPE:                      # inlet pressure: A from the tube law
+    if ltype == J_TYPE:                      # set later by the junction solve
+        pass
+    elif ltype == P_TYPE:                      # inlet pressure: A from the tube law
         ab = area(law, left, a0, b, p_ref)
         A[lo] = ab
         Q[lo] = ab * (w_in + _c_phi(law, ab, a0, b, rho, kc, sq0)[1])
@@ -170,6 +193,8 @@ def _step(s, A, Q, lo, hi, n, dt, left, right, dx, a0, b, p_ref, law, rho, kr, l
             return BAD_BC
         A[lo] = ab
         Q[lo] = left
+    if rtype == J_TYPE:
+        return OK
     if rtype == P_TYPE:                      # outlet pressure, optionally behind a stenosis
         if sa == 0.0 and sb == 0.0:
             ab = area(law, right, a0, b, p_ref)
@@ -202,6 +227,7 @@ def _segment_cycle(s, A, Q, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl, t_period
     Qh = np.empty(n - 1)
     F = np.empty(n - 1)
     S = np.empty(n - 1)
+    traces = np.empty((1, 2))
     hi = lo + n - 1
     mid = lo + (n - 1) // 2
     dts = t_period / nt
@@ -230,7 +256,8 @@ def _segment_cycle(s, A, Q, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl, t_period
         q_in, q_out = Q[lo], Q[hi]
         w = (t + dt) / dts - (k - 1)            # position in the current sample interval
         code = _step(s, A, Q, lo, hi, n, dt, l0 + w * (l1 - l0), r0 + w * (r1 - r0), dx, a0, b,
-                     p_ref, law, rho, kr, ltype, rtype, wk, wk_state, sa, sb, Qh, F, S, check)
+                     p_ref, law, rho, kr, ltype, rtype, wk, wk_state, sa, sb, Qh, F, S, check,
+                     traces, 0)
         if code != OK:
             status[s] = code
             return
@@ -266,3 +293,128 @@ def run_independent(A, Q, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl, t_period, 
                        t_period, nt, ltype[s], lrow[s], rtype[s], rrow[s], ptab, qtab, wk,
                        wk_state, sa[s], sb[s], qin, qout, qmid, amid, rint, vin, vout, steps,
                        status)
+
+
+@njit(cache=True, error_model="numpy")
+def _junction(A, Q, ends, m, traces, lo, n, a0, b, p_ref, law, rho):
+    """Set the end nodes of the m segment ends meeting at a junction: mass conservation
+    Σ σ_k Q_k = 0 and equal static pressure, each end closed by its outgoing invariant
+    (an outlet end: u = W₁ − Φ(A); an inlet end: u = W₂ + Φ(A)). Newton on the m areas."""
+    idx = np.empty(m, np.int64)
+    sig = np.empty(m)
+    w = np.empty(m)
+    x = np.empty(m)
+    for k in range(m):
+        seg, end = ends[k, 0], ends[k, 1]
+        idx[k] = lo[seg] + (n[seg] - 1 if end == 1 else 0)
+        sig[k] = 1.0 if end == 1 else -1.0        # outlet end: its flow enters the junction
+        w[k] = traces[seg, end]
+        x[k] = A[idx[k]]
+    J = np.zeros((m, m))
+    F = np.zeros(m)
+    for it in range(50):
+        for k in range(m):
+            seg = ends[k, 0]
+            f = phi(law, x[k], a0[seg], b[seg], rho)
+            c = wave_speed(law, x[k], a0[seg], b[seg], rho)
+            u = w[k] - sig[k] * f
+            # dQ/dA = u − σ c  (dΦ/dA = c/A)
+            J[0, k] = sig[k] * (u - sig[k] * c)
+            if k == 0:
+                F[0] = sig[k] * x[k] * u
+            else:
+                F[0] += sig[k] * x[k] * u
+        seg0 = ends[0, 0]
+        p0 = pressure(law, x[0], a0[seg0], b[seg0], p_ref[seg0])
+        d0 = dpda(law, x[0], a0[seg0], b[seg0])
+        for k in range(1, m):
+            seg = ends[k, 0]
+            for j in range(m):
+                J[k, j] = 0.0
+            F[k] = pressure(law, x[k], a0[seg], b[seg], p_ref[seg]) - p0
+            J[k, 0] = -d0
+            J[k, k] = dpda(law, x[k], a0[seg], b[seg])
+        dxk = np.linalg.solve(J, F)
+        big = 0.0
+        for k in range(m):
+            step = dxk[k]
+            if x[k] - step <= 0.1 * x[k]:
+                step = 0.9 * x[k]
+            x[k] -= step
+            big = max(big, abs(step) / x[k])
+        if big < 1e-12:
+            break
+    for k in range(m):
+        seg = ends[k, 0]
+        A[idx[k]] = x[k]
+        Q[idx[k]] = x[k] * (w[k] - sig[k] * phi(law, x[k], a0[seg], b[seg], rho))
+    return OK if big < 1e-8 else BAD_BC
+
+
+@njit(cache=True, error_model="numpy")
+def run_coupled(A, Q, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl, t_period, nt,
+                ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa, sb, jptr, jends,
+                qin, qout, qmid, amid, rint, vin, vout, steps, status):
+    """One period of a 1D network with junctions, all segments on one global CFL step."""
+    ns = lo.shape[0]
+    nmax = 0
+    for s in range(ns):
+        nmax = max(nmax, n[s])
+    Qh = np.empty(nmax - 1)
+    F = np.empty(nmax - 1)
+    S = np.empty(nmax - 1)
+    traces = np.zeros((ns, 2))
+    qold = np.zeros((ns, 2))
+    dts = t_period / nt
+    eps = 1e-12 * t_period
+    t, k, nstep = 0.0, 0, 0
+    dt_cfl = 0.0
+    bnd = np.zeros((ns, 4))                  # l0, l1, r0, r1 of the current sample interval
+    while True:
+        if k < nt and t >= k * dts - eps:
+            k1 = (k + 1) % nt
+            for s in range(ns):
+                h = lo[s] + n[s] - 1
+                qin[s, k], qout[s, k] = Q[lo[s]], Q[h]
+                qmid[s, k], amid[s, k] = Q[lo[s] + (n[s] - 1) // 2], A[lo[s] + (n[s] - 1) // 2]
+                rint[s] += _r_eff(A, lo[s], n[s], dx[s], kr, rho) * dts
+                ltab = ptab if ltype[s] == P_TYPE else qtab
+                bnd[s, 0], bnd[s, 1] = ltab[lrow[s], k], ltab[lrow[s], k1]
+                bnd[s, 2], bnd[s, 3] = ptab[rrow[s], k], ptab[rrow[s], k1]
+            k += 1
+            continue
+        if t >= t_period - eps:
+            break
+        check = nstep % CHECK_EVERY == 0
+        if check:
+            dt_cfl = 1e300
+            for s in range(ns):
+                lam = _max_speed(A, Q, lo[s], lo[s] + n[s] - 1, law, a0[s], b[s], rho)
+                dt_cfl = min(dt_cfl, 0.95 * cfl * dx[s] / lam)
+        t_next = k * dts if k < nt else t_period
+        dt = min(dt_cfl, t_next - t)
+        wpos = (t + dt) / dts - (k - 1)
+        for s in range(ns):
+            h = lo[s] + n[s] - 1
+            qold[s, 0], qold[s, 1] = Q[lo[s]], Q[h]
+            code = _step(s, A, Q, lo[s], h, n[s], dt, bnd[s, 0] + wpos * (bnd[s, 1] - bnd[s, 0]),
+                         bnd[s, 2] + wpos * (bnd[s, 3] - bnd[s, 2]), dx[s], a0[s], b[s],
+                         p_ref[s], law, rho, kr, ltype[s], rtype[s], wk, wk_state, sa[s], sb[s],
+                         Qh, F, S, check, traces, s)
+            if code != OK:
+                status[s] = code
+                return
+        for j in range(jptr.shape[0] - 1):
+            m = jptr[j + 1] - jptr[j]
+            code = _junction(A, Q, jends[jptr[j]:jptr[j + 1]], m, traces, lo, n, a0, b, p_ref,
+                             law, rho)
+            if code != OK:
+                status[jends[jptr[j], 0]] = code
+                return
+        for s in range(ns):
+            vin[s] += 0.5 * (qold[s, 0] + Q[lo[s]]) * dt
+            vout[s] += 0.5 * (qold[s, 1] + Q[lo[s] + n[s] - 1]) * dt
+        t += dt
+        nstep += 1
+    for s in range(ns):
+        steps[s] = nstep

@@ -1,0 +1,136 @@
+"""1D solver (Eq 8): analytic and numerical checks."""
+import math
+import os
+
+import numpy as np
+import pytest
+
+from cow_network import oned_kernel as K
+from cow_network.oned import OneDSolver
+from cow_network.tube_law import LAWS, beta
+
+RHO, MU = 1050.0, 0.0045
+REF = os.path.join(os.path.dirname(__file__), "..", "..", "..", "..", "shared", "ref",
+                   "boileau2015")
+
+
+def tube(L, r, E=1.6e6, h_ratio=0.25, law="paper", dx=1e-3, mu=MU, min_cells=10):
+    s = OneDSolver([L], [r], [E], [h_ratio * r], RHO, mu, law, dx_max=dx, min_cells=min_cells,
+                   cfl=0.9)
+    return s
+
+
+@pytest.mark.parametrize("law", ["paper", "sqrt"])
+def test_steady_poiseuille(law):
+    """Steady flow through one segment: ΔP = 8 μ L Q / (π r⁴) within 1 %."""
+    L, r, p_mean, dp = 0.05, 1.0e-3, 12000.0, 40.0
+    s = tube(L, r, law=law)
+    s.set_reference_pressure(p_mean)
+    s.set_state_from_pressure(p_mean)
+    nt = 10
+    ptab = np.array([[p_mean + dp / 2] * nt, [p_mean - dp / 2] * nt])
+    for _ in range(6):                                   # viscous time ρr²/8μ ≈ 0.03 s
+        cyc = s.run_cycle(0.5, nt, ptab, [0], [1])
+    q = cyc.q_mid[0, -1]
+    assert np.allclose(cyc.q_in[0], q, rtol=1e-5) and np.allclose(cyc.q_out[0], q, rtol=1e-5)
+    expected = 8 * MU * L * q / (math.pi * r ** 4)
+    assert abs(dp - expected) / dp < 0.01
+
+
+@pytest.mark.parametrize("law", ["paper", "sqrt"])
+def test_linear_wave_speed(law):
+    """A small pressure pulse travels at c = √(A/ρ · dP/dA) within 1 %."""
+    L, r, E = 2.0, 2e-3, 0.2e6
+    s = tube(L, r, E=E, law=law, mu=1e-9)
+    p_ref = 10000.0
+    s.set_reference_pressure(p_ref)
+    s.set_state_from_pressure(p_ref)
+    a0 = math.pi * r * r
+    b = beta(LAWS[law], E, 0.25 * r, a0)
+    dpda = b if law == "paper" else b / (2 * a0 * math.sqrt(a0))
+    c = math.sqrt(a0 / RHO * dpda)
+    T, nt, t0, tau = 0.8, 8000, 0.05, 0.006
+    t = np.arange(nt) * T / nt
+    pulse = p_ref + 10.0 * np.exp(-((t - t0) / tau) ** 2)
+    cyc = s.run_cycle(T, nt, np.array([pulse, np.full(nt, p_ref)]), [0], [1])
+    a = cyc.a_mid[0]
+    k = int(np.argmax(a[: int((t0 + 1.5 * (L / 2) / c) / T * nt)]))
+    y0, y1, y2 = a[k - 1], a[k], a[k + 1]                # parabolic peak interpolation
+    t_peak = (k + 0.5 * (y0 - y2) / (y0 - 2 * y1 + y2)) * T / nt
+    x_mid = (s.n[0] - 1) // 2 * s.dx[0]
+    c_num = x_mid / (t_peak - t0)
+    assert abs(c_num - c) / c < 0.01, (c_num, c)
+
+
+def _pulse_state(n_cells, L=0.4, r=1e-3):
+    s = tube(L, r, E=0.4e6, dx=L / n_cells, min_cells=n_cells)
+    p_ref = 10000.0
+    s.set_reference_pressure(p_ref)
+    s.set_state_from_pressure(p_ref)
+    x = np.arange(s.n[0]) * s.dx[0]
+    s.A[:] = s.a0[0] * (1 + 0.02 * np.exp(-((x - L / 2) / 0.02) ** 2))
+    return s, x, p_ref
+
+
+def test_second_order_convergence():
+    """A smooth pulse (not reaching the ends): error vs a fine solution falls ~4× per halving."""
+    T = 0.008
+    sols = {}
+    for n in (50, 100, 200, 1600):
+        s, x, p_ref = _pulse_state(n)
+        s.run_cycle(T, 1, np.full((1, 1), p_ref), [0], [0])
+        sols[n] = (x, s.A.copy())
+    xf, af = sols[1600]
+    err = {}
+    for n in (50, 100, 200):
+        x, a = sols[n]
+        err[n] = np.sqrt(np.mean((a - np.interp(x, xf, af)) ** 2))
+    order1 = math.log2(err[50] / err[100])
+    order2 = math.log2(err[100] / err[200])
+    assert order1 > 1.7 and order2 > 1.7, (order1, order2)
+
+
+def test_negative_area_is_reported():
+    s = tube(0.05, 1e-3)
+    s.set_reference_pressure(10000.0)
+    s.set_state_from_pressure(10000.0)
+    s.A[s.n[0] // 2] = -1.0
+    from cow_interfaces.errors import NumericalError
+    with pytest.raises(NumericalError, match="segment '0'"):
+        s.run_cycle(0.1, 10, np.full((1, 10), 10000.0), [0], [0])
+
+
+def test_boileau_common_carotid_periodic():
+    from cow_network.openbf import run_case
+    res = run_case(os.path.join(REF, "cca", "cca.yaml"))
+    row = res.table()[0]
+    assert res.periodic_change < 1e-3 and res.cycles < 20
+    assert 60 < row["P_min_mmHg"] < row["P_mean_mmHg"] < row["P_max_mmHg"] < 160
+    assert 80 < row["P_mean_mmHg"] < 120
+    assert res.mass_error < 1e-3
+
+
+def test_boileau_aortic_bifurcation_periodic():
+    from cow_network.openbf import run_case
+    res = run_case(os.path.join(REF, "ibif", "ibif.yaml"))
+    rows = {r["segment"]: r for r in res.table()}
+    assert res.periodic_change < 1e-3
+    for r in rows.values():
+        assert 50 < r["P_min_mmHg"] < r["P_mean_mmHg"] < r["P_max_mmHg"] < 180
+    # symmetric daughters share the parent's mean flow
+    assert rows["d1"]["Q_mean_ml_s"] == pytest.approx(rows["d2"]["Q_mean_ml_s"], rel=1e-6)
+    assert rows["d1"]["Q_mean_ml_s"] + rows["d2"]["Q_mean_ml_s"] == pytest.approx(
+        rows["parent"]["Q_mean_ml_s"], rel=2e-3)
+
+
+def test_wave_speed_formula_matches_kernel():
+    for law, code in LAWS.items():
+        a0, b = 3e-6, beta(code, 1.6e6, 2.5e-4, 3e-6)
+        for a in (0.9 * a0, a0, 1.2 * a0):
+            h = 1e-9 * a
+            dp = (K.pressure(code, a + h, a0, b, 0.0) - K.pressure(code, a - h, a0, b, 0.0)) / (2 * h)
+            assert K.wave_speed(code, a, a0, b, RHO) == pytest.approx(math.sqrt(a / RHO * dp),
+                                                                      rel=1e-6)
+            # Φ' = c / A
+            dphi = (K.phi(code, a + h, a0, b, RHO) - K.phi(code, a - h, a0, b, RHO)) / (2 * h)
+            assert dphi == pytest.approx(K.wave_speed(code, a, a0, b, RHO) / a, rel=1e-5)
