@@ -9,13 +9,14 @@ import time
 import numpy as np
 import pytest
 
-from conftest import COW, ROOT, cow, load_summary
+from cowtest import COW, ROOT, cow, load_summary
 from cow_bag.mcap_io import bag_info, deserialize, read_messages
 from cow_interfaces import arrays
 from cow_interfaces.labels import COMMUNICATING, SEGMENTS
 
 pytestmark = pytest.mark.ros
 
+LONG_RUN = os.path.join(ROOT, "tests", "data", "long_run.yaml")
 PHYSICS_KEYS = ("vessels", "zarrinkoob", "communicating", "territories", "J", "cam_iterations",
                 "total_cerebral_flow_ml_s", "cam_setpoints", "converged", "outer_iterations")
 
@@ -183,7 +184,7 @@ def _start(args, tmp):
 
 def test_ctrl_c_leaves_readable_mcap_and_no_processes(tmp_path):
     out = str(tmp_path / "interrupted")
-    proc = _start(["run", "baseline_1d", "--out", out, "--quiet"], tmp_path)
+    proc = _start(["run", LONG_RUN, "--out", out, "--quiet"], tmp_path)
     deadline = time.time() + 60
     kids = []
     while time.time() < deadline:
@@ -207,7 +208,7 @@ def test_ctrl_c_leaves_readable_mcap_and_no_processes(tmp_path):
 
 def test_frozen_node_is_named(tmp_path):
     out = str(tmp_path / "frozen")
-    proc = _start(["run", "baseline_1d", "--out", out, "--quiet"], tmp_path)
+    proc = _start(["run", LONG_RUN, "--out", out, "--quiet"], tmp_path)
     target = None
     deadline = time.time() + 60
     while time.time() < deadline and target is None:

@@ -10,6 +10,6 @@ heart:
 cam:
   enabled: true
 oned:
-  enabled: false
+  enabled: true
 inversion:
   enabled: false

@@ -9,6 +9,6 @@ heart:
 cam:
   enabled: false
 oned:
-  enabled: false
+  enabled: true
 inversion:
   enabled: false

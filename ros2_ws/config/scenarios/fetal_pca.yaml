@@ -16,6 +16,6 @@ heart:
 cam:
   enabled: true
 oned:
-  enabled: false
+  enabled: true
 inversion:
   enabled: false

@@ -16,6 +16,6 @@ heart:
 cam:
   enabled: false
 oned:
-  enabled: false
+  enabled: true
 inversion:
   enabled: false

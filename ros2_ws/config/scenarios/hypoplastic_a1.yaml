@@ -13,6 +13,6 @@ heart:
 cam:
   enabled: true
 oned:
-  enabled: false
+  enabled: true
 inversion:
   enabled: false

@@ -12,6 +12,6 @@ heart:
 cam:
   enabled: true
 oned:
-  enabled: false
+  enabled: true
 inversion:
   enabled: false

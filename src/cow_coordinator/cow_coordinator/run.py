@@ -142,27 +142,34 @@ def expected_links(nodes):
 
 
 class Progress:
+    """Progress of a run on stderr: a self-updating line on a terminal, otherwise one line per
+    outer iteration (so logs stay readable)."""
+
     def __init__(self, quiet=False, stream=None):
         self.quiet = quiet
         self.stream = stream or sys.stderr
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
         self.t0 = time.monotonic()
-        self._last = ""
+        self._last = None
 
     def __call__(self, machine):
-        if self.quiet:
+        if self.quiet or not machine.results:
             return
         res = machine.results[-1]
         j = f" J={res.J[-1]:.3g}" if res.J else ""
+        key = (res.name, res.outer_iterations)
         line = (f"[{time.monotonic() - self.t0:6.1f} s] {res.name}: outer {res.outer_iterations}"
                 f" · CAM iter {res.cam_iterations[-1] if res.cam_iterations else 0}{j} · "
                 f"{machine.phase.value}")
-        if line != self._last:
+        if self.tty:
             self.stream.write("\r" + line.ljust(78))
-            self.stream.flush()
-            self._last = line
+        elif key != self._last:
+            self.stream.write(line + "\n")
+        self.stream.flush()
+        self._last = key
 
     def done(self):
-        if not self.quiet:
+        if not self.quiet and self.tty:
             self.stream.write("\n")
 
 

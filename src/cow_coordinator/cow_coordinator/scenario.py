@@ -46,7 +46,7 @@ NUMBER_RANGES = {
     "cam.max_iterations": (1, 100000, int),
     "cam.trust_region": (1e-3, 10.0, float),
     "oned.gamma": (1e-6, 1.0, float),
-    "oned.tolerance": (1e-9, 1.0, float),
+    "oned.tolerance": (1e-15, 1.0, float),
     "oned.max_cycles": (1, 10000, int),
     "oned.dx_max_mm": (0.01, 10.0, float),
     "oned.min_cells": (2, 10000, int),

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from cow_network.network import Network, Segment, Sink
-from cow_network.trees import grow_tree
+from cow_network.trees import grow_tree, grow_tree_leaves
 
 MM = 1e-3
 MPA = 1e6
@@ -84,7 +84,9 @@ def build_default_network(tree=None, seed=DEFAULT_SEED) -> Network:
     return _build(params, seed)
 
 
-def _build(tree, seed) -> Network:
+def _build(tree, seed, leaves=None) -> Network:
+    """``leaves``: optional {MCA|ACA|PCA: outlets per tree} (synthetic networks of any size);
+    otherwise each tree has ``generations`` levels."""
     rng = np.random.default_rng(seed)
     nodes = {"AO": (0.0, 0.0, -190.0), "ARCH": (8.0, -5.0, -180.0), "BCT": (-15.0, 0.0, -165.0),
              "VB": (0.0, -20.0, -28.0), "BAT": (0.0, -10.0, 0.0),
@@ -111,8 +113,12 @@ def _build(tree, seed) -> Network:
                 ("ACA", f"{s}A2E", 1.2, (x[s] * 0.1, 0.6, 0.8)),
                 ("PCA", f"{s}P2E", 1.05, (x[s] * 0.4, -1.0, 0.2))):
             p = tree[kind]
-            grow_tree(nodes, segments, sinks, root, r0 * MM, d, p["generations"], p["lam"],
-                      f"{s}{kind}", f"{s}{kind[0]}", rng)
+            if leaves is None:
+                grow_tree(nodes, segments, sinks, root, r0 * MM, d, p["generations"], p["lam"],
+                          f"{s}{kind}", f"{s}{kind[0]}", rng)
+            else:
+                grow_tree_leaves(nodes, segments, sinks, root, r0 * MM, d, leaves[kind],
+                                 p["lam"], f"{s}{kind}", f"{s}{kind[0]}", rng)
     return Network(
         name="default", nodes=nodes, segments=segments, aortic_node="AO",
         sources=["RICA", "LICA", "RVA", "LVA"], sinks=sinks,

@@ -52,3 +52,48 @@ def grow_tree(net_nodes, segments, sinks, root_node, root_radius, direction, gen
         sinks.append(Sink(node, territory))
         outlets.append(node)
     return outlets
+
+
+def grow_tree_leaves(net_nodes, segments, sinks, root_node, root_radius, direction, leaves,
+                     lam, territory, prefix, rng, alpha_min=0.35, e_mod=1.6e6, h_ratio=0.25,
+                     bend_axis=(0.0, 0.0, 1.0)):
+    """A tree with exactly ``leaves`` outlets: split leaves breadth-first (Murray radii, seeded
+    ratios, length λ·r) until the count is reached. Returns the outlet node ids."""
+    if leaves < 1:
+        raise ValueError("a tree needs at least one outlet")
+    from collections import deque
+
+    if leaves == 1:
+        r = root_radius * 0.9
+        child = f"{prefix}0"
+        d = np.asarray(direction, float) / np.linalg.norm(direction)
+        net_nodes[child] = tuple(float(v) for v in np.asarray(net_nodes[root_node])
+                                 + d * lam * r * 1e3)
+        segments.append(Segment(child, root_node, child, lam * r, r, "1d", None, e_mod,
+                                h_ratio * r))
+        sinks.append(Sink(child, territory))
+        return [child]
+    queue = deque([(root_node, root_radius, np.asarray(direction, float), prefix)])
+    count = 1
+    finished = []
+    while queue:
+        node, radius, d, name = queue.popleft()
+        if count >= leaves:
+            finished.append(node)
+            continue
+        count += 1                       # one leaf becomes two
+        alpha = rng.uniform(alpha_min, 1.0 - alpha_min)
+        spread = np.radians(rng.uniform(25.0, 40.0))
+        for k, frac in enumerate((alpha, 1.0 - alpha)):
+            r = radius * frac ** (1.0 / 3.0)
+            length = lam * r * rng.uniform(0.8, 1.2)
+            dk = _turn(d, spread if k == 0 else -spread, bend_axis)
+            child = f"{name}{'ab'[k]}"
+            net_nodes[child] = tuple(float(v) for v in np.asarray(net_nodes[node])
+                                     + dk * length * 1e3)
+            segments.append(Segment(child, node, child, length, r, "1d", None, e_mod,
+                                    h_ratio * r))
+            queue.append((child, r, dk, child))
+    for node in finished:
+        sinks.append(Sink(node, territory))
+    return finished

@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from cow_network.loader import NetworkFileError, load_network, parse_network, to_document
-from conftest import small_doc
+from netdocs import small_doc
 
 COW = os.path.join(os.path.dirname(sys.executable), "cow")
 

@@ -1,11 +1,9 @@
-"""Shared fixtures: the `cow` command as a subprocess on an isolated ROS domain, and checks
-that a run leaves no process behind."""
+"""Helpers of the cross-package tests: the `cow` command as a subprocess, run outputs."""
 import json
 import os
 import subprocess
 import sys
 
-import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 COW = os.path.join(os.path.dirname(sys.executable), "cow")
@@ -43,12 +41,3 @@ def cowsim_processes():
             pids.append(int(d))
     return pids
 
-
-@pytest.fixture
-def cow_cli():
-    return cow
-
-
-@pytest.fixture
-def run_dir(tmp_path):
-    return str(tmp_path / "run")
