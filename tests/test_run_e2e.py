@@ -53,6 +53,14 @@ def test_baseline_multiprocess_summary(baseline_runs):
     for row in z["rows"].values():
         assert set(row) >= {"model_pct", "mean_pct", "sd_pct", "within"}
     assert set(s["communicating"]) == set(COMMUNICATING)
+    # the closed-loop heart ran in its own process and reports at rest
+    h = s["heart"]
+    assert s["heart_mode"] == "model" and h["mode"] == "model"
+    assert 4.5 <= h["cardiac_output_l_min"] <= 6.0
+    assert 105 <= h["aortic_systolic_mmHg"] <= 135 and 65 <= h["aortic_diastolic_mmHg"] <= 90
+    assert h["aortic_diastolic_mmHg"] < h["aortic_mean_mmHg"] < h["aortic_systolic_mmHg"]
+    assert 0.55 <= h["lv_ejection_fraction"] <= 0.65 and h["cycles_to_periodic"] <= 15
+    assert os.path.getsize(os.path.join(out, "figures", "heart.png")) > 10000
     assert set(s["timing_s"]) >= {"total", "heart", "network_0d", "network_1d", "cam",
                                   "inversion", "transport"}
     # every node ran in its own process

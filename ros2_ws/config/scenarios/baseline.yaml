@@ -5,7 +5,7 @@ description: complete CoW, no stenosis, CAM on
 network: default
 condition: complete
 heart:
-  mode: prescribed
+  mode: model                # closed-loop heart-pulmonary circulation (Eq 3-4, App. A)
   period_s: 1.0
 cam:
   enabled: true

@@ -11,7 +11,7 @@ variant:
   - remove: RP1
   - scale_radius: {segment: RPCoA, factor: 1.4}
 heart:
-  mode: prescribed
+  mode: model                # closed-loop heart-pulmonary circulation (Eq 3-4, App. A)
   period_s: 1.0
 cam:
   enabled: false

@@ -8,7 +8,7 @@ ipsilateral: R
 variant:
   - remove: RA1
 heart:
-  mode: prescribed
+  mode: model                # closed-loop heart-pulmonary circulation (Eq 3-4, App. A)
   period_s: 1.0
 cam:
   enabled: true

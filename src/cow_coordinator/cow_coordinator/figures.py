@@ -83,6 +83,29 @@ def zarrinkoob_bars(block, path, title, extra=None):
     plt.close(fig)
 
 
+def heart_figures(waveforms, fig_dir, title):
+    """P–V loops of both ventricles; aortic, LV and LA pressures over a cycle."""
+    w = {k: np.asarray(v) for k, v in waveforms.items()}
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    for v, p, lab, col in ((w["V_lv"], w["P_lv"], "left ventricle", "tab:red"),
+                           (w["V_rv"], w["P_rv"], "right ventricle", "tab:blue")):
+        ax[0].plot(np.append(v, v[0]), np.append(p, p[0]), color=col, label=lab)
+    ax[0].set_xlabel("volume (mL)")
+    ax[0].set_ylabel("pressure (mmHg)")
+    ax[0].set_title("pressure–volume loops")
+    ax[0].legend(fontsize=8)
+    for key, lab in (("P_ao", "aorta"), ("P_lv", "left ventricle"), ("P_la", "left atrium")):
+        ax[1].plot(w["t_s"], w[key], label=lab)
+    ax[1].set_xlabel("time in cycle (s)")
+    ax[1].set_ylabel("pressure (mmHg)")
+    ax[1].set_title("pressures over one cycle")
+    ax[1].legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(os.path.join(fig_dir, "heart.png"), dpi=130)
+    plt.close(fig)
+
+
 def run_figures(rec, summ, fig_dir):
     rev = set()
     if rec.baseline_flow:
@@ -93,3 +116,5 @@ def run_figures(rec, summ, fig_dir):
                 f"{summ['scenario']}: mean segment flow", reversed_ids=rev)
     zarrinkoob_bars(summ["zarrinkoob"], os.path.join(fig_dir, "zarrinkoob.png"),
                     f"{summ['scenario']} vs Zarrinkoob 2015 ({summ['condition']})")
+    if rec.heart and rec.heart.get("waveforms"):
+        heart_figures(rec.heart["waveforms"], fig_dir, f"{summ['scenario']}: closed-loop heart")

@@ -104,7 +104,7 @@ def summary(rec: RunRecord) -> dict:
         "mass_residual": mass_residual(rec),
     }
     if rec.heart is not None:
-        out["heart"] = rec.heart
+        out["heart"] = {k: v for k, v in rec.heart.items() if k != "waveforms"}
     if rec.inversion is not None:
         inv = rec.inversion
         out["attribution"] = inv["territory_attribution"]

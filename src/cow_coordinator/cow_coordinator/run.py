@@ -334,11 +334,10 @@ def _record(scen, plan, machine, coord, source, baseline_flows, single_process, 
     setpoints = machine.setpoints
     heart = store.get(T.HEART_METRICS.name, res.heart_rid)
     heart_block = None
-    if heart is not None and scen["heart"]["mode"] == "model":
+    if heart is not None:
         heart_block = {k: v for k, v in heart.items() if k not in ("version", "request_id")}
-        heart_block["exchange_changes"] = res.heart_changes
-    elif heart is not None:
-        heart_block = {k: v for k, v in heart.items() if k not in ("version", "request_id")}
+        if scen["heart"]["mode"] == "model":
+            heart_block["exchange_changes"] = res.heart_changes
     inversion = None
     if plan.inversion is not None and machine.inversion_rid is not None:
         from cow_coordinator.inversion_results import collect
