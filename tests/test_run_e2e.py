@@ -61,12 +61,22 @@ def test_baseline_multiprocess_summary(baseline_runs):
     assert h["aortic_diastolic_mmHg"] < h["aortic_mean_mmHg"] < h["aortic_systolic_mmHg"]
     assert 0.55 <= h["lv_ejection_fraction"] <= 0.65 and h["cycles_to_periodic"] <= 15
     assert os.path.getsize(os.path.join(out, "figures", "heart.png")) > 10000
+    # the inversion ran after convergence: attributions per territory sum to one
+    assert set(s["attribution"]) == {"RACA", "LACA", "RMCA", "LMCA", "RPCA", "LPCA"}
+    for terr, row in s["attribution"].items():
+        assert set(row) == {"RICA", "LICA", "RVA", "LVA"}
+        assert abs(sum(row.values()) - 1.0) < 1e-9, terr
+    inv = s["inversion"]
+    assert inv["paths"] >= inv["active_paths"] > 0 and inv["residual_rel"] < 1e-2
+    for name in ("paths.csv", "attribution.csv"):
+        assert os.path.getsize(os.path.join(out, name)) > 100
     assert set(s["timing_s"]) >= {"total", "heart", "network_0d", "network_1d", "cam",
                                   "inversion", "transport"}
     # every node ran in its own process
     pids = s["processes"]
-    assert set(pids) >= {"coordinator", "heart", "network", "cam", "recorder"}
-    assert len({pids[n] for n in ("coordinator", "heart", "network", "cam", "recorder")}) == 5
+    names = ("coordinator", "heart", "network", "cam", "inversion", "recorder")
+    assert set(pids) >= set(names)
+    assert len({pids[n] for n in names}) == len(names)
     # ... and none is left running
     for name, pid in pids.items():
         assert not _alive(pid), f"{name} (pid {pid}) still running"
@@ -122,10 +132,12 @@ def test_mcap_contents(baseline_runs):
               "/cow/cam/outlet_pressure": cam_k + n_outer, "/cow/cam/outlet_bed": cam_k + n_outer,
               "/cow/network/segment_flow": n_outer, "/cow/network/node_pressure": n_outer,
               "/cow/network/cerebral_inflow": n_outer,
-              "/cow/network/segment_resistance": n_outer}
+              "/cow/network/segment_resistance": n_outer,
+              "/cow/inversion/path_flow": 1, "/cow/inversion/attribution": 1,
+              "/cow/inversion/paths": 1}
     for topic, n in expect.items():
         assert counts.get(topic) == n, (topic, counts.get(topic), n)
-    for node in ("heart", "network", "cam", "recorder"):
+    for node in ("heart", "network", "cam", "inversion", "recorder"):
         assert counts.get(f"/cow/{node}/status", 0) >= 2
     assert counts["/cow/coordinator/command"] >= 8 and counts["/cow/coordinator/status"] >= 1
     # every message deserialises with rclpy and decodes against the contract

@@ -12,4 +12,4 @@ cam:
 oned:
   enabled: true
 inversion:
-  enabled: false
+  enabled: true

@@ -11,4 +11,4 @@ cam:
 oned:
   enabled: true
 inversion:
-  enabled: false
+  enabled: true

@@ -18,4 +18,4 @@ cam:
 oned:
   enabled: true
 inversion:
-  enabled: false
+  enabled: true

@@ -15,4 +15,4 @@ cam:
 oned:
   enabled: true
 inversion:
-  enabled: false
+  enabled: true

@@ -14,4 +14,4 @@ cam:
 oned:
   enabled: true
 inversion:
-  enabled: false
+  enabled: true

@@ -106,6 +106,66 @@ def heart_figures(waveforms, fig_dir, title):
     plt.close(fig)
 
 
+def attribution_heatmap(topology, theta, path, title, sources=("RICA", "LICA", "RVA", "LVA"),
+                        cmap="viridis", label="θ (fraction of the sink's flow)", center=False):
+    """Fig 3c / 8 counterpart: θ per terminal node (rows grouped by territory) × source."""
+    from cow_interfaces.labels import TERRITORIES
+
+    order = [i for t in TERRITORIES for i, k in enumerate(topology["sinks"])
+             if k["territory"] == t]
+    mat = np.asarray(theta)[order]
+    fig, ax = plt.subplots(figsize=(5.5, 0.16 * len(order) + 1.8))
+    if center:
+        lim = max(np.max(np.abs(mat)), 1e-12)
+        im = ax.imshow(mat, aspect="auto", cmap="RdBu_r", vmin=-lim, vmax=lim)
+    else:
+        im = ax.imshow(mat, aspect="auto", cmap=cmap, vmin=0.0, vmax=max(1.0, mat.max()))
+    ax.set_xticks(range(len(sources)), sources)
+    terr = [topology["sinks"][i]["territory"] for i in order]
+    ticks, labels = [], []
+    for t in TERRITORIES:
+        rows = [r for r, tt in enumerate(terr) if tt == t]
+        if rows:
+            ticks.append(np.mean(rows))
+            labels.append(t)
+            ax.axhline(rows[-1] + 0.5, color="white", lw=1)
+    ax.set_yticks(ticks, labels)
+    ax.set_title(title, fontsize=10)
+    fig.colorbar(im, ax=ax, label=label, shrink=0.8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def ensemble_figure(stats, path_ids, path, title):
+    """Fig B1 counterpart: box plots of the 20 dominant path flows and their stability scores."""
+    stats = np.asarray(stats)
+    mean = stats[:, 5]
+    top = np.argsort(-mean)[:20]
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4), gridspec_kw={"width_ratios": [3, 2]})
+    for k, i in enumerate(top):
+        med, q1, q3, lo, hi = stats[i, :5]
+        ax[0].add_patch(matplotlib.patches.Rectangle((k - 0.3, q1), 0.6, max(q3 - q1, 1e-9),
+                                                     fill=False, color="tab:blue"))
+        ax[0].plot([k - 0.3, k + 0.3], [med, med], color="tab:red")
+        ax[0].plot([k, k], [lo, q1], color="tab:blue", lw=0.8)
+        ax[0].plot([k, k], [q3, hi], color="tab:blue", lw=0.8)
+    ax[0].set_xlim(-0.8, len(top) - 0.2)
+    ax[0].set_ylim(0, 1.1 * max(stats[top, 4].max(), 1e-9))
+    ax[0].set_xticks(range(len(top)), [path_ids[i] for i in top], rotation=90, fontsize=6)
+    ax[0].set_ylabel("path flow x_p (mL/s)")
+    ax[0].set_title("top-20 paths over the ensemble (median, IQR, whiskers)", fontsize=9)
+    ax[1].bar(range(len(top)), stats[top, 7], color="tab:green")
+    ax[1].set_ylim(0, 1)
+    ax[1].axhline(0.9, color="0.5", ls="--", lw=0.8)
+    ax[1].set_xticks(range(len(top)), [path_ids[i] for i in top], rotation=90, fontsize=6)
+    ax[1].set_title("stability score 1/(1 + σ_p/μ_p)", fontsize=9)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
 def run_figures(rec, summ, fig_dir):
     rev = set()
     if rec.baseline_flow:
@@ -116,5 +176,15 @@ def run_figures(rec, summ, fig_dir):
                 f"{summ['scenario']}: mean segment flow", reversed_ids=rev)
     zarrinkoob_bars(summ["zarrinkoob"], os.path.join(fig_dir, "zarrinkoob.png"),
                     f"{summ['scenario']} vs Zarrinkoob 2015 ({summ['condition']})")
+    if rec.inversion is not None:
+        attribution_heatmap(rec.topology, rec.inversion["attribution"],
+                            os.path.join(fig_dir, "attribution.png"),
+                            f"{summ['scenario']}: source → sink contributions (Eq 16)")
+        if rec.inversion.get("ensemble_stats") is not None:
+            ensemble_figure(rec.inversion["ensemble_stats"],
+                            [p["id"] for p in rec.inversion["path_list"]],
+                            os.path.join(fig_dir, "ensemble.png"),
+                            f"{summ['scenario']}: Appendix B ensemble "
+                            f"({rec.inversion['ensemble']['members']} members)")
     if rec.heart and rec.heart.get("waveforms"):
         heart_figures(rec.heart["waveforms"], fig_dir, f"{summ['scenario']}: closed-loop heart")

@@ -244,11 +244,13 @@ class RunMachine:
             return self._configure()
         if self.plan.inversion is not None:
             res = self.result
+            expects = (T.PATH_FLOW.name, T.ATTRIBUTION.name, T.PATHS.name)
+            if (self.plan.inversion.get("ensemble") or {}).get("members", 0) > 0:
+                expects += (T.ENSEMBLE.name,)
             return self._req(Phase.INVERSION, "inversion", "solve",
                              {T.TOPOLOGY.name: res.topology_rid,
                               T.SEGMENT_FLOW.name: res.cycle_rid,
-                              T.SEGMENT_RESISTANCE.name: res.cycle_rid},
-                             expects=(T.PATH_FLOW.name, T.ATTRIBUTION.name, T.PATHS.name))
+                              T.SEGMENT_RESISTANCE.name: res.cycle_rid}, expects=expects)
         self.phase = Phase.FINALIZE
         return []
 

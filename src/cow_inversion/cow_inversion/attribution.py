@@ -1,0 +1,38 @@
+"""Source-to-sink attribution (Eq 16) per sink and per territory.
+
+    θ_ij = Σ_{p ∈ From(i) ∩ To(j)} x_p / Σ_{p ∈ To(j)} x_p
+
+Per territory the path flows of its sinks are pooled: θ_iT = Σ_{j∈T} Σ_{p∈From(i)∩To(j)} x_p /
+Σ_{j∈T} Σ_{p∈To(j)} x_p, i.e. the flow-weighted mean of its sinks' θ. Rows sum to 1 (a sink
+reached by no path with flow has θ = 0 and is reported)."""
+from __future__ import annotations
+
+import numpy as np
+
+from cow_interfaces.labels import SOURCES, TERRITORIES
+
+
+def sink_source_flows(paths, x, n_sinks, n_sources) -> np.ndarray:
+    f = np.zeros((n_sinks, n_sources))
+    np.add.at(f, (paths.sink_of, paths.source_of), x)
+    return f
+
+
+def theta(flows: np.ndarray) -> np.ndarray:
+    tot = flows.sum(axis=1, keepdims=True)
+    return np.divide(flows, tot, out=np.zeros_like(flows), where=tot > 0)
+
+
+def territory_attribution(flows, topology) -> dict:
+    terr = [k["territory"] for k in topology["sinks"]]
+    src = [s["label"] for s in topology["sources"]]
+    out = {}
+    for t in TERRITORIES:
+        rows = [i for i, tt in enumerate(terr) if tt == t]
+        if not rows:
+            continue
+        f = flows[rows].sum(axis=0)
+        total = f.sum()
+        out[t] = {s: float(f[src.index(s)] / total) if (s in src and total > 0) else 0.0
+                  for s in SOURCES}
+    return out

@@ -1,0 +1,86 @@
+"""The sparse path-flow inversion (Eq 15), built once with cvxpy Parameters and re-solved.
+
+    min_{x ≥ 0}  ½ ‖W x − b‖² + δ ‖x‖₁ + σ Σ_p R_p x_p²
+
+Scaling: the problem is posed in one consistent unit system, flows in µL/s (mm³/s) and
+resistances in mmHg·s/µL, so that δ and σ in the paper's range [0.01, 100] weigh the sparsity
+and pumping-cost terms against a data term of O(10³–10⁶) and the solver sees O(1)–O(10³)
+numbers. Results are returned in mL/s. With x ≥ 0, ‖x‖₁ = Σ x, so the problem is a QP.
+
+The problem is DPP-compliant in b, δ, σ (checked at construction): cvxpy compiles it once and
+each solve only assigns the Parameters. Solver choice: CLARABEL (interior point, like the
+paper's SDPT3) with OSQP and SCS as fall-backs; a failed solve reports the solver status.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+
+from cow_interfaces.errors import ConfigError, NumericalError
+
+UL_PER_ML = 1000.0
+SOLVERS = ("CLARABEL", "OSQP", "SCS")
+
+
+@dataclass
+class InversionResult:
+    x: np.ndarray               # path flows, mL/s
+    status: str
+    solver: str
+    objective: float
+    residual_rel: float         # ‖W x − b‖ / ‖b‖
+    active_paths: int
+    solve_s: float
+
+
+class PathFlowProblem:
+    def __init__(self, system, solver="CLARABEL"):
+        if solver not in SOLVERS:
+            raise ConfigError(f"inversion.solver must be one of {', '.join(SOLVERS)}")
+        self.system = system
+        self.solver = solver
+        m = system.W.shape[1]
+        self.x = cp.Variable(m, nonneg=True)
+        self.b = cp.Parameter(system.W.shape[0])
+        self.delta = cp.Parameter(nonneg=True)
+        self.sigma = cp.Parameter(nonneg=True)
+        w = system.W                                       # dimensionless (±1, λ)
+        sqrt_r = np.sqrt(system.R_p / UL_PER_ML)           # mmHg·s/µL
+        objective = (0.5 * cp.sum_squares(w @ self.x - self.b) + self.delta * cp.sum(self.x)
+                     + self.sigma * cp.sum_squares(cp.multiply(sqrt_r, self.x)))
+        self.problem = cp.Problem(cp.Minimize(objective))
+        if not self.problem.is_dcp(dpp=True):
+            raise NumericalError("inversion: the problem is not DPP-compliant")
+        self.compilations = 0
+
+    def solve(self, b=None, delta=1e-3, sigma=1e-3) -> InversionResult:
+        import time
+
+        b_ml = self.system.b if b is None else np.asarray(b, float)
+        self.b.value = b_ml * UL_PER_ML
+        self.delta.value = float(delta)
+        self.sigma.value = float(sigma)
+        order = [self.solver] + [s for s in SOLVERS if s != self.solver]
+        last = None
+        t0 = time.perf_counter()
+        for name in order:
+            try:
+                # warm_start=False: a fresh solver state each time (the DPP compilation stays
+                # cached), so a member gives the same bits wherever it is solved
+                self.problem.solve(solver=name, warm_start=False)
+            except (cp.error.SolverError, ValueError) as exc:
+                last = f"{name}: {exc}"
+                continue
+            status = self.problem.status
+            if status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and self.x.value is not None:
+                x = np.maximum(np.asarray(self.x.value, float), 0.0) / UL_PER_ML
+                w = self.system.W
+                res = np.linalg.norm(w @ x - b_ml) / max(np.linalg.norm(b_ml), 1e-300)
+                tol = 1e-6 * max(x.max(), 1e-12)
+                return InversionResult(x, status, name, float(self.problem.value),
+                                       float(res), int(np.sum(x > tol)),
+                                       time.perf_counter() - t0)
+            last = f"{name}: status {status}"
+        raise NumericalError(f"inversion: the QP could not be solved ({last})")

@@ -1,0 +1,145 @@
+"""Path-flow inversion (Eq 13–16, Appendix B)."""
+import numpy as np
+import pytest
+
+from cow_inversion.attribution import sink_source_flows, territory_attribution, theta
+from cow_inversion.ensemble import EnsembleSpec, run_ensemble, statistics
+from cow_inversion.paths import PathLimitError, count_paths, enumerate_paths
+from cow_inversion.solve import PathFlowProblem
+from cow_inversion.system import build_system
+
+
+def loop_network():
+    """Two sources, a communicating segment (a loop through the aorta), three sinks.
+
+        AO ─S1→ N1 ─a→ o1                 paths: S1→o1 (x=3), S1→c→o2 (x=2),
+               N1 ─c→ N2 ─d→ o2                  S2→o3 (x=1.5), S2→e→o2 (x=2.5)
+        AO ─S2→ N3 ─b→ o3
+               N3 ─e→ N2
+    Flows merge at N2 but do not split after it, so the path flows are unique."""
+    nodes = ["AO", "N1", "N2", "N3", "o1", "o2", "o3"]
+    segs = [("S1", "AO", "N1"), ("S2", "AO", "N3"), ("a", "N1", "o1"), ("c", "N1", "N2"),
+            ("d", "N2", "o2"), ("b", "N3", "o3"), ("e", "N3", "N2")]
+    flows = np.array([5.0, 4.0, 3.0, 2.0, 4.5, 1.5, 2.5])
+    topo = {"nodes": [{"id": n, "xyz": [0, 0, 0]} for n in nodes], "aortic_node": "AO",
+            "segments": [{"id": s, "label": s, "from": a, "to": b, "model": "1d"}
+                         for s, a, b in segs],
+            "sources": [{"segment": "S1", "label": "RICA", "node": "AO"},
+                        {"segment": "S2", "label": "LICA", "node": "AO"}],
+            "sinks": [{"node": "o1", "territory": "RMCA"}, {"node": "o2", "territory": "RACA"},
+                      {"node": "o3", "territory": "LMCA"}]}
+    exact = {("RICA", "o1"): 3.0, ("RICA", "o2"): 2.0, ("LICA", "o3"): 1.5,
+             ("LICA", "o2"): 2.5}
+    return topo, flows, np.array([3.0, 4.5, 1.5]), exact
+
+
+def test_hand_built_loop_recovered():
+    topo, q, q_out, exact = loop_network()
+    paths = enumerate_paths(topo, q)
+    assert paths.n_paths == 4
+    system = build_system(paths, topo, q, np.ones(len(q)), q_out)
+    res = PathFlowProblem(system).solve(delta=1e-6, sigma=1e-6)
+    src = [s["label"] for s in topo["sources"]]
+    for p in range(paths.n_paths):
+        key = (src[paths.source_of[p]], topo["sinks"][paths.sink_of[p]]["node"])
+        assert abs(res.x[p] - exact[key]) / exact[key] < 1e-3
+    assert res.residual_rel < 1e-5
+    th = theta(sink_source_flows(paths, res.x, 3, 2))
+    assert np.allclose(th.sum(axis=1), 1.0)
+    assert th[1] == pytest.approx([2.0 / 4.5, 2.5 / 4.5], rel=1e-3)
+
+
+def test_flow_directions_and_threshold():
+    topo, q, q_out, _ = loop_network()
+    q = q.copy()
+    q[3] = 0.0                       # the communicating segment carries nothing
+    paths = enumerate_paths(topo, q, threshold=1e-9)
+    assert paths.excluded == ["c"] and paths.n_paths == 3
+    q[3] = -2.0                      # reversed: c is now traversed N2 → N1
+    assert count_paths(topo, q) == 4         # S1→a, S2→b, S2→e→d and S2→e→c→a
+    paths = enumerate_paths(topo, q)
+    segs = {tuple(topo["segments"][i]["id"] for i in paths.segments_of(p))
+            for p in range(paths.n_paths)}
+    assert ("S2", "e", "c", "a") in segs
+
+
+def test_path_limit_message():
+    topo, q, _, _ = loop_network()
+    with pytest.raises(PathLimitError) as e:
+        enumerate_paths(topo, q, max_paths=3)
+    assert "4 paths" in str(e.value) and "flow_threshold" in str(e.value)
+
+
+def test_dpp_compiled_once_and_resolved():
+    topo, q, q_out, _ = loop_network()
+    paths = enumerate_paths(topo, q)
+    system = build_system(paths, topo, q, np.ones(len(q)), q_out)
+    prob = PathFlowProblem(system)
+    assert prob.problem.is_dcp(dpp=True)
+    r1 = prob.solve(delta=1e-6, sigma=1e-6)
+    cache = prob.problem._cache.param_prog
+    assert cache is not None                       # the parametrised program was built
+    r2 = prob.solve(system.b * 1.1, delta=1e-6, sigma=1e-6)
+    assert prob.problem._cache.param_prog is cache  # and reused: not compiled again
+    assert np.allclose(r2.x, 1.1 * r1.x, rtol=1e-3)
+
+
+@pytest.fixture(scope="module")
+def default_runs():
+    from cow_coordinator.steady import solve_steady
+    from cow_network.build import default_network_path
+    from cow_network.conversions import topology_payload
+    from cow_network.loader import load_network
+    from cow_network.variants import apply_variant
+
+    net = load_network(default_network_path())
+    base = solve_steady(net, 96.36)
+    out = {}
+    for name, edits in (("baseline", []), ("fetal_pca", [{"remove": "RP1"},
+                        {"scale_radius": {"segment": "RPCoA", "factor": 1.4}}])):
+        r = solve_steady(apply_variant(net, edits), 96.36, q0=base.mean.outlet_flow, cam=True)
+        topo = topology_payload(r.model)
+        paths = enumerate_paths(topo, r.mean.flow)
+        system = build_system(paths, topo, r.mean.flow, r.mean.resistance, r.mean.outlet_flow)
+        res = PathFlowProblem(system).solve(delta=1e-3, sigma=1e-3)
+        terr = territory_attribution(sink_source_flows(paths, res.x, len(topo["sinks"]), 4),
+                                     topo)
+        out[name] = (topo, paths, system, res, terr)
+    return out
+
+
+def test_default_baseline_conservation_and_pattern(default_runs):
+    topo, paths, system, res, terr = default_runs["baseline"]
+    assert res.residual_rel < 1e-2
+    for side in "RL":
+        assert terr[f"{side}MCA"][f"{side}ICA"] >= 0.8          # MCA ← ipsilateral ICA
+        pca = terr[f"{side}PCA"]
+        assert pca["RVA"] + pca["LVA"] >= 0.8                  # PCA ← vertebrals
+    for t, d in terr.items():
+        assert sum(d.values()) == pytest.approx(1.0)
+    aca_from = {s: terr["RACA"][s] + terr["LACA"][s] for s in ("RICA", "LICA")}
+    assert min(aca_from.values()) > 0.5                        # ACA draw on both ICAs
+    assert max(terr["RACA"]["LICA"], terr["LACA"]["RICA"]) > 0.01   # … across the ACoA
+
+
+def test_fetal_pca_fed_by_ipsilateral_ica(default_runs):
+    _, _, _, res, terr = default_runs["fetal_pca"]
+    rpca = terr["RPCA"]
+    assert rpca["RICA"] > 0.5 and rpca["RICA"] > rpca["RVA"] + rpca["LVA"]
+    assert res.residual_rel < 1e-2
+
+
+def test_ensemble_serial_equals_parallel(default_runs):
+    _, _, system, _, _ = default_runs["baseline"]
+    spec = EnsembleSpec(40, seed=7)
+    serial, _ = run_ensemble(system, spec, workers=1)
+    parallel, _ = run_ensemble(system, spec, workers=2)
+    assert np.array_equal(serial, parallel)
+    stats = statistics(serial)
+    top = np.argsort(-stats["mean"])[:20]
+    assert np.all((stats["score"][top] > 0) & (stats["score"][top] <= 1))
+    assert np.all(stats["q1"] <= stats["median"]) and np.all(stats["median"] <= stats["q3"])
+    assert np.all(stats["whisker_lo"] <= stats["q1"] + 1e-12)
+    # a different seed gives a different ensemble
+    other, _ = run_ensemble(system, EnsembleSpec(40, seed=8), workers=1)
+    assert not np.array_equal(serial, other)
