@@ -1,7 +1,8 @@
 """Calibrate and write the default network (src/cow_network/cow_network/data/default_network.json).
 
-The only calibrated quantities are the length/radius ratios λ of the distal trees per territory
-type (cow_network.anatomy.DEFAULT_TREE). Calibration uses the baseline only (complete CoW, no
+The calibrated quantities are the length/radius ratios λ of the distal trees per territory type
+(cow_network.anatomy.DEFAULT_TREE) and the vertebral artery radius (Alastruey 2007: 1.36 mm;
+reported VA diameters are ~3–4 mm). Calibration uses the baseline only (complete CoW, no
 stenosis, cycle-mean 0D with the Table A2 beds at the default prescribed aortic pressure): it
 minimises Σ z² of the 10 Zarrinkoob rows, z = (model − mean)/SD, subject to the autoregulation
 plateau (every territory flow within ±14.5 % of its baseline at mean aortic pressure 60 and
@@ -20,18 +21,19 @@ import numpy as np
 from cow_coordinator import zarrinkoob
 from cow_coordinator.steady import solve_steady
 from cow_heart.prescribed import PrescribedHeart
-from cow_network.anatomy import DEFAULT_SEED, DEFAULT_TREE, build_default_network
+from cow_network.anatomy import (DEFAULT_SEED, DEFAULT_TREE, DEFAULT_VA_RADIUS_MM,
+                                 build_default_network)
 from cow_network.build import default_network_path
 from cow_network.loader import parse_network, to_document
 
-GRID = {"MCA": [10, 15, 20, 30], "ACA": [20, 40, 60, 70, 80, 90, 100, 120],
-        "PCA": [10, 20, 40, 60]}
+GRID = {"MCA": [10, 20], "ACA": [40, 60, 70, 80, 90, 100], "PCA": [10, 20, 40],
+        "VA": [1.36, 1.45, 1.55, 1.65, 1.75, 1.85]}
 PLATEAU = (60.0, 120.0)
 LIMIT = 0.145
 
 
-def evaluate(tree, p_mean):
-    net = build_default_network(tree)
+def evaluate(tree, p_mean, va):
+    net = build_default_network(tree, va_radius_mm=va)
     base = solve_steady(net, p_mean)
     labels = {s.label: float(base.mean.flow[i]) for i, s in enumerate(net.segments) if s.label}
     block = zarrinkoob.compare(labels, "complete", "R")
@@ -53,20 +55,21 @@ def main():
     args = ap.parse_args()
     p_mean = float(PrescribedHeart(None, 1.0, 1000).p_ao.mean())
     best = None
-    combos = [tuple(DEFAULT_TREE[k]["lam"] for k in ("MCA", "ACA", "PCA"))] if args.quick \
-        else itertools.product(GRID["MCA"], GRID["ACA"], GRID["PCA"])
-    for lm, la, lp in combos:
+    combos = [(*[DEFAULT_TREE[k]["lam"] for k in ("MCA", "ACA", "PCA")], DEFAULT_VA_RADIUS_MM)] \
+        if args.quick else itertools.product(GRID["MCA"], GRID["ACA"], GRID["PCA"], GRID["VA"])
+    for lm, la, lp, va in combos:
         tree = {"MCA": {"lam": lm}, "ACA": {"lam": la, "generations": 3}, "PCA": {"lam": lp}}
-        z2, worst, block = evaluate(tree, p_mean)
+        z2, worst, block = evaluate(tree, p_mean, va)
         ok = worst <= LIMIT
-        print(f"lambda MCA {lm:4} ACA {la:4} PCA {lp:4}  z2 {z2:7.3f}  plateau dev {worst:.3f}"
-              f"  {'ok' if ok else 'violates'}  baseline {block['passed']}/10", flush=True)
+        print(f"lambda MCA {lm:4} ACA {la:4} PCA {lp:4} VA r {va:.2f} mm  z2 {z2:7.3f}  "
+              f"plateau dev {worst:.3f}  {'ok' if ok else 'violates'}  baseline "
+              f"{block['passed']}/10", flush=True)
         if ok and (best is None or z2 < best[0]):
-            best = (z2, worst, tree, block)
+            best = (z2, worst, tree, block, va)
     if best is None:
         sys.exit("no grid point satisfies the plateau constraint")
-    z2, worst, tree, block = best
-    net = build_default_network(tree)
+    z2, worst, tree, block, va = best
+    net = build_default_network(tree, va_radius_mm=va)
     net.provenance["calibration"] = {
         "tool": "tools/calibrate_default_network.py", "objective": "sum z^2, 10 baseline rows",
         "constraint": f"territory flow within +/-{LIMIT:.0%} at mean P_ao {PLATEAU} mmHg with CAM",
@@ -79,7 +82,8 @@ def main():
     with open(path, "w") as f:
         json.dump(doc, f, indent=1)
         f.write("\n")
-    print(f"best: {tree}  z2 {z2:.3f}  plateau {worst:.3f}  -> {os.path.relpath(path)}")
+    print(f"best: {tree} VA radius {va} mm  z2 {z2:.3f}  plateau {worst:.3f}  -> "
+          f"{os.path.relpath(path)}")
     print(f"seed {DEFAULT_SEED}, {len(net.segments)} segments, {len(net.sinks)} outlets")
 
 

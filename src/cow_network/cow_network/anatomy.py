@@ -34,6 +34,8 @@ DEFAULT_TREE = {
     "PCA": {"lam": 10.0, "generations": 2},
 }
 DEFAULT_SEED = 20070920   # fixed seed of the split ratios (any value gives a valid network)
+#: vertebral artery radius, mm (Alastruey 2007: 1.36; calibrated on the baseline: 1.65)
+DEFAULT_VA_RADIUS_MM = 1.65
 
 # (id, label, from, to, L mm, r mm, h mm, E MPa, model)
 _COUPLING = [
@@ -46,7 +48,7 @@ _COUPLING = [
 ]
 
 
-def _side(s):
+def _side(s, va_radius=DEFAULT_VA_RADIUS_MM):
     """(segments, sink info) of one hemisphere; s = 'R' or 'L'."""
     o = s
     x = -1.0 if s == "R" else 1.0
@@ -54,7 +56,7 @@ def _side(s):
         # inflow arteries (Alastruey: ICA I 177 mm r 2.0; VA 148 mm r 1.36; E 0.8 MPa)
         (f"{s}ICA", f"{s}ICA", f"{o}ICA0", f"{o}ICAP", 177.0, 2.0, 0.5, 0.8),
         (f"{s}ICA2", f"{s}ICA2", f"{o}ICAP", f"{o}ICAT", 5.0, 2.0, 0.5, 1.6),
-        (f"{s}VA", f"{s}VA", f"{o}VA0", "VB", 148.0, 1.36, 0.34, 0.8),
+        (f"{s}VA", f"{s}VA", f"{o}VA0", "VB", 148.0, va_radius, 0.25 * va_radius, 0.8),
         # circle of Willis (Alastruey 2007; M1, A2 from Padmos 2022)
         (f"{s}P1", f"{s}P1", "BAT", f"{o}P1E", 5.0, 1.07, 0.27, 1.6),
         (f"{s}PCoA", f"{s}PCoA", f"{o}ICAP", f"{o}P1E", 15.0, 0.73, 0.18, 1.6),
@@ -76,15 +78,16 @@ def _side(s):
     return segs, xyz, sinks
 
 
-def build_default_network(tree=None, seed=DEFAULT_SEED) -> Network:
-    """The default network; ``tree`` overrides DEFAULT_TREE entries (used by calibration)."""
+def build_default_network(tree=None, seed=DEFAULT_SEED, va_radius_mm=None) -> Network:
+    """The default network; ``tree`` overrides DEFAULT_TREE entries and ``va_radius_mm`` the
+    vertebral radius (both used by calibration)."""
     params = {k: dict(v) for k, v in DEFAULT_TREE.items()}
     for k, v in (tree or {}).items():
         params[k].update(v)
-    return _build(params, seed)
+    return _build(params, seed, va_radius=va_radius_mm or DEFAULT_VA_RADIUS_MM)
 
 
-def _build(tree, seed, leaves=None) -> Network:
+def _build(tree, seed, leaves=None, va_radius=DEFAULT_VA_RADIUS_MM) -> Network:
     """``leaves``: optional {MCA|ACA|PCA: outlets per tree} (synthetic networks of any size);
     otherwise each tree has ``generations`` levels."""
     rng = np.random.default_rng(seed)
@@ -100,7 +103,7 @@ def _build(tree, seed, leaves=None) -> Network:
     segments.append(Segment("ACoA", "LA1E", "RA1E", 3.0 * MM, 0.74 * MM, "1d", "ACoA",
                             1.6 * MPA, 0.19 * MM))
     for s in ("R", "L"):
-        segs, xyz, sk = _side(s)
+        segs, xyz, sk = _side(s, va_radius)
         nodes.update({k: tuple(float(v) for v in p) for k, p in xyz.items()})
         for i, lab, a, b, L, r, h, E in segs:
             segments.append(Segment(i, a, b, L * MM, r * MM, "1d", lab, E * MPA, h * MM))
@@ -127,4 +130,5 @@ def _build(tree, seed, leaves=None) -> Network:
         provenance={"anatomy": "Alastruey et al. 2007 J Biomech 40:1794 via openBF "
                                "(Apache-2.0); Padmos et al. 2022 J R Soc Interface (BSD-3)",
                     "trees": {k: dict(v) for k, v in tree.items()}, "seed": seed,
+                    "va_radius_mm": va_radius,
                     "builder": "cow_network.anatomy.build_default_network"})
