@@ -64,6 +64,8 @@ def parser():
     s.add_argument("--length-mm", type=float, default=None, help="stenosis length (default: "
                                                                   "half the segment, ≤ 10 mm)")
     s.add_argument("--out", required=True)
+    s.add_argument("--bisect", action="store_true",
+                   help="locate each communicating artery's reversal to 1 %% (more runs)")
     s.add_argument("--single-process", action="store_true")
     s.add_argument("--quiet", action="store_true")
 

@@ -166,6 +166,29 @@ def ensemble_figure(stats, path_ids, path, title):
     plt.close(fig)
 
 
+def sweep_figure(entries, segment, path, title):
+    """Communicating-artery mean flows against stenosis severity; ↻ marks reversal vs 0 %."""
+    from cow_interfaces.labels import COMMUNICATING
+
+    entries = sorted(entries, key=lambda e: float(e["level"]))
+    lv = [float(e["level"]) for e in entries]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for art, col in zip(COMMUNICATING, ("tab:purple", "tab:red", "tab:blue")):
+        q = [e["communicating"].get(art, {}).get("mean_flow_ml_s", np.nan) for e in entries]
+        ax.plot(lv, q, "o-", color=col, label=art)
+        for x, y, e in zip(lv, q, entries):
+            if e["reversed"].get(art):
+                ax.annotate("↻", (x, y), textcoords="offset points", xytext=(4, 4), color=col)
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    ax.set_xlabel(f"stenosis severity R_s of {segment} (%)")
+    ax.set_ylabel("mean flow (mL/s); ACoA + = left→right, PCoA + = anterior→posterior")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
 def run_figures(rec, summ, fig_dir):
     rev = set()
     if rec.baseline_flow:

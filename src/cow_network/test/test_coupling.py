@@ -1,0 +1,41 @@
+"""Coupled 0D–1D (Eq 9–10) on the default network: convergence for the three anatomies, mass
+along every segment, and how much the 1D update changes the 0D-only flows."""
+import numpy as np
+import pytest
+
+from cow_cam.territories import outlet_beds
+from cow_network.build import default_network_path
+from cow_network.coupling import OneDCoupling
+from cow_network.loader import load_network
+from cow_network.model import BedLaw, NetworkModel
+from cow_network.variants import apply_variant
+from cow_heart.prescribed import PrescribedHeart
+
+VARIANTS = {"baseline": [], "fetal_pca": [{"remove": "RP1"}, {"scale_radius": {
+    "segment": "RPCoA", "factor": 1.4}}], "hypoplastic_a1": [{"remove": "RA1"}]}
+
+
+@pytest.mark.parametrize("name", list(VARIANTS))
+def test_coupled_converges(name):
+    net = apply_variant(load_network(default_network_path()), VARIANTS[name])
+    model = NetworkModel(net)
+    b = outlet_beds([k.territory for k in net.sinks],
+                    [net.terminal_segment(k.node).radius for k in net.sinks])
+    law = BedLaw.fixed(b.P_v, b.R_bed0)
+    p = PrescribedHeart(None, 1.0, 100).p_ao
+    q_0d = model.solve_mean(float(p.mean()), law).flow
+    coupling = OneDCoupling(model, {"gamma": 0.5})
+    for n in range(1, 11):
+        mean = model.solve_mean(float(p.mean()), law)
+        cyc = model.solve_cycle(p, law, mean)
+        res = coupling.run_cycle(model, cyc.pressure, 1.0)
+        if res.J < 0.01:
+            break
+    assert res.J < 0.01 and n <= 5
+    assert res.mass_error < 1e-3                   # cycle-mean in vs out of every segment
+    assert cyc.residual < 1e-10                    # 0D nodes
+    mean = model.solve_mean(float(p.mean()), law)
+    change = np.max(np.abs(mean.flow - q_0d) / np.maximum(np.abs(q_0d), 1e-2))
+    print(f"{name}: J_{n} = {res.J:.2e}; 1D update changes 0D mean flows by up to "
+          f"{100 * change:.2f} %")
+    assert 1e-5 < change < 0.05                    # a real but small correction

@@ -1,0 +1,81 @@
+"""Progressive stenosis over ROS 2 (Section 4.1, Fig 7): `cow sweep` on the default network."""
+import json
+import os
+
+import pytest
+
+from cowtest import cow, load_summary
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+
+@pytest.fixture(scope="module")
+def rp1_sweep(tmp_path_factory):
+    out = str(tmp_path_factory.mktemp("sweep") / "rp1")
+    proc = cow("sweep", "baseline", "--segment", "RP1", "--levels", "0,20,50,80", "--out", out,
+               "--bisect", "--quiet", timeout=1500)
+    assert proc.returncode == 0, proc.stderr
+    with open(os.path.join(out, "sweep.json")) as f:
+        return out, json.load(f)
+
+
+@pytest.fixture(scope="module")
+def fetal(tmp_path_factory):
+    out = str(tmp_path_factory.mktemp("fetal") / "run")
+    proc = cow("run", "fetal_pca", "--out", out, "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    return load_summary(out)
+
+
+def test_sweep_json_and_runs(rp1_sweep):
+    out, doc = rp1_sweep
+    assert doc["schema"] == "cowsim.sweep/1" and doc["segment"] == "RP1"
+    assert [e["level"] for e in doc["levels"]] == [0, 20, 50, 80]
+    for e in doc["levels"]:
+        assert set(e["communicating"]) == {"ACoA", "RPCoA", "LPCoA"}
+        assert set(e["reversed"]) == {"ACoA", "RPCoA", "LPCoA"}
+        run = os.path.join(out, e["run"])
+        assert os.path.getsize(os.path.join(run, "run.mcap")) > 0       # its own recording
+        s = load_summary(run)
+        assert s["converged"] and s["oned"] and s["cam"]
+    assert not any(doc["levels"][0]["reversed"].values())
+    assert os.path.getsize(os.path.join(out, "figures", "sweep.png")) > 10000
+
+
+def test_paper_stenosis_claims(rp1_sweep, fetal):
+    _, doc = rp1_sweep
+    lv = {e["level"]: e for e in doc["levels"]}
+    q = lambda level, art: lv[level]["communicating"][art]["mean_flow_ml_s"]
+    assert lv[80]["reversed"]["RPCoA"]                      # ipsilateral PCoA reversed by 80 %
+    assert not any(lv[l]["reversed"]["LPCoA"] for l in lv)  # contralateral never reverses…
+    assert abs(q(80, "LPCoA")) > abs(q(0, "LPCoA"))         # … and carries more flow
+    assert q(80, "ACoA") > 0                                # toward the stenosed side (L→R)
+    for art in ("ACoA", "RPCoA", "LPCoA"):                  # ≈ the fetal-type configuration
+        f = fetal["communicating"][art]["mean_flow_ml_s"]
+        assert abs(q(80, art) - f) <= 0.25 * abs(f), art
+
+
+def test_bisection_of_reversals(rp1_sweep):
+    _, doc = rp1_sweep
+    b = doc["bisection"]
+    for art in ("ACoA", "RPCoA"):
+        assert b[art]["reverses"] and b[art]["between"][1] - b[art]["between"][0] <= 1.0
+        assert 20 <= b[art]["level_pct"] <= 50                # between the sweep's levels
+    assert not b["LPCoA"]["reverses"]
+    # the order the model gives (docs/validation.md explains it from the baseline flows)
+    assert b["order"] == ["ACoA", "RPCoA"]
+
+
+def test_rica_stenosis_collaterals(tmp_path):
+    out = str(tmp_path / "rica")
+    proc = cow("sweep", "baseline", "--segment", "RICA", "--levels", "0,50,70,90", "--out",
+               out, "--quiet", timeout=1500)
+    assert proc.returncode == 0, proc.stderr
+    with open(os.path.join(out, "sweep.json")) as f:
+        lv = {e["level"]: e for e in json.load(f)["levels"]}
+    acoa = [lv[l]["communicating"]["ACoA"]["mean_flow_ml_s"] for l in (0, 50, 70, 90)]
+    assert all(a < b for a, b in zip(acoa, acoa[1:])) and acoa[-1] > 0   # toward the stenosis
+    for l in (70, 90):                                                   # posterior → anterior
+        assert lv[l]["communicating"]["RPCoA"]["mean_flow_ml_s"] < 0
+    ra1 = [lv[l]["vessels"]["RA1"] for l in (0, 50, 70, 90)]
+    assert all(a > b for a, b in zip(ra1, ra1[1:]))                      # ipsilateral A1 falls
