@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cow_interfaces.errors import NumericalError
+from cow_interfaces.errors import ConfigError, NumericalError
 
 
 def compliance(q, q0, beds):
@@ -148,6 +148,16 @@ class Autoregulation:
             raise NumericalError("CAM: set-point flows Q_0 must be > 0 for every outlet")
         self.p0 = baseline_pressure(self.q0, beds)
         self.active = np.asarray(~beds.impaired, bool) & bool(enabled)
+
+    def check_state(self, q, p_outlet):
+        """The network's outlet state must leave room for the bed: forward flow and an outlet
+        pressure above the venous pressure P_v (a one-line error names the territory)."""
+        bad = np.flatnonzero(~(np.asarray(p_outlet) > self.beds.P_v))
+        if bad.size:
+            j = int(bad[0])
+            raise ConfigError(f"cam: territory {self.beds.territory[j]}: venous pressure "
+                              f"P_v = {self.beds.P_v[j]:g} mmHg is not below the outlet pressure "
+                              f"{float(p_outlet[j]):.4g} mmHg (outlet {j})")
 
     def fixed(self, q) -> CamUpdate:
         """The baseline bed R_sa,0 + R_v (no autoregulation)."""

@@ -71,6 +71,7 @@ class CamNode(CowNode):
         if state is None:
             raise ContractError("cam: update needs the outlet state it refers to")
         it = self.iteration
+        self.auto.check_state(state.values[:, 0], state.values[:, 1])
         upd = it.step(state.values[:, 0])
         self._publish(upd, cmd)
         return {"k": it.k, "residual": it.residual, "converged": it.converged,

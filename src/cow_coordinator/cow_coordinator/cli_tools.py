@@ -4,7 +4,16 @@ from __future__ import annotations
 COMMANDS = {}
 
 
+def _register():
+    from cow_coordinator import autoregulation_curve as ac
+
+    COMMANDS["autoregulation"] = ("territory flow vs mean aortic pressure, with/without CAM",
+                                  ac._add_args, ac._cmd)
+
+
 def add_subcommands(sub):
+    if not COMMANDS:
+        _register()
     for name, (help_text, add_args, _) in COMMANDS.items():
         add_args(sub.add_parser(name, help=help_text))
 

@@ -89,7 +89,7 @@ def build_plan(scen, doc, path, net):
                        oned["enabled"])
     setpoints, baseline_flows, source = None, None, "auto"
     baseline = scen["cam"]["baseline"]
-    if scen.is_baseline_anatomy():
+    if scen.is_baseline_anatomy() and baseline == "auto":
         target.setpoint_mode = True
         conditions = [target]
         source = "this run (baseline anatomy: CAM at its set-point)"

@@ -48,6 +48,7 @@ def solve_steady(net, p_mean, q0=None, cam=True, stenoses=(), overrides=None, to
     upd = it.initial()
     for _ in range(max_iterations):
         mean = model.solve_mean(p_mean, BedLaw(upd.p_out, upd.slope, upd.resistance, upd.q))
+        auto.check_state(mean.outlet_flow, mean.outlet_pressure)
         upd = it.step(mean.outlet_flow)
         if it.converged:
             mean = model.solve_mean(p_mean, BedLaw(upd.p_out, upd.slope, upd.resistance, upd.q))

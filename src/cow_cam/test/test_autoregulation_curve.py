@@ -1,0 +1,44 @@
+"""Autoregulation curve on the default network (prescribed-pressure mode, cycle-mean model)."""
+import os
+
+import pytest
+
+from cow_coordinator.autoregulation_curve import run_study
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    out = str(tmp_path_factory.mktemp("autoreg"))
+    return out, run_study("baseline", out)
+
+
+def test_plateau_with_cam(study):
+    _, doc = study
+    lo, hi = doc["plateau_mmHg_cam"]
+    assert lo <= 60 and hi >= 120
+    for row in doc["points"]:
+        if 60 <= row["p_mmHg"] <= 120:
+            for k, v in row.items():
+                if k.endswith("_cam"):
+                    assert abs(v - 1) <= 0.15, (row["p_mmHg"], k, v)
+    # above the plateau the flow escapes (the constriction range ΔC_a⁻ is small)
+    top = doc["points"][-1]
+    assert all(v > 1.5 for k, v in top.items() if k.endswith("_cam"))
+
+
+def test_proportional_without_cam(study):
+    _, doc = study
+    pb = doc["baseline_mean_aortic_mmHg"]
+    for row in doc["points"]:
+        expect = (row["p_mmHg"] - 5.0) / (pb - 5.0)      # fixed beds: Q ∝ P − P_v
+        for k, v in row.items():
+            if k.endswith("_nocam"):
+                assert v == pytest.approx(expect, rel=1e-9)
+    lo, hi = doc["plateau_mmHg_nocam"]
+    assert hi - lo < 40
+
+
+def test_outputs(study):
+    out, _ = study
+    assert os.path.getsize(os.path.join(out, "autoregulation.csv")) > 500
+    assert os.path.getsize(os.path.join(out, "figures", "autoregulation.png")) > 10000
