@@ -9,56 +9,30 @@ from __future__ import annotations
 import argparse
 import time
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
 from cow_bag.mcap_io import RosMcapWriter
-from cow_interfaces import qos as cow_qos
+from cow_bag.tap import RawTap
 from cow_interfaces.node_base import DEFERRED, CowNode, params_of, spin_node
-from cow_interfaces.topics import ALL_TOPICS, NAMESPACE
-
-TYPE_NAMES = {"std_msgs/msg/Float64MultiArray", "std_msgs/msg/String"}
 
 
-class RecorderNode(CowNode):
+class RecorderNode(RawTap, CowNode):
     def __init__(self, path: str, flush_s: float = 0.5):
         self.writer = RosMcapWriter(path)
         super().__init__("recorder")
-        self._subs = {}
-        for name, spec in ALL_TOPICS.items():
-            self._subscribe(name, spec.msg_type, bool(spec.transient_local))
-        self.create_timer(0.5, self._discover)
+        self.start_tap()
         self.create_timer(flush_s, self.writer.flush)
         self.create_timer(0.05, self._check_flush)
         self._wanted = None
 
-    def _subscribe(self, topic, type_name, transient):
-        from cow_bag.mcap_io import message_class
-
-        if topic in self._subs:
-            return
+    def on_new_topic(self, topic, type_name, transient):
         self.writer.channel(topic, type_name, transient)
-        profile = cow_qos.recorder_profile(topic) if topic in ALL_TOPICS else QoSProfile(
-            history=HistoryPolicy.KEEP_LAST, depth=cow_qos.RECORDER_DEPTH,
-            reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-        self._subs[topic] = self.create_subscription(
-            message_class(type_name), topic, lambda data, info, t=topic: self._write(t, data, info),
-            profile, raw=True)
 
-    def _write(self, topic, data, info):
+    def on_raw(self, topic, type_name, data, info):
         now = time.time_ns()
         src = info.get("source_timestamp") if isinstance(info, dict) else None
         self.writer.write(topic, data, now, src or now)
 
-    def _discover(self):
-        for name, types in self.get_topic_names_and_types():
-            if name.startswith(NAMESPACE + "/") and name not in self._subs:
-                for t in types:
-                    if t in TYPE_NAMES:
-                        self._subscribe(name, t, False)
-                        break
-
     def heartbeat_info(self):
-        return {"recording": {t: self.count_publishers(t) for t in self._subs},
+        return {"recording": {t: self.count_publishers(t) for t in self.tapped_topics},
                 "messages": sum(self.writer.counts.values()), "path": self.writer.path}
 
     def on_flush(self, cmd):

@@ -56,6 +56,8 @@ def parser():
     r.add_argument("--foxglove", nargs="?", const=8765, type=int, metavar="PORT",
                    help="serve the run live to Foxglove on 127.0.0.1:PORT (default 8765)")
     r.add_argument("--quiet", action="store_true", help="no progress line")
+    r.add_argument("--remote", nargs="*", default=[], metavar="NODE",
+                   help="nodes started on other hosts (`cow node run NODE --domain N`)")
 
     s = sub.add_parser("sweep", help="progressive stenosis: one full run per severity level")
     s.add_argument("scenario")
@@ -80,6 +82,8 @@ def parser():
     g = nsub.add_parser("generate", help="write a synthetic network of a given size")
     g.add_argument("--outlets", type=int, required=True)
     g.add_argument("--seed", type=int, default=1)
+    g.add_argument("--min-length-mm", type=float, default=0.0,
+                   help="minimum tree segment length (default: pure Murray lengths)")
     g.add_argument("--out", required=True)
 
     from cow_coordinator import cli_tools
@@ -120,7 +124,7 @@ def cmd_run(args):
 
     code, summ, error = run(args.scenario, args.out, single_process=args.single_process,
                             domain=args.domain, discovery=args.discovery, quiet=args.quiet,
-                            foxglove=args.foxglove)
+                            foxglove=args.foxglove, remote=args.remote)
     if summ is not None:
         print_run(summ, args.out)
     if error:
@@ -150,7 +154,7 @@ def cmd_network(args):
         return 0
     if args.ncmd == "generate":
         from cow_network.generate import write_generated
-        path, net = write_generated(args.outlets, args.seed, args.out)
+        path, net = write_generated(args.outlets, args.seed, args.out, args.min_length_mm)
         print(f"{path}: {len(net.segments)} segments, {len(net.sinks)} outlets, "
               f"{sum(1 for s in net.segments if s.model == '1d')} 1D segments")
         return 0

@@ -9,6 +9,11 @@ def _register():
 
     COMMANDS["autoregulation"] = ("territory flow vs mean aortic pressure, with/without CAM",
                                   ac._add_args, ac._cmd)
+    from cow_coordinator import bench
+    COMMANDS["bench"] = ("measure the models and the whole system (benchmarks/results)",
+                         bench._add_args, bench._cmd)
+    from cow_bag.cli import COMMANDS as BAG
+    COMMANDS.update(BAG)
 
 
 def add_subcommands(sub):

@@ -174,10 +174,17 @@ class Progress:
 
 
 def run(scenario_name, out_dir, single_process=False, domain=None, discovery="localhost",
-        quiet=False, foxglove=None):
+        quiet=False, foxglove=None, remote=()):
     """Run a scenario; returns (exit code, summary dict or None, error message or None)."""
     scen, plan, source, baseline_flows = prepare(scenario_name)
     nodes = [n for n in RUN_NODES if n != "inversion" or plan.inversion is not None]
+    remote = tuple(remote or ())
+    for r in remote:
+        if r not in nodes or r == "recorder":
+            raise ConfigError(f"--remote {r}: not a model node of this run "
+                              f"({', '.join(n for n in nodes if n != 'recorder')})")
+    if remote and domain is None:
+        raise ConfigError("--remote needs an explicit --domain shared with the remote host")
     out_dir = os.path.abspath(out_dir)
     os.makedirs(out_dir, exist_ok=True)
     for stale in ("run.mcap", "summary.json", "flows.csv", "paths.csv", "attribution.csv"):
@@ -190,7 +197,10 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
 
     stop_signals()
     t_start = time.monotonic()
+    from cow_interfaces import runs as registry
+
     with reserved_domain(domain) as did:
+        entry = registry.register(did, out_dir, scen.name)
         env = ros_env(did, discovery)
         os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
         import rclpy
@@ -208,13 +218,14 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
         bridge = None
         try:
             if single_process:
-                local_nodes = _local_nodes(nodes, mcap_path)
+                local_nodes = _local_nodes([n for n in nodes if n not in remote], mcap_path)
                 for n in local_nodes:
                     executor.add_node(n)
             else:
                 launcher = Launcher(env, os.path.join(out_dir, "logs"))
                 for n in nodes:
-                    launcher.start(n, ("--out", mcap_path) if n == "recorder" else ())
+                    if n not in remote:
+                        launcher.start(n, ("--out", mcap_path) if n == "recorder" else ())
             coord = CoordinatorNode([n for n in nodes], scen["timeouts"]["heartbeat_s"],
                                     scen["timeouts"]["startup_s"])
             executor.add_node(coord)
@@ -278,6 +289,7 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
                     launcher.stop()
                     pids = [p.pid for p in launcher.procs.values()]
                 clean_shared_memory(pids)
+                registry.unregister(entry)
     return code, summ, error
 
 

@@ -3,8 +3,8 @@
 Member k solves Eq 15 with b' = b (1 + η_k ξ_k), ξ_k ~ U[−1, 1] per entry, η_k ~ U[η_lo, η_hi],
 and δ_k, σ_k log-uniform in their ranges (default [0.01, 100]). All random numbers are drawn
 up front from one seeded generator, so the members are the same whether they are solved in
-this process or spread over a process pool — and each worker compiles the DPP problem once and
-re-solves it for its members. Per path: median, quartiles, Tukey whiskers (most extreme member
+this process or spread over a process pool — and each worker compiles the DPP problem once per
+system and re-solves it for its members. The pool is spawned once per process and reused. Per path: median, quartiles, Tukey whiskers (most extreme member
 within 1.5 IQR of the box), mean μ_p, standard deviation σ_p, and the stability score
 score_p = 1/(1 + σ_p/μ_p) (0 for a path that never carries flow).
 """
@@ -20,6 +20,7 @@ import numpy as np
 from cow_inversion.solve import PathFlowProblem
 
 _WORKER = {}
+_POOL = {}          # persistent worker pools by size (spawned once per process)
 
 
 @dataclass
@@ -43,33 +44,60 @@ def draw(spec: EnsembleSpec, n_b: int):
     return 1.0 + eta[:, None] * xi, delta, sigma, eta
 
 
-def _init(system, solver):
-    _WORKER["problem"] = PathFlowProblem(system, solver)
+def system_key(system, solver) -> str:
+    """Content hash of a system: a worker recompiles only for a different system."""
+    import hashlib
+
+    h = hashlib.sha1()
+    for arr in (system.W.indptr, system.W.indices, system.W.data, system.b, system.R_p):
+        h.update(np.ascontiguousarray(arr).tobytes())
+    h.update(solver.encode())
+    return h.hexdigest()
+
+
+def _problem(system, solver, key):
+    """The worker's compiled problem for this system (compiled once per system)."""
+    if _WORKER.get("key") != key:
+        _WORKER["problem"] = PathFlowProblem(system, solver)
+        _WORKER["key"] = key
+    return _WORKER["problem"]
 
 
 def _solve_chunk(args):
-    b_rows, deltas, sigmas = args
-    prob = _WORKER["problem"]
+    system, solver, key, b_rows, deltas, sigmas = args
+    prob = _problem(system, solver, key)
     return np.array([prob.solve(b, d, s).x for b, d, s in zip(b_rows, deltas, sigmas)])
+
+
+def pool(workers: int) -> ProcessPoolExecutor:
+    """A persistent pool of ``workers`` spawned processes (never fork a process that runs
+    DDS threads); created on first use and reused by later ensembles."""
+    if workers not in _POOL:
+        _POOL[workers] = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"))
+    return _POOL[workers]
+
+
+def shutdown_pools():
+    for p in _POOL.values():
+        p.shutdown(cancel_futures=True)
+    _POOL.clear()
 
 
 def run_ensemble(system, spec: EnsembleSpec, solver="CLARABEL", workers=1, rebuild=False):
     """x of every member (members × paths) and the wall time."""
     factors, delta, sigma, _ = draw(spec, len(system.b))
     b = system.b[None, :] * factors
+    key = system_key(system, solver)
     t0 = time.perf_counter()
     if rebuild:        # the baseline for the DPP benchmark: a new problem per member
         xs = np.array([PathFlowProblem(system, solver).solve(b[k], delta[k], sigma[k]).x
                        for k in range(spec.members)])
     elif workers <= 1:
-        _init(system, solver)
-        xs = _solve_chunk((b, delta, sigma))
+        xs = _solve_chunk((system, solver, key, b, delta, sigma))
     else:
         chunks = np.array_split(np.arange(spec.members), workers)
-        ctx = mp.get_context("spawn")     # never fork a process that runs DDS threads
-        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init,
-                                 initargs=(system, solver)) as pool:
-            parts = list(pool.map(_solve_chunk, [(b[c], delta[c], sigma[c]) for c in chunks]))
+        parts = list(pool(workers).map(
+            _solve_chunk, [(system, solver, key, b[c], delta[c], sigma[c]) for c in chunks]))
         xs = np.vstack(parts)
     return xs, time.perf_counter() - t0
 

@@ -43,6 +43,11 @@ class InversionNode(CowNode):
                 "residual_rel": out.result.residual_rel, "solver": out.result.solver}
 
 
+    def on_shutdown(self):
+        from cow_inversion.ensemble import shutdown_pools
+        shutdown_pools()
+
+
 def main(args=None):
     return spin_node(InversionNode, args)
 

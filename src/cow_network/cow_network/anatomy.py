@@ -87,7 +87,7 @@ def build_default_network(tree=None, seed=DEFAULT_SEED, va_radius_mm=None) -> Ne
     return _build(params, seed, va_radius=va_radius_mm or DEFAULT_VA_RADIUS_MM)
 
 
-def _build(tree, seed, leaves=None, va_radius=DEFAULT_VA_RADIUS_MM) -> Network:
+def _build(tree, seed, leaves=None, va_radius=DEFAULT_VA_RADIUS_MM, min_length=0.0) -> Network:
     """``leaves``: optional {MCA|ACA|PCA: outlets per tree} (synthetic networks of any size);
     otherwise each tree has ``generations`` levels."""
     rng = np.random.default_rng(seed)
@@ -121,7 +121,8 @@ def _build(tree, seed, leaves=None, va_radius=DEFAULT_VA_RADIUS_MM) -> Network:
                           f"{s}{kind}", f"{s}{kind[0]}", rng)
             else:
                 grow_tree_leaves(nodes, segments, sinks, root, r0 * MM, d, leaves[kind],
-                                 p["lam"], f"{s}{kind}", f"{s}{kind[0]}", rng)
+                                 p["lam"], f"{s}{kind}", f"{s}{kind[0]}", rng,
+                                 min_length=min_length)
     return Network(
         name="default", nodes=nodes, segments=segments, aortic_node="AO",
         sources=["RICA", "LICA", "RVA", "LVA"], sinks=sinks,

@@ -15,7 +15,10 @@ MIN_OUTLETS = 8
 MAX_OUTLETS = 2_000_000
 
 
-def generate_network(outlets: int, seed: int = 1):
+def generate_network(outlets: int, seed: int = 1, min_length_mm: float = 0.0):
+    """``min_length_mm`` > 0 keeps every tree segment at least that long (the scale benchmark
+    uses 10 mm so each segment is resolved at Δx = 1 mm and the cost per cell is comparable
+    across sizes; 0 = pure λ·r lengths)."""
     if not isinstance(outlets, int) or not MIN_OUTLETS <= outlets <= MAX_OUTLETS:
         raise ConfigError(f"network generate: --outlets must be an integer in "
                           f"{MIN_OUTLETS}-{MAX_OUTLETS} (got {outlets})")
@@ -23,7 +26,10 @@ def generate_network(outlets: int, seed: int = 1):
     share = {"MCA": 0.4, "ACA": 0.4, "PCA": 0.2}
     leaves = {k: max(1, int(round(per_side * v))) for k, v in share.items()}
     leaves["MCA"] += int(round(per_side)) - sum(leaves.values())
-    net = _build({k: dict(v) for k, v in DEFAULT_TREE.items()}, seed, leaves)
+    if not 0.0 <= min_length_mm <= 1000.0:
+        raise ConfigError("network generate: --min-length-mm must be in 0-1000")
+    net = _build({k: dict(v) for k, v in DEFAULT_TREE.items()}, seed, leaves,
+                 min_length=min_length_mm * 1e-3)
     net.name = f"generated-{outlets}-seed{seed}"
     net.description = f"synthetic network: default Circle of Willis + Murray trees, " \
                       f"{len(net.sinks)} outlets, seed {seed}"
@@ -31,8 +37,8 @@ def generate_network(outlets: int, seed: int = 1):
     return net
 
 
-def write_generated(outlets: int, seed: int, out: str):
-    net = generate_network(outlets, seed)
+def write_generated(outlets: int, seed: int, out: str, min_length_mm: float = 0.0):
+    net = generate_network(outlets, seed, min_length_mm)
     doc = to_document(net)
     parse_network(doc, out)                  # the generated file must load
     d = os.path.dirname(os.path.abspath(out))

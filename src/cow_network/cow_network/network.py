@@ -60,7 +60,12 @@ class Network:
 
     @property
     def node_index(self) -> dict:
-        return {n: i for i, n in enumerate(self.nodes)}
+        key = (id(self.nodes), len(self.nodes))
+        cache = self.__dict__.get("_node_index")
+        if cache is None or cache[0] != key:
+            cache = (key, {n: i for i, n in enumerate(self.nodes)})
+            self.__dict__["_node_index"] = cache
+        return cache[1]
 
     @property
     def segment_ids(self) -> list:
@@ -68,17 +73,38 @@ class Network:
 
     @property
     def segment_index(self) -> dict:
-        return {s.id: i for i, s in enumerate(self.segments)}
+        key = (id(self.segments), len(self.segments))
+        cache = self.__dict__.get("_segment_index")
+        if cache is None or cache[0] != key:
+            cache = (key, {s.id: i for i, s in enumerate(self.segments)})
+            self.__dict__["_segment_index"] = cache
+        return cache[1]
+
+    def _maps(self):
+        """(id/label → segment, node → segments) built once per segment list."""
+        key = (id(self.segments), len(self.segments))
+        cache = self.__dict__.get("_map_cache")
+        if cache is None or cache[0] != key:
+            by_key, by_node = {}, {}
+            for s in self.segments:
+                by_key.setdefault(s.id, s)
+                if s.label:
+                    by_key.setdefault(s.label, s)
+                by_node.setdefault(s.a, []).append(s)
+                by_node.setdefault(s.b, []).append(s)
+            cache = (key, by_key, by_node)
+            self.__dict__["_map_cache"] = cache
+        return cache[1], cache[2]
 
     def segment(self, key: str) -> Segment:
         """A segment by id or label."""
-        for s in self.segments:
-            if s.id == key or s.label == key:
-                return s
-        raise KeyError(key)
+        seg = self._maps()[0].get(key)
+        if seg is None:
+            raise KeyError(key)
+        return seg
 
     def has_segment(self, key: str) -> bool:
-        return any(s.id == key or s.label == key for s in self.segments)
+        return key in self._maps()[0]
 
     def label_map(self) -> dict:
         """label -> segment id for every labelled segment."""
@@ -97,13 +123,16 @@ class Network:
 
     def terminal_segment(self, node: str) -> Segment:
         """The (single) segment ending at a sink node."""
-        for s in self.segments:
-            if s.b == node or s.a == node:
-                return s
-        raise KeyError(node)
+        segs = self._maps()[1].get(node)
+        if not segs:
+            raise KeyError(node)
+        return segs[0]
 
     def copy(self) -> "Network":
-        return copy.deepcopy(self)
+        out = copy.deepcopy(self)
+        for k in ("_map_cache", "_node_index", "_segment_index"):
+            out.__dict__.pop(k, None)
+        return out
 
     def wall_thickness(self, seg: Segment) -> float:
         return seg.wall_thickness if seg.wall_thickness is not None else 0.25 * seg.radius

@@ -56,9 +56,9 @@ def grow_tree(net_nodes, segments, sinks, root_node, root_radius, direction, gen
 
 def grow_tree_leaves(net_nodes, segments, sinks, root_node, root_radius, direction, leaves,
                      lam, territory, prefix, rng, alpha_min=0.35, e_mod=1.6e6, h_ratio=0.25,
-                     bend_axis=(0.0, 0.0, 1.0)):
+                     bend_axis=(0.0, 0.0, 1.0), min_length=0.0):
     """A tree with exactly ``leaves`` outlets: split leaves breadth-first (Murray radii, seeded
-    ratios, length λ·r) until the count is reached. Returns the outlet node ids."""
+    ratios, length max(λ·r, min_length)) until the count is reached. Returns the outlet ids."""
     if leaves < 1:
         raise ValueError("a tree needs at least one outlet")
     from collections import deque
@@ -86,7 +86,7 @@ def grow_tree_leaves(net_nodes, segments, sinks, root_node, root_radius, directi
         spread = np.radians(rng.uniform(25.0, 40.0))
         for k, frac in enumerate((alpha, 1.0 - alpha)):
             r = radius * frac ** (1.0 / 3.0)
-            length = lam * r * rng.uniform(0.8, 1.2)
+            length = max(lam * r * rng.uniform(0.8, 1.2), min_length)
             dk = _turn(d, spread if k == 0 else -spread, bend_axis)
             child = f"{name}{'ab'[k]}"
             net_nodes[child] = tuple(float(v) for v in np.asarray(net_nodes[node])

@@ -1,0 +1,157 @@
+"""`cow topic|node|status|bag|foxglove` sub-commands (registered by cow_coordinator.cli_tools)."""
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+from cow_interfaces.errors import ConfigError
+
+
+def _domain_arg(p):
+    p.add_argument("--domain", type=int, default=None,
+                   help="ROS domain of the run (default: the newest running cow run)")
+
+
+def add_topic(p):
+    sub = p.add_subparsers(dest="tcmd", metavar="ACTION")
+    sub.required = True
+    ls = sub.add_parser("list", help="topics with types, publishers and subscribers")
+    _domain_arg(ls)
+    e = sub.add_parser("echo", help="print messages, decoded with axis labels")
+    e.add_argument("topic")
+    _domain_arg(e)
+    e.add_argument("--once", action="store_true")
+    e.add_argument("--count", type=int)
+    e.add_argument("--field", help="one field of a field axis (e.g. Q) or a JSON key")
+    e.add_argument("--full", action="store_true", help="all values instead of a summary")
+    e.add_argument("--timeout", type=float, help="give up after this many seconds")
+    h = sub.add_parser("hz", help="message rate")
+    h.add_argument("topic")
+    _domain_arg(h)
+    h.add_argument("--window", type=float, default=5.0)
+
+
+def topic(args):
+    from cow_bag import monitor
+    if args.tcmd == "list":
+        return monitor.topic_list(args.domain)
+    if args.tcmd == "echo":
+        return monitor.topic_echo(args.topic, args.domain, args.once, args.count, args.field,
+                                  args.full, timeout=args.timeout)
+    return monitor.topic_hz(args.topic, args.domain, args.window)
+
+
+def add_node(p):
+    sub = p.add_subparsers(dest="ncmd2", metavar="ACTION")
+    sub.required = True
+    ls = sub.add_parser("list", help="the run's nodes")
+    _domain_arg(ls)
+    r = sub.add_parser("run", help="run one node of a run on this host (several hosts)")
+    r.add_argument("name", choices=("heart", "network", "cam", "inversion"))
+    r.add_argument("--domain", type=int, required=True)
+    r.add_argument("--discovery", choices=("localhost", "subnet"), default="localhost")
+
+
+def node(args):
+    if args.ncmd2 == "list":
+        from cow_bag import monitor
+        return monitor.node_list(args.domain)
+    import os
+    import subprocess
+
+    from cow_coordinator.launcher import NODE_MODULES, ros_env
+    env = ros_env(args.domain, args.discovery)
+    return subprocess.call([sys.executable, "-m", NODE_MODULES[args.name]], env=env)
+
+
+def add_status(p):
+    _domain_arg(p)
+    p.add_argument("--timeout", type=float, default=3.0)
+
+
+def status(args):
+    from cow_bag import monitor
+    return monitor.status(args.domain, args.timeout)
+
+
+def add_bag(p):
+    sub = p.add_subparsers(dest="bcmd", metavar="ACTION")
+    sub.required = True
+    i = sub.add_parser("info", help="duration, topics, types, counts, sizes")
+    i.add_argument("file")
+    x = sub.add_parser("export", help="one topic to CSV")
+    x.add_argument("file")
+    x.add_argument("--topic", required=True)
+    x.add_argument("--csv", required=True)
+    r = sub.add_parser("record", help="record every /cow topic of a domain")
+    r.add_argument("--out", required=True)
+    _domain_arg(r)
+    r.add_argument("--duration", type=float)
+    pl = sub.add_parser("play", help="republish a recording with its original timing")
+    pl.add_argument("file")
+    _domain_arg(pl)
+    pl.add_argument("--rate", type=float, default=1.0, help="speed factor, 0 = full speed")
+    pl.add_argument("--topics", nargs="*")
+    pl.add_argument("--remap", nargs="*", default=[], metavar="FROM:=TO")
+    pl.add_argument("--loop", action="store_true")
+    t = sub.add_parser("retest", help="re-test one node against a recording")
+    t.add_argument("file")
+    t.add_argument("--node", required=True)
+    t.add_argument("--rtol", type=float, default=1e-9)
+    t.add_argument("--atol", type=float, default=1e-12)
+    t.add_argument("--override", nargs="*", default=[], metavar="PATH=VALUE")
+
+
+def bag(args):
+    from cow_bag import bagtools
+    if args.bcmd == "info":
+        bagtools.info(args.file)
+        return 0
+    if args.bcmd == "export":
+        n = bagtools.export_csv(args.file, args.topic, args.csv)
+        print(f"{args.csv}: {n} rows")
+        return 0
+    if args.bcmd == "record":
+        counts = bagtools.record(args.out, args.domain, args.duration)
+        print(f"{args.out}: {sum(counts.values())} messages")
+        return 0
+    if args.bcmd == "play":
+        err = bagtools.play(args.file, args.domain, args.rate, args.topics, args.remap, args.loop)
+        if err.size:
+            print(f"played {err.size} messages; timing error p50 {np.percentile(err, 50) * 1e3:.3f}"
+                  f" ms, p99 {np.percentile(err, 99) * 1e3:.3f} ms")
+        return 0
+    from cow_bag.retest import Mismatch, retest
+    try:
+        n, compared = retest(args.file, args.node, args.rtol, args.atol, args.override)
+    except Mismatch as exc:
+        sys.stderr.write(f"cow: {exc}\n")
+        return 1
+    print(f"retest {args.node}: {n} commands, {compared} output messages, all within "
+          f"rtol {args.rtol:g}, atol {args.atol:g}")
+    return 0
+
+
+def add_foxglove(p):
+    _domain_arg(p)
+    p.add_argument("--host", default="127.0.0.1", help="bind address (default loopback only)")
+    p.add_argument("--port", type=int, default=8765)
+    p.add_argument("--duration", type=float)
+
+
+def foxglove(args):
+    from cow_bag import bagtools
+    n = bagtools.foxglove(args.domain, args.host, args.port, args.duration)
+    print(f"forwarded {n} messages")
+    return 0
+
+
+COMMANDS = {
+    "topic": ("list, echo and measure topics of a running run", add_topic, topic),
+    "node": ("list the nodes of a run; run one node here (several hosts)", add_node, node),
+    "status": ("the coordinator's phase, iteration, residuals", add_status, status),
+    "bag": ("MCAP recordings: info, export, record, play, retest", add_bag, bag),
+    "foxglove": ("serve a run live to Foxglove Studio (WebSocket, 127.0.0.1)", add_foxglove,
+                 foxglove),
+}

@@ -1,0 +1,227 @@
+"""`cow bag retest FILE.mcap --node NAME`: test one node against a recorded run.
+
+Only the named node is started (its own process, a fresh ROS domain). The harness plays the
+coordinator and the other nodes from the recording: it publishes, in recorded order and as
+recorded (raw CDR), every message on the node's input topics and every command addressed to it,
+waits for each command's acknowledgement, and compares what the node publishes for that request
+with the recorded outputs of the same request id — arrays elementwise within
+|Δ| ≤ atol + rtol·|recorded|, JSON recursively (floats within the same tolerance; wall-clock
+fields ignored). Exit 0 when everything matches; otherwise the first differing message is named.
+``--override path=value`` changes a parameter of the node's configure command (a JSON value
+at a dotted path inside ``params``), e.g. to see a deliberate change detected."""
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+from cow_bag.mcap_io import deserialize, read_messages
+from cow_interfaces import arrays, jsonmsg
+from cow_interfaces.errors import ConfigError, CowError
+from cow_interfaces.topics import ALL_TOPICS, ARRAY_TOPICS, COMMAND, NODE_STATUS
+
+IGNORED_KEYS = {"version", "request_id", "wall_s", "timing_s", "uptime_s", "pid", "seq"}
+
+
+class Mismatch(CowError):
+    pass
+
+
+def node_io(name):
+    import importlib
+
+    from cow_bag.bagtools import NODE_CLASSES
+
+    if name not in NODE_CLASSES:
+        raise ConfigError(f"--node {name!r}: not a model node (use one of "
+                          f"{', '.join(NODE_CLASSES)})")
+    mod, cls = NODE_CLASSES[name]
+    k = getattr(importlib.import_module(mod), cls)
+    return tuple(k.inputs), tuple(k.outputs)
+
+
+def _override(cmd, overrides):
+    params = cmd.setdefault("params", {})
+    for item in overrides or ():
+        if "=" not in item:
+            raise ConfigError(f"--override {item!r}: use path=value (value in JSON)")
+        path, raw = item.split("=", 1)
+        try:
+            value = json.loads(raw)
+        except ValueError:
+            value = raw
+        cur = params
+        keys = path.split(".")
+        for k in keys[:-1]:
+            cur = cur.setdefault(k, {})
+            if not isinstance(cur, dict):
+                raise ConfigError(f"--override {item!r}: {k} is not a mapping")
+        cur[keys[-1]] = value
+
+
+def _compare_json(a, b, rtol, atol, where):
+    if isinstance(a, dict) and isinstance(b, dict):
+        keys = (set(a) | set(b)) - IGNORED_KEYS
+        for k in sorted(keys):
+            if k not in a or k not in b:
+                return f"{where}.{k}: present in only one"
+            d = _compare_json(a[k], b[k], rtol, atol, f"{where}.{k}")
+            if d:
+                return d
+        return None
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return f"{where}: {len(a)} vs {len(b)} entries"
+        for i, (x, y) in enumerate(zip(a, b)):
+            d = _compare_json(x, y, rtol, atol, f"{where}[{i}]")
+            if d:
+                return d
+        return None
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool):
+        if abs(a - b) > atol + rtol * abs(a):
+            return f"{where}: recorded {a!r}, replayed {b!r}"
+        return None
+    return None if a == b else f"{where}: recorded {a!r}, replayed {b!r}"
+
+
+def compare(topic, recorded_msg, replayed_msg, rtol, atol):
+    if topic in ARRAY_TOPICS:
+        a = arrays.from_msg(topic, recorded_msg).values
+        b = arrays.from_msg(topic, replayed_msg).values
+        if a.shape != b.shape:
+            return f"shape {a.shape} recorded, {b.shape} replayed"
+        bad = np.abs(b - a) > atol + rtol * np.abs(a)
+        if np.any(bad):
+            idx = tuple(int(i) for i in np.argwhere(bad)[0])
+            return (f"element {list(idx)}: recorded {a[idx]!r}, replayed {b[idx]!r} "
+                    f"(|Δ| {abs(b[idx] - a[idx]):.3g})")
+        return None
+    return _compare_json(jsonmsg.from_msg(topic, recorded_msg),
+                         jsonmsg.from_msg(topic, replayed_msg), rtol, atol, "")
+
+
+def retest(path, node_name, rtol=1e-9, atol=1e-12, overrides=None, timeout=120.0,
+           stream=sys.stderr):
+    """Returns (commands run, messages compared); raises Mismatch on the first difference."""
+    from std_msgs.msg import String
+
+    from cow_bag.bagtools import _rclpy_session
+    from cow_bag.mcap_io import message_class
+    from cow_coordinator.launcher import Launcher, clean_shared_memory, ros_env
+    from cow_interfaces import qos
+
+    inputs, outputs = node_io(node_name)
+    records = list(read_messages(path))
+    if not records:
+        raise ConfigError(f"{path}: no messages")
+    cmds, recorded_out = [], {}
+    for topic, typ, _, data in records:
+        if topic == COMMAND.name:
+            body = jsonmsg.from_msg(topic, deserialize(typ, data))
+            if body.get("target") in (node_name, "all") and body.get("phase") not in (
+                    "shutdown", "republish"):
+                cmds.append(body)
+        elif topic in outputs:
+            msg = deserialize(typ, data)
+            rid = (arrays.from_msg(topic, msg).request_id if topic in ARRAY_TOPICS
+                   else jsonmsg.from_msg(topic, msg).get("request_id"))
+            recorded_out.setdefault(rid, {})[topic] = msg
+    if not cmds:
+        raise ConfigError(f"{path}: the recording has no commands for node {node_name!r}")
+    status_topic = NODE_STATUS[node_name].name
+    with _rclpy_session(None) as (rclpy, ex, did):
+        log_dir = os.path.join(os.path.dirname(os.path.abspath(path)), f"retest-{node_name}")
+        launcher = Launcher(ros_env(did), log_dir)
+        try:
+            launcher.start(node_name)
+            harness = rclpy.create_node(f"cow_retest_{os.getpid()}")
+            ex.add_node(harness)
+            pubs = {t: harness.create_publisher(
+                message_class(ALL_TOPICS[t].msg_type), t, qos.profile(t, depth=qos.RECORDER_DEPTH)
+                if not ALL_TOPICS[t].transient_local else qos.profile(t)) for t in inputs}
+            cmd_pub = harness.create_publisher(String, COMMAND.name, qos.profile(COMMAND.name))
+            got, acks, last = {}, {}, {}
+            for t in outputs:
+                harness.create_subscription(
+                    message_class(ALL_TOPICS[t].msg_type), t,
+                    lambda m, t=t: got.setdefault(_rid(t, m), {}).__setitem__(t, m),
+                    qos.recorder_profile(t))
+
+            def on_status(m):
+                body = jsonmsg.from_msg(status_topic, m)
+                last["s"] = body
+                if body.get("state") in ("done", "error") and body.get("request_id") is not None:
+                    acks.setdefault(body["request_id"], body)
+
+            harness.create_subscription(String, status_topic, on_status, qos.profile(status_topic))
+
+            def spin_until(pred, limit, what):
+                end = time.monotonic() + limit
+                while not pred():
+                    if time.monotonic() > end:
+                        raise ConfigError(f"retest {node_name}: {what} within {limit:g} s")
+                    if launcher.dead():
+                        raise ConfigError(f"retest {node_name}: the node process exited "
+                                          f"(log {log_dir})")
+                    ex.spin_once(timeout_sec=0.02)
+
+            spin_until(lambda: last.get("s", {}).get("command_matched", 0) >= 1 and all(
+                last["s"].get("inputs_matched", {}).get(t, 0) >= 1 for t in inputs),
+                30.0, "the node did not come up")
+            stream.write(f"retest {node_name}: {len(cmds)} commands from {path} on domain "
+                         f"{did}\n")
+            by_rid = {c["request_id"]: c for c in cmds}
+            compared = 0
+            order = []
+            for topic, typ, _, data in records:
+                if topic in inputs:
+                    order.append(("in", topic, data))
+                elif topic == COMMAND.name:
+                    body = jsonmsg.from_msg(topic, deserialize(typ, data))
+                    if body.get("request_id") in by_rid and body.get("phase") not in (
+                            "shutdown", "republish"):
+                        order.append(("cmd", body, None))
+            for kind, a, data in order:
+                if kind == "in":
+                    pubs[a].publish(data)
+                    continue
+                cmd = json.loads(json.dumps(a))
+                if cmd.get("phase") == "configure":
+                    _override(cmd, overrides)
+                rid = cmd["request_id"]
+                payload = {k: v for k, v in cmd.items() if k not in ("version", "request_id")}
+                cmd_pub.publish(jsonmsg.to_msg(COMMAND.name, payload, rid))
+                expect = recorded_out.get(rid, {})
+                spin_until(lambda: rid in acks and all(t in got.get(rid, {}) for t in expect),
+                           timeout, f"no answer to {cmd.get('phase')!r} (request {rid})")
+                if acks[rid].get("state") == "error":
+                    raise Mismatch(f"retest {node_name}: {cmd.get('phase')!r} (request {rid}) "
+                                   f"failed: {acks[rid].get('error')}")
+                for t, rec in expect.items():
+                    diff = compare(t, rec, got[rid][t], rtol, atol)
+                    compared += 1
+                    if diff:
+                        raise Mismatch(f"retest {node_name}: first difference at "
+                                       f"{cmd.get('phase')!r} (request {rid}), topic {t}: {diff}")
+            cmd_pub.publish(jsonmsg.to_msg(COMMAND.name, {"target": node_name,
+                                                          "phase": "shutdown", "inputs": {},
+                                                          "params": {}}, 10 ** 9))
+            end = time.monotonic() + 2.0
+            while time.monotonic() < end and not launcher.dead():
+                ex.spin_once(timeout_sec=0.05)
+            harness.destroy_node()
+        finally:
+            launcher.stop(grace_s=3.0)
+            clean_shared_memory()
+    return len(cmds), compared
+
+
+def _rid(topic, msg):
+    try:
+        return arrays.from_msg(topic, msg).request_id if topic in ARRAY_TOPICS else \
+            jsonmsg.from_msg(topic, msg).get("request_id")
+    except CowError:
+        return None

@@ -1,0 +1,351 @@
+"""`cow bench --out DIR`: benchmarks of the models and the whole system, measured side by side
+in one invocation, medians of repeated runs, with the machine described. Results go to
+DIR/*.json and DIR/README.md (the committed copy lives in benchmarks/results/)."""
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+
+def machine() -> dict:
+    info = {"python": platform.python_version(), "platform": platform.platform(),
+            "cores": os.cpu_count()}
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    info["cpu"] = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    import numba
+    import numpy
+    info.update(numpy=numpy.__version__, numba=numba.__version__,
+                date=time.strftime("%Y-%m-%d %H:%M:%S %Z"))
+    return info
+
+
+def _median(fn, repeats):
+    vals = [fn() for _ in range(repeats)]
+    return statistics.median(vals), vals
+
+
+# ---------------------------------------------------------------------------- heart (issue 3)
+def bench_heart(repeats=5, cycles=20):
+    from cow_heart.closed_loop import ClosedLoopHeart
+    from cow_heart.parameters import heart_parameters
+
+    h = ClosedLoopHeart(heart_parameters(), 1.0, 100)
+    q = np.full(100, 8.0)
+    h.run_cycle(q)                                   # compile / warm up
+
+    def once():
+        t0 = time.perf_counter()
+        for _ in range(cycles):
+            h.run_cycle(q)
+        return (time.perf_counter() - t0) / cycles
+
+    med, vals = _median(once, repeats)
+    return {"wall_s_per_cycle": med, "repeats_s_per_cycle": vals, "steps_per_cycle": h.nsteps,
+            "cycles_per_repeat": cycles}
+
+
+# ---------------------------------------------------------------------------- 1D (issue 9)
+def _coupled_setup(net, period=1.0):
+    from cow_cam.territories import outlet_beds
+    from cow_heart.prescribed import PrescribedHeart
+    from cow_network.coupling import OneDCoupling
+    from cow_network.model import BedLaw, NetworkModel
+
+    model = NetworkModel(net)
+    b = outlet_beds([k.territory for k in net.sinks],
+                    [net.terminal_segment(k.node).radius for k in net.sinks])
+    law = BedLaw.fixed(b.P_v, b.R_bed0)
+    p = PrescribedHeart(None, period, 100).p_ao
+    mean = model.solve_mean(float(p.mean()), law)
+    cyc = model.solve_cycle(p, law, mean)
+    return model, cyc.pressure, OneDCoupling(model, {"gamma": 0.5})
+
+
+def bench_oned_default(repeats=3):
+    import numba
+
+    from cow_network.build import default_network_path
+    from cow_network.loader import load_network
+
+    net = load_network(default_network_path())
+    out = {}
+    for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+        numba.set_num_threads(threads)
+        model, pressure, coupling = _coupled_setup(net)
+        coupling.run_cycle(model, pressure, 1.0)     # warm up (compile, initial transient)
+        walls, cs = [], 0
+        for _ in range(repeats):
+            res = coupling.run_cycle(model, pressure, 1.0)
+            walls.append(res.wall_s)
+            cs = res.cell_steps
+        w = statistics.median(walls)
+        out[f"{threads}_core"] = {"wall_s_per_cycle": w, "simulated_s_per_wall_s": 1.0 / w,
+                                  "cell_steps_per_cycle": cs, "cell_steps_per_s": cs / w,
+                                  "repeats_s": walls}
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    out["cells"] = coupling.solver.total_cells
+    out["segments"] = coupling.solver.n_seg
+    out["dx_max_mm"] = 1.0
+    return out
+
+
+def bench_oned_scaling(outlets=(10, 100, 1000, 10000, 40000), period=0.05, repeats=3):
+    """Cost per simulated second vs cells on generated networks (segments ≥ 10 mm)."""
+    from cow_network.generate import generate_network
+
+    rows = []
+    for n in outlets:
+        net = generate_network(n, 1, min_length_mm=10.0)
+        model, pressure, coupling = _coupled_setup(net, period)
+        coupling.run_cycle(model, pressure, period)
+        walls = [coupling.run_cycle(model, pressure, period).wall_s for _ in range(repeats)]
+        w = statistics.median(walls) / period
+        rows.append({"outlets": n, "cells": coupling.solver.total_cells,
+                     "segments": coupling.solver.n_seg, "wall_s_per_simulated_s": w})
+    x = np.log([r["cells"] for r in rows])
+    y = np.log([r["wall_s_per_simulated_s"] for r in rows])
+    slope = float(np.polyfit(x, y, 1)[0])
+    big = float(np.polyfit(x[-3:], y[-3:], 1)[0]) if len(rows) >= 3 else slope
+    for r in rows:
+        r["cells_per_segment"] = r["cells"] / r["segments"]
+    return {"rows": rows, "growth_exponent": slope, "growth_exponent_largest3": big,
+            "simulated_window_s": period,
+            "note": "generated networks with tree segments >= 10 mm (Δx = 1 mm); the cost per "
+                    "cell rises where the mean cells per segment falls toward the 10-cell "
+                    "minimum (per-segment boundary work), then grows linearly"}
+
+
+def bench_boileau():
+    from cow_network.openbf import run_case
+
+    ref = os.path.join(os.path.dirname(__file__), "..", "..", "..", "..", "shared", "ref",
+                       "boileau2015")
+    out = {}
+    for case in ("cca", "ibif"):
+        path = os.path.join(ref, case, f"{case}.yaml")
+        if not os.path.exists(path):
+            out[case] = {"skipped": f"{path} not present"}
+            continue
+        t0 = time.perf_counter()
+        res = run_case(path)
+        out[case] = {"cycles_to_periodic": res.cycles, "periodic_change": res.periodic_change,
+                     "mass_error": res.mass_error, "wall_s": time.perf_counter() - t0,
+                     "midpoint": res.table()}
+    return out
+
+
+# ---------------------------------------------------------------------------- inversion (4)
+def _inversion_system(net):
+    from cow_coordinator.steady import solve_steady
+    from cow_inversion.paths import enumerate_paths
+    from cow_inversion.system import build_system
+    from cow_network.conversions import topology_payload
+
+    r = solve_steady(net, 96.36)
+    topo = topology_payload(r.model)
+    t0 = time.perf_counter()
+    paths = enumerate_paths(topo, r.mean.flow, max_paths=10 ** 7)
+    t_enum = time.perf_counter() - t0
+    system = build_system(paths, topo, r.mean.flow, r.mean.resistance, r.mean.outlet_flow)
+    return paths, system, t_enum
+
+
+def bench_inversion(members=500, rebuild_members=50, sizes=(100, 1000, 10000)):
+    from cow_inversion.ensemble import EnsembleSpec, pool, run_ensemble
+    from cow_inversion.solve import PathFlowProblem
+    from cow_network.build import default_network_path
+    from cow_network.generate import generate_network
+    from cow_network.loader import load_network
+
+    paths, system, t_enum = _inversion_system(load_network(default_network_path()))
+    t0 = time.perf_counter()
+    prob = PathFlowProblem(system)
+    res = prob.solve()
+    t_first = time.perf_counter() - t0
+    out = {"default": {"paths": paths.n_paths, "enumeration_s": t_enum,
+                       "build_and_first_solve_s": t_first, "residual_rel": res.residual_rel}}
+    spec = EnsembleSpec(members)
+    _, t_dpp = run_ensemble(system, spec, workers=1)
+    _, t_rebuild = run_ensemble(system, EnsembleSpec(rebuild_members), rebuild=True)
+    per_dpp, per_rebuild = t_dpp / members, t_rebuild / rebuild_members
+    run_ensemble(system, EnsembleSpec(4), workers=2)          # spawn the pool (warm)
+    _, t_par = run_ensemble(system, spec, workers=2)
+    out["ensemble"] = {"members": members, "serial_dpp_s": t_dpp,
+                       "per_member_dpp_ms": 1e3 * per_dpp,
+                       "per_member_rebuild_ms": 1e3 * per_rebuild,
+                       "rebuild_members_measured": rebuild_members,
+                       "dpp_speedup_vs_rebuild": per_rebuild / per_dpp,
+                       "two_process_s": t_par, "two_process_speedup": t_dpp / t_par}
+    pool(2).shutdown()
+    rows = []
+    for n in sizes:
+        paths, system, t_enum = _inversion_system(generate_network(n, 1))
+        t0 = time.perf_counter()
+        r = PathFlowProblem(system).solve()
+        rows.append({"outlets": n, "paths": paths.n_paths, "enumeration_s": t_enum,
+                     "build_and_solve_s": time.perf_counter() - t0,
+                     "residual_rel": r.residual_rel})
+    out["scaling"] = rows
+    return out
+
+
+# ---------------------------------------------------------------------------- system (6)
+def _cow(*args):
+    cow = os.path.join(os.path.dirname(sys.executable), "cow")
+    t0 = time.perf_counter()
+    proc = subprocess.run([cow, *args], capture_output=True, text=True)
+    if proc.returncode not in (0, 3):
+        raise RuntimeError(f"cow {' '.join(args)}: {proc.stderr.strip()[-300:]}")
+    return time.perf_counter() - t0
+
+
+def bench_system(out_dir, repeats=3, scenarios=("baseline", "fetal_pca", "hypoplastic_a1",
+                                                "baseline_nocam", "fetal_pca_nocam",
+                                                "hypoplastic_a1_nocam")):
+    runs = os.path.join(out_dir, "runs")
+    rows = {}
+    for name in scenarios:
+        walls, splits = [], []
+        for k in range(repeats):
+            d = os.path.join(runs, f"{name}-{k}")
+            walls.append(_cow("run", name, "--out", d, "--quiet"))
+            with open(os.path.join(d, "summary.json")) as f:
+                splits.append(json.load(f)["timing_s"])
+        med = {key: statistics.median(s[key] for s in splits) for key in splits[0]}
+        rows[name] = {"wall_s_median": statistics.median(walls), "wall_s": walls,
+                      "timing_s_median": med}
+    # all processes vs one process, same scenario, interleaved repeats
+    multi, single, same = [], [], True
+    for k in range(repeats):
+        dm, ds = os.path.join(runs, f"mp-{k}"), os.path.join(runs, f"sp-{k}")
+        multi.append(_cow("run", "baseline", "--out", dm, "--quiet"))
+        single.append(_cow("run", "baseline", "--out", ds, "--quiet", "--single-process"))
+        with open(os.path.join(dm, "summary.json")) as f1, \
+                open(os.path.join(ds, "summary.json")) as f2:
+            a, b = json.load(f1), json.load(f2)
+        same &= all(a[key] == b[key] for key in ("vessels", "zarrinkoob", "communicating", "J"))
+    return {"scenarios": rows,
+            "processes_vs_single": {"multi_s": multi, "single_s": single,
+                                    "ratio_median": statistics.median(multi) /
+                                    statistics.median(single),
+                                    "identical_numbers": bool(same)}}
+
+
+# ---------------------------------------------------------------------------- report
+def write(results: dict, out_dir: str):
+    os.makedirs(out_dir, exist_ok=True)
+    for key, val in results.items():
+        with open(os.path.join(out_dir, f"{key}.json"), "w") as f:
+            json.dump(val, f, indent=2)
+    lines = ["# Benchmark results", "",
+             f"Measured by `cow bench` on {results['machine'].get('cpu', '?')} "
+             f"({results['machine']['cores']} cores), {results['machine']['date']}; medians of "
+             f"repeated runs. Raw numbers: the JSON files beside this one.", "",
+             "| what | value | goal |", "|---|---|---|"]
+    h = results.get("heart")
+    if h:
+        lines.append(f"| heart model, wall time per simulated cycle | "
+                     f"{1e3 * h['wall_s_per_cycle']:.1f} ms | — |")
+    o = results.get("oned")
+    if o:
+        one = o["1_core"]
+        lines.append(f"| 1D, default network ({o['cells']} cells, Δx ≤ 1 mm), 1 core | "
+                     f"{one['simulated_s_per_wall_s']:.2f} simulated s per wall s | ≥ 2 |")
+        lines.append(f"| 1D cell-steps per second, 1 core | {one['cell_steps_per_s']:.3g} | "
+                     f"≥ 1e8 |")
+        if "2_core" in o:
+            two = o["2_core"]
+            lines.append(f"| 1D, 2 cores | {two['simulated_s_per_wall_s']:.2f} simulated s per "
+                         f"wall s, {two['cell_steps_per_s']:.3g} cell-steps/s | — |")
+    s = results.get("oned_scaling")
+    if s:
+        cells = ", ".join(f"{r['cells']:.0f}" for r in s["rows"])
+        lines.append(f"| 1D cost growth with cells ({cells}) | exponent {s['growth_exponent']:.3f}"
+                     f" overall, {s['growth_exponent_largest3']:.3f} over the 3 largest | ≤ 1.1 |")
+    b = results.get("boileau")
+    if b:
+        for case, v in b.items():
+            if "midpoint" in v:
+                m = v["midpoint"][0]
+                lines.append(f"| Boileau {case}: {m['segment']} midpoint P mean/peak, Q mean/peak "
+                             f"| {m['P_mean_mmHg']:.1f}/{m['P_max_mmHg']:.1f} mmHg, "
+                             f"{m['Q_mean_ml_s']:.2f}/{m['Q_max_ml_s']:.2f} mL/s, periodic in "
+                             f"{v['cycles_to_periodic']} cycles | — |")
+    i = results.get("inversion")
+    if i:
+        d, e = i["default"], i["ensemble"]
+        lines.append(f"| inversion, default network: enumeration / build + first solve | "
+                     f"{1e3 * d['enumeration_s']:.1f} ms / {1e3 * d['build_and_first_solve_s']:.0f}"
+                     f" ms ({d['paths']} paths) | — |")
+        lines.append(f"| ensemble {e['members']} members: DPP re-solve vs rebuild "
+                     f"({e['rebuild_members_measured']} rebuilt) | "
+                     f"{e['per_member_dpp_ms']:.2f} vs {e['per_member_rebuild_ms']:.1f} ms per "
+                     f"member → {e['dpp_speedup_vs_rebuild']:.1f}× | ≥ 5× |")
+        lines.append(f"| ensemble on 2 processes vs 1 | {e['two_process_speedup']:.2f}× "
+                     f"({e['serial_dpp_s']:.2f} s → {e['two_process_s']:.2f} s) | ≥ 1.7× |")
+        for r in i["scaling"]:
+            lines.append(f"| inversion, {r['outlets']} outlets ({r['paths']} paths): enumeration /"
+                         f" build + solve | {r['enumeration_s']:.3f} s / "
+                         f"{r['build_and_solve_s']:.2f} s | — |")
+    sy = results.get("system")
+    if sy:
+        for name, r in sy["scenarios"].items():
+            t = r["timing_s_median"]
+            lines.append(f"| `cow run {name}` wall time (heart / 0D / 1D / CAM / inversion / "
+                         f"transport s) | {r['wall_s_median']:.1f} s ({t['heart']:.2f} / "
+                         f"{t['network_0d']:.2f} / {t['network_1d']:.2f} / {t['cam']:.2f} / "
+                         f"{t['inversion']:.2f} / {t['transport']:.2f}) | — |")
+        p = sy["processes_vs_single"]
+        lines.append(f"| all processes vs `--single-process` (baseline) | ratio "
+                     f"{p['ratio_median']:.3f}, identical numbers: {p['identical_numbers']} | "
+                     f"≤ 1.10 |")
+    with open(os.path.join(out_dir, "README.md"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+    return "\n".join(lines)
+
+
+def run_all(out_dir, quick=False, only=None):
+    results = {"machine": machine()}
+    steps = [("heart", lambda: bench_heart(3 if quick else 5)),
+             ("oned", lambda: bench_oned_default(1 if quick else 3)),
+             ("oned_scaling", lambda: bench_oned_scaling((10, 100, 1000) if quick else
+                                                         (10, 100, 1000, 10000, 40000))),
+             ("boileau", bench_boileau),
+             ("inversion", lambda: bench_inversion(100 if quick else 500, 10 if quick else 50,
+                                                   (100, 1000) if quick else (100, 1000, 10000))),
+             ("system", lambda: bench_system(out_dir, 1 if quick else 3,
+                                             ("baseline",) if quick else bench_system.__defaults__[1]))]
+    for name, fn in steps:
+        if only and name not in only:
+            continue
+        t0 = time.perf_counter()
+        sys.stderr.write(f"[bench] {name} …\n")
+        sys.stderr.flush()
+        results[name] = fn()
+        sys.stderr.write(f"[bench] {name} done in {time.perf_counter() - t0:.1f} s\n")
+    return results, write(results, out_dir)
+
+
+def _add_args(p):
+    p.add_argument("--out", default="benchmarks/results")
+    p.add_argument("--quick", action="store_true", help="fewer repeats and sizes")
+    p.add_argument("--only", nargs="*", help="heart oned oned_scaling boileau inversion system")
+
+
+def _cmd(args):
+    _, table = run_all(args.out, args.quick, args.only)
+    print(table)
+    return 0

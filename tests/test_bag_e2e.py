@@ -1,0 +1,221 @@
+"""Recording tools against a real short run (issue 5): info, export, truncation, replay with
+timing, recording a replay at full speed, component re-testing, live monitoring, Foxglove."""
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import time
+
+import numpy as np
+import pytest
+
+from cowtest import COW, ROOT, cow, load_summary
+from cow_bag.mcap_io import bag_info, deserialize, read_messages
+from cow_interfaces import arrays
+
+pytestmark = pytest.mark.ros
+SHORT = os.path.join(ROOT, "tests", "data", "short_fetal.yaml")
+LONG = os.path.join(ROOT, "tests", "data", "long_run.yaml")
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    out = str(tmp_path_factory.mktemp("bag") / "run")
+    proc = cow("run", SHORT, "--out", out, "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    return out, os.path.join(out, "run.mcap")
+
+
+def free_domain():
+    from domain_coordinator import domain_id
+    cm = domain_id()
+    return cm, cm.__enter__()
+
+
+def test_info_and_export(recording, tmp_path):
+    _, mcap = recording
+    p = cow("bag", "info", mcap)
+    assert p.returncode == 0 and "profile:   ros2" in p.stdout and "complete:  yes" in p.stdout
+    assert "/cow/network/segment_flow" in p.stdout and "std_msgs/msg/Float64MultiArray" in p.stdout
+    csv_path = str(tmp_path / "flow.csv")
+    p = cow("bag", "export", mcap, "--topic", "/cow/network/segment_flow", "--csv", csv_path)
+    assert p.returncode == 0, p.stderr
+    with open(csv_path) as f:
+        header = f.readline().strip().split(",")
+        n = sum(1 for _ in f)
+    assert header == ["log_time_ns", "request_id", "iteration", "segment", "time", "value[mL/s]"]
+    info = bag_info(mcap)
+    seg = json.loads(deserialize("std_msgs/msg/String", next(
+        d for t, _, _, d in read_messages(mcap, ["/cow/network/topology"]))).data)
+    assert n == info.channels["/cow/network/segment_flow"].count * len(seg["segments"]) * 100
+
+
+def test_truncated_recording_is_readable(recording, tmp_path):
+    _, mcap = recording
+    cut = str(tmp_path / "cut.mcap")
+    with open(mcap, "rb") as f:
+        data = f.read()
+    with open(cut, "wb") as f:
+        f.write(data[: int(len(data) * 0.6)])
+    p = cow("bag", "info", cut)
+    assert p.returncode == 0 and "truncated" in p.stdout
+    info = bag_info(cut)
+    assert info.truncated and 0 < info.messages < bag_info(mcap).messages
+
+
+@pytest.mark.parametrize("args, problem", [
+    (["bag", "info", "/no/such.mcap"], "file not found"),
+    (["bag", "export", "RUN", "--topic", "/cow/nope", "--csv", "/tmp/x.csv"], "not in the recording"),
+    (["bag", "retest", "RUN", "--node", "bogus"], "not a model node"),
+    (["topic", "list", "--domain", "231"], "no cowsim run found"),
+])
+def test_bad_input_one_line(recording, args, problem):
+    _, mcap = recording
+    p = cow(*[mcap if a == "RUN" else a for a in args])
+    assert p.returncode != 0 and problem in p.stderr
+    assert p.stderr.count("\n") == 1 and "Traceback" not in p.stderr
+
+
+def test_replay_timing_and_full_speed_recording(recording, tmp_path):
+    _, mcap = recording
+    cm, did = free_domain()
+    try:
+        for rate, name in (("1", "timed"), ("0", "fast")):
+            out = str(tmp_path / f"{name}.mcap")
+            rec = subprocess.Popen([COW, "bag", "record", "--out", out, "--domain", str(did)],
+                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            time.sleep(2.0)
+            p = cow("bag", "play", mcap, "--domain", str(did), "--rate", rate)
+            assert p.returncode == 0, p.stderr
+            time.sleep(1.0)
+            rec.send_signal(signal.SIGINT)
+            rec.communicate(timeout=30)
+            original = {t: c.count for t, c in bag_info(mcap).channels.items()}
+            got = {t: c.count for t, c in bag_info(out).channels.items()}
+            for topic, n in original.items():
+                assert got.get(topic, 0) >= n, (name, topic, got.get(topic), n)   # none lost
+            if rate == "1":
+                p99 = float(p.stdout.split("p99")[1].split("ms")[0])
+                assert p99 < 5.0, p.stdout
+    finally:
+        cm.__exit__(None, None, None)
+
+
+@pytest.mark.parametrize("node", ["cam", "network", "heart", "inversion"])
+def test_retest_unchanged_node_passes(recording, node):
+    _, mcap = recording
+    p = cow("bag", "retest", mcap, "--node", node, timeout=600)
+    assert p.returncode == 0, p.stderr
+    assert f"retest {node}:" in p.stdout and "all within" in p.stdout
+
+
+def test_retest_detects_a_perturbed_parameter(recording):
+    _, mcap = recording
+    p = cow("bag", "retest", mcap, "--node", "cam", "--override",
+            "territories.RPCA.G_q=0.3", timeout=600)
+    assert p.returncode == 1
+    assert "first difference" in p.stderr and "/cow/cam/" in p.stderr
+
+
+@pytest.fixture
+def live_run(tmp_path):
+    out = str(tmp_path / "live")
+    env = dict(os.environ, COWSIM_WORKSPACE=os.path.join(ROOT, "ros2_ws"))
+    proc = subprocess.Popen([COW, "run", LONG, "--out", out, "--quiet"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env)
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        if os.path.exists(os.path.join(out, "logs", "network.log")):
+            break
+        time.sleep(0.2)
+    time.sleep(6.0)
+    yield proc, out
+    proc.send_signal(signal.SIGINT)
+    proc.communicate(timeout=60)
+
+
+def test_live_monitoring(live_run):
+    # no --domain: the tools find the running run in the registry
+    p = cow("topic", "list")
+    assert p.returncode == 0, p.stderr
+    assert "/cow/network/topology" in p.stdout and "/cow/coordinator/command" in p.stdout
+    p = cow("topic", "echo", "/cow/network/convergence", "--once", "--timeout", "60")
+    assert p.returncode == 0, p.stderr
+    assert "field{n[1],J[1]" in p.stdout
+    p = cow("topic", "echo", "/cow/network/outlet_state", "--once", "--field", "Q",
+            "--timeout", "60")
+    assert p.returncode == 0 and "field Q" in p.stdout
+    p = cow("topic", "hz", "/cow/network/status", "--window", "2")
+    assert p.returncode == 0 and "Hz" in p.stdout
+    rate = float(p.stdout.split("average rate")[1].split("Hz")[0])
+    assert 2.0 < rate < 8.0                                       # 4 Hz heartbeats
+    p = cow("node", "list")
+    assert p.returncode == 0 and "cow_network" in p.stdout and "cow_coordinator" in p.stdout
+    p = cow("status")
+    assert p.returncode == 0 and "coordinator: phase" in p.stdout and "network" in p.stdout
+    p = cow("topic", "echo", "/cow/not/a/topic", "--once", "--timeout", "2")
+    assert p.returncode == 2 and "unknown" in p.stderr
+
+
+def _free_port():
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def test_foxglove_websocket_client(live_run):
+    import asyncio
+
+    import websockets
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import Float64MultiArray
+
+    port = _free_port()
+    bridge = subprocess.Popen([COW, "foxglove", "--port", str(port), "--duration", "40"],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        async def client():
+            for _ in range(50):
+                try:
+                    ws = await websockets.connect(f"ws://127.0.0.1:{port}",
+                                                  subprotocols=["foxglove.sdk.v1",
+                                                                "foxglove.websocket.v1"])
+                    break
+                except OSError:
+                    await asyncio.sleep(0.2)
+            channels = {}
+            deadline = time.time() + 30
+            async with ws:
+                subscribed = False
+                while time.time() < deadline:
+                    msg = await asyncio.wait_for(ws.recv(), timeout=30)
+                    if isinstance(msg, str):
+                        body = json.loads(msg)
+                        if body.get("op") == "advertise":
+                            for ch in body["channels"]:
+                                channels[ch["topic"]] = ch
+                        ch = channels.get("/cow/network/outlet_state")
+                        if ch and not subscribed:
+                            await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                                {"id": 7, "channelId": ch["id"]}]}))
+                            subscribed = True
+                    elif msg[0] == 1:                              # message data
+                        sub_id = int.from_bytes(msg[1:5], "little")
+                        assert sub_id == 7
+                        return channels, msg[13:]
+            raise AssertionError("no message from the bridge")
+
+        channels, payload = asyncio.run(client())
+        ch = channels["/cow/network/outlet_state"]
+        assert ch["encoding"] == "cdr" and ch["schemaEncoding"] == "ros2msg"
+        assert ch["schemaName"] == "std_msgs/msg/Float64MultiArray"
+        dec = arrays.from_msg("/cow/network/outlet_state",
+                              deserialize_message(payload, Float64MultiArray))
+        assert dec.values.shape[1] == 2 and np.all(dec.values[:, 0] > 0)
+    finally:
+        bridge.send_signal(signal.SIGINT)
+        bridge.communicate(timeout=30)
