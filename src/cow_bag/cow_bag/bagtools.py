@@ -83,12 +83,12 @@ def _rclpy_session(domain):
     import contextlib
 
     from cow_coordinator.launcher import reserved_domain
+    from cow_interfaces import dds
 
     @contextlib.contextmanager
     def ctx():
         with reserved_domain(domain) as did:
-            os.environ["ROS_DOMAIN_ID"] = str(did)
-            os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+            dds.join(did)
             import rclpy
             from rclpy.executors import SingleThreadedExecutor
             rclpy.init()

@@ -12,6 +12,7 @@ import time
 import numpy as np
 
 from cow_interfaces import arrays, jsonmsg
+from cow_interfaces import dds
 from cow_interfaces.errors import ConfigError, CowError
 from cow_interfaces.runs import resolve_domain
 from cow_interfaces.topics import ALL_TOPICS, ARRAY_TOPICS, NAMESPACE, STATUS
@@ -21,9 +22,7 @@ from cow_interfaces.topics import ALL_TOPICS, ARRAY_TOPICS, NAMESPACE, STATUS
 def session(domain, discovery="localhost"):
     """An rclpy context on the run's domain with one monitor node; yields (node, spin)."""
     did = resolve_domain(domain)
-    os.environ["ROS_DOMAIN_ID"] = str(did)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST" if discovery == "localhost" \
-        else "SUBNET"
+    dds.join(did, discovery)
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 

@@ -36,7 +36,8 @@ class RawTap:
         self._tap_subs[topic] = self.create_subscription(
             message_class(type_name), topic,
             lambda data, info, t=topic: self.on_raw(t, self._tap_types[t], data, info),
-            profile, raw=True)
+            profile, raw=True,
+            event_callbacks=self.match_events() if hasattr(self, "match_events") else None)
 
     def _tap_discover(self):
         for name, types in self.get_topic_names_and_types():

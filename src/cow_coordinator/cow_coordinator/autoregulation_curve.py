@@ -106,40 +106,27 @@ def run_study(scenario_name, out_dir):
 def run_study_over_ros(scenario_name, out_dir, pressures=PRESSURES, stream=None):
     """Every point a full run (heart in prescribed mode at that mean, CAM set-points from a
     baseline run at the scenario's own pressure)."""
-    import subprocess
     import sys
 
-    import yaml
-
+    from cow_coordinator.derive import cow_run, write_scenario
     from cow_coordinator.scenario import load_scenario
+    from cow_heart.prescribed import PrescribedHeart
 
     stream = stream or sys.stderr
     scen = load_scenario(scenario_name)
-    cow = os.path.join(os.path.dirname(sys.executable), "cow")
+    prescribed = {"mode": "prescribed", "period_s": scen["heart"].get("period_s", 1.0)}
 
     def run(name, heart, cam):
         d = os.path.join(out_dir, "runs", name)
-        os.makedirs(d, exist_ok=True)
-        data = json.loads(json.dumps(scen.data))
-        data["heart"] = heart
-        data["cam"].update(cam)
-        data["inversion"]["enabled"] = False
-        path = os.path.join(d, "scenario.yaml")
-        with open(path, "w") as f:
-            yaml.safe_dump(data, f, sort_keys=False)
-        proc = subprocess.run([cow, "run", path, "--out", d, "--quiet"], capture_output=True,
-                              text=True)
-        if proc.returncode != 0:
-            raise RuntimeError(proc.stderr.strip().splitlines()[-1])
-        with open(os.path.join(d, "summary.json")) as f:
-            s = json.load(f)
+        path = write_scenario(scen, os.path.join(d, "scenario.yaml"), name=name, heart=heart,
+                              cam={**scen["cam"], **cam},
+                              inversion={**scen["inversion"], "enabled": False})
+        s = cow_run(path, d, "--quiet")
         stream.write(f"  {name}: done\n")
         return {t: v["mean_flow_ml_s"] for t, v in s["territories"].items()}
 
-    prescribed = {"mode": "prescribed", "period_s": scen["heart"].get("period_s", 1.0)}
     base_dir = os.path.join(out_dir, "runs", "baseline")
     t0 = run("baseline", prescribed, {"baseline": "auto"})
-    from cow_heart.prescribed import PrescribedHeart
     p_base = float(PrescribedHeart(None, prescribed["period_s"], 1000).p_ao.mean())
     rows = []
     for p in pressures:

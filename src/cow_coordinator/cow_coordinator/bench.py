@@ -227,21 +227,35 @@ def bench_system(out_dir, repeats=3, scenarios=("baseline", "fetal_pca", "hypopl
         med = {key: statistics.median(s[key] for s in splits) for key in splits[0]}
         rows[name] = {"wall_s_median": statistics.median(walls), "wall_s": walls,
                       "timing_s_median": med}
-    # all processes vs one process, same scenario, interleaved repeats
-    multi, single, same = [], [], True
-    for k in range(repeats):
-        dm, ds = os.path.join(runs, f"mp-{k}"), os.path.join(runs, f"sp-{k}")
-        multi.append(_cow("run", "baseline", "--out", dm, "--quiet"))
-        single.append(_cow("run", "baseline", "--out", ds, "--quiet", "--single-process"))
-        with open(os.path.join(dm, "summary.json")) as f1, \
-                open(os.path.join(ds, "summary.json")) as f2:
-            a, b = json.load(f1), json.load(f2)
-        same &= all(a[key] == b[key] for key in ("vessels", "zarrinkoob", "communicating", "J"))
-    return {"scenarios": rows,
-            "processes_vs_single": {"multi_s": multi, "single_s": single,
-                                    "ratio_median": statistics.median(multi) /
-                                    statistics.median(single),
-                                    "identical_numbers": bool(same)}}
+    # all processes vs one process, same scenario, interleaved repeats: the baseline as it
+    # ships, and the baseline with the 500-member ensemble of the paper (a longer run, which
+    # shows how much of the difference is the fixed start-up of the node processes)
+    from cow_coordinator.derive import write_scenario
+    from cow_coordinator.scenario import load_scenario
+
+    base = load_scenario("baseline")
+    ens = write_scenario(base, os.path.join(runs, "baseline_ensemble500.yaml"),
+                         name="baseline_ensemble500",
+                         inversion__ensemble={**base["inversion"]["ensemble"], "members": 500})
+    comparisons = {}
+    for label, scen in (("baseline", "baseline"), ("baseline_ensemble500", ens)):
+        multi, single, same = [], [], True
+        for k in range(repeats):
+            dm, ds = os.path.join(runs, f"{label}-mp-{k}"), os.path.join(runs, f"{label}-sp-{k}")
+            multi.append(_cow("run", scen, "--out", dm, "--quiet"))
+            single.append(_cow("run", scen, "--out", ds, "--quiet", "--single-process"))
+            with open(os.path.join(dm, "summary.json")) as f1, \
+                    open(os.path.join(ds, "summary.json")) as f2:
+                a, b = json.load(f1), json.load(f2)
+            same &= all(a.get(key) == b.get(key) for key in
+                        ("vessels", "zarrinkoob", "communicating", "J", "attribution"))
+        comparisons[label] = {"multi_s": multi, "single_s": single,
+                              "ratio_median": statistics.median(multi) /
+                              statistics.median(single),
+                              "difference_s": statistics.median(multi) -
+                              statistics.median(single),
+                              "identical_numbers": bool(same)}
+    return {"scenarios": rows, "processes_vs_single": comparisons}
 
 
 # ---------------------------------------------------------------------------- report
@@ -308,10 +322,11 @@ def write(results: dict, out_dir: str):
                          f"transport s) | {r['wall_s_median']:.1f} s ({t['heart']:.2f} / "
                          f"{t['network_0d']:.2f} / {t['network_1d']:.2f} / {t['cam']:.2f} / "
                          f"{t['inversion']:.2f} / {t['transport']:.2f}) | — |")
-        p = sy["processes_vs_single"]
-        lines.append(f"| all processes vs `--single-process` (baseline) | ratio "
-                     f"{p['ratio_median']:.3f}, identical numbers: {p['identical_numbers']} | "
-                     f"≤ 1.10 |")
+        for label, p in sy["processes_vs_single"].items():
+            lines.append(f"| all processes vs `--single-process` ({label}) | ratio "
+                         f"{p['ratio_median']:.3f} ({statistics.median(p['multi_s']):.1f} vs "
+                         f"{statistics.median(p['single_s']):.1f} s), identical numbers: "
+                         f"{p['identical_numbers']} | ≤ 1.10 |")
     with open(os.path.join(out_dir, "README.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
     return "\n".join(lines)

@@ -12,6 +12,9 @@ def _register():
     from cow_coordinator import bench
     COMMANDS["bench"] = ("measure the models and the whole system (benchmarks/results)",
                          bench._add_args, bench._cmd)
+    from cow_coordinator import reproduce
+    COMMANDS["reproduce"] = ("run every condition of the paper and write report.html",
+                             reproduce._add_args, reproduce._cmd)
     from cow_bag.cli import COMMANDS as BAG
     COMMANDS.update(BAG)
 

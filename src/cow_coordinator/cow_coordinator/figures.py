@@ -189,6 +189,37 @@ def sweep_figure(entries, segment, path, title):
     plt.close(fig)
 
 
+def communicating_bars(conditions, path, title):
+    """Fig 6b / Fig 7 table counterpart: mean flow of each communicating artery per condition
+    (grouped bars), with ↻ where the direction is reversed relative to the first condition.
+
+    ``conditions`` is a list of (name, {artery: mean flow mL/s}); the first is the reference."""
+    from cow_interfaces.labels import COMMUNICATING
+
+    names = [n for n, _ in conditions]
+    ref = conditions[0][1]
+    x = np.arange(len(COMMUNICATING))
+    w = 0.8 / len(conditions)
+    fig, ax = plt.subplots(figsize=(9, 4))
+    cmap = plt.get_cmap("tab10")
+    for j, (name, q) in enumerate(conditions):
+        vals = [q.get(a, np.nan) for a in COMMUNICATING]
+        xs = x - 0.4 + w * (j + 0.5)
+        ax.bar(xs, vals, w, color=cmap(j % 10), label=name)
+        for xi, a, v in zip(xs, COMMUNICATING, vals):
+            if j and np.isfinite(v) and ref.get(a, 0.0) * v < 0:
+                ax.annotate("↻", (xi, v), ha="center", va="bottom" if v >= 0 else "top",
+                            fontsize=9)
+    ax.axhline(0.0, color="0.4", lw=0.8)
+    ax.set_xticks(x, COMMUNICATING)
+    ax.set_ylabel("mean flow (mL/s); ACoA + = left→right, PCoA + = anterior→posterior")
+    ax.set_title(title + f"  (↻ reversed vs {names[0]})")
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
 def run_figures(rec, summ, fig_dir):
     rev = set()
     if rec.baseline_flow:

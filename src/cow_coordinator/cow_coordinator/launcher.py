@@ -14,6 +14,8 @@ import subprocess
 import sys
 import time
 
+from cow_interfaces.dds import ros_env  # noqa: F401  (re-exported for the launchers)
+
 NODE_MODULES = {
     "heart": "cow_heart.node",
     "network": "cow_network.node",
@@ -21,16 +23,6 @@ NODE_MODULES = {
     "inversion": "cow_inversion.node",
     "recorder": "cow_bag.recorder",
 }
-
-
-def ros_env(domain_id: int, discovery: str = "localhost", base=None) -> dict:
-    env = dict(os.environ if base is None else base)
-    env["ROS_DOMAIN_ID"] = str(int(domain_id))
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST" if discovery == "localhost" else "SUBNET"
-    env.pop("ROS_STATIC_PEERS", None) if discovery == "localhost" else None
-    env.setdefault("RCUTILS_LOGGING_USE_STDOUT", "0")
-    env["PYTHONUNBUFFERED"] = "1"
-    return env
 
 
 @contextlib.contextmanager

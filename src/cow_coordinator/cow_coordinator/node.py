@@ -223,11 +223,18 @@ class CoordinatorNode(Node):
                     "target": producer, "phase": "republish", "inputs": {},
                     "params": {"topic": topic, "request_id": rid}}, 10 ** 9 + rid))
 
+    SHUTDOWN_RID = 10 ** 9 - 1
+
+    def request_shutdown(self, request_id=None):
+        """Ask every node to stop (returns at once; shutdown_nodes waits for the answers)."""
+        self._cmd_pub.publish(jsonmsg.to_msg(COMMAND.name, {"target": "all", "phase": "shutdown",
+                                                            "inputs": {}, "params": {}},
+                                             request_id or self.SHUTDOWN_RID))
+
     def shutdown_nodes(self, spin, timeout_s=5.0, request_id=None):
         """Ask every node to stop; returns the names that acknowledged."""
-        rid = request_id or 10 ** 9 - 1
-        self._cmd_pub.publish(jsonmsg.to_msg(COMMAND.name, {"target": "all", "phase": "shutdown",
-                                                            "inputs": {}, "params": {}}, rid))
+        rid = request_id or self.SHUTDOWN_RID
+        self.request_shutdown(rid)
         deadline = time.monotonic() + timeout_s
         done = set()
         while time.monotonic() < deadline and len(done) < len(self.nodes):

@@ -197,12 +197,13 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
 
     stop_signals()
     t_start = time.monotonic()
+    from cow_interfaces import dds
     from cow_interfaces import runs as registry
 
     with reserved_domain(domain) as did:
         entry = registry.register(did, out_dir, scen.name)
         env = ros_env(did, discovery)
-        os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+        dds.join(did, discovery)
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
@@ -251,8 +252,11 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
                 raise RunFailed(machine.error)
             rec = _record(scen, plan, machine, coord, source, baseline_flows, single_process,
                           did, nodes, time.monotonic() - t_start)
-            summ = write_outputs(rec, out_dir)
             coord.flush_recorder(spin, machine)
+            # the nodes are done: they exit while the outputs are written (the finally block
+            # below collects their acknowledgements and exit codes)
+            coord.request_shutdown()
+            summ = write_outputs(rec, out_dir)
             if not rec.converged:
                 code = 3
                 error = (f"run did not converge in {plan.max_outer} outer iterations "

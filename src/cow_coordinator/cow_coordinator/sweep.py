@@ -12,12 +12,10 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 import sys
 import time
 
-import yaml
-
+from cow_coordinator.derive import cow_run, write_scenario
 from cow_coordinator.scenario import load_scenario
 from cow_interfaces.errors import ConfigError
 from cow_interfaces.labels import COMMUNICATING
@@ -29,28 +27,6 @@ def _level_name(level: float) -> str:
     return f"level-{int(level)}" if float(level).is_integer() else f"level-{level:g}"
 
 
-def _write_scenario(scen, path, stenosis, baseline_dir):
-    data = json.loads(json.dumps(scen.data))            # deep copy of plain data
-    data["stenosis"] = stenosis
-    if baseline_dir:
-        data["cam"]["baseline"] = os.path.abspath(baseline_dir)
-    data["name"] = os.path.basename(os.path.dirname(path))
-    with open(path, "w") as f:
-        yaml.safe_dump(data, f, sort_keys=False)
-
-
-def _run(scenario_file, out_dir, single_process, quiet):
-    os.makedirs(out_dir, exist_ok=True)
-    cow = os.path.join(os.path.dirname(sys.executable), "cow")
-    args = [cow, "run", scenario_file, "--out", out_dir, "--quiet"]
-    if single_process:
-        args.append("--single-process")
-    proc = subprocess.run(args, capture_output=True, text=True)
-    if proc.returncode not in (0, 3):
-        last = (proc.stderr.strip().splitlines() or ["(no output)"])[-1]
-        raise ConfigError(f"sweep: run {out_dir} failed: {last}")
-    with open(os.path.join(out_dir, "summary.json")) as f:
-        return json.load(f)
 
 
 def _entry(level, run, summ, base):
@@ -102,8 +78,11 @@ def sweep(scenario_name, segment, levels, out_dir, length_mm=None, single_proces
         sc = os.path.join(d, "scenario.yaml")
         sten = [] if lv == 0 else [{"segment": segment, "severity_pct": lv,
                                     "length_mm": length}]
-        _write_scenario(scen, sc, sten, None if lv == 0 else baseline_dir)
-        summ = _run(sc, d, single_process, quiet)
+        changes = {"stenosis": sten, "name": name}
+        if lv != 0:
+            changes["cam__baseline"] = os.path.abspath(baseline_dir)
+        write_scenario(scen, sc, **changes)
+        summ = cow_run(sc, d, "--quiet", *(["--single-process"] if single_process else []))
         results[lv] = (name, summ)
         if not quiet:
             comm = ", ".join(f"{k} {v['mean_flow_ml_s']:+.3f}"

@@ -310,3 +310,8 @@ class ClosedLoopHeart:
                               "P_la": r[:, 2].tolist(), "V_lv": r[:, 14].tolist(),
                               "P_rv": r[:, 1].tolist(), "V_rv": r[:, 12].tolist(),
                               "Q_av": r[:, 18].tolist(), "Q_cer": r[:, 10].tolist()}}
+
+
+def warm_up():
+    """Load the compiled RK4 kernels (numba cache) with one short cycle of a small heart."""
+    ClosedLoopHeart(heart_parameters(None), 1.0, 10).run_cycle()

@@ -16,6 +16,10 @@ class HeartNode(CowNode):
         super().__init__("heart")
         self.heart = None
 
+    def warm_up(self):
+        from cow_heart.closed_loop import warm_up
+        warm_up()
+
     def validate_input(self, topic, msg):
         if self.heart is not None and msg.shape != (self.samples,):
             raise ContractError(f"topic {topic}: {msg.shape[0]} samples, run uses {self.samples}")

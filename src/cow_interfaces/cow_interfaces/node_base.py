@@ -47,6 +47,7 @@ class CowNode(Node):
         self.last_request = None
         self.seq = 0
         self.shutdown_requested = False
+        self._warm_up = None
         self.started = time.time()
         self._pending = OrderedDict()        # request_id -> command
         self._done = set()
@@ -59,11 +60,11 @@ class CowNode(Node):
             cls = Float64MultiArray if topic in ARRAY_TOPICS else String
             self._pubs[topic] = self.create_publisher(cls, topic, qos.profile(topic))
         self.create_subscription(String, COMMAND.name, self._on_command,
-                                 qos.profile(COMMAND.name))
+                                 qos.profile(COMMAND.name), event_callbacks=self.match_events())
         for topic in self.inputs:
             cls = Float64MultiArray if topic in ARRAY_TOPICS else String
             self.create_subscription(cls, topic, lambda m, t=topic: self._on_input(t, m),
-                                     qos.profile(topic))
+                                     qos.profile(topic), event_callbacks=self.match_events())
         self.create_timer(heartbeat_s, self._heartbeat)
 
     # ---- publishing ------------------------------------------------------------------
@@ -89,9 +90,34 @@ class CowNode(Node):
         self._status_pub.publish(jsonmsg.to_msg(node_status_topic(self.cow_name), body,
                                                 request_id))
 
+    def match_events(self):
+        """Subscription events that publish a heartbeat as soon as a publisher matches, so the
+        coordinator sees a node's links when they form rather than at the next heartbeat."""
+        from rclpy.event_handler import SubscriptionEventCallbacks
+
+        return SubscriptionEventCallbacks(matched=lambda _status: self._heartbeat())
+
     def heartbeat_info(self) -> dict:
         """Extra fields of a heartbeat (subclasses)."""
         return {}
+
+    def warm_up(self):
+        """One-time costs of the model (heavy imports, loading compiled kernels), paid on a
+        background thread while the node already serves, so they overlap the other nodes'
+        start-up and work instead of delaying the run (subclasses; see start_warm_up)."""
+
+    def start_warm_up(self):
+        import threading
+
+        def run():
+            try:
+                self.warm_up()
+            except Exception as exc:  # noqa: BLE001 — the real call reports real errors
+                self.get_logger().warning(f"warm-up failed ({type(exc).__name__}: {exc})")
+
+        t = threading.Thread(target=run, name=f"{self.cow_name}-warm-up", daemon=True)
+        t.start()
+        return t
 
     def _heartbeat(self):
         try:
@@ -202,6 +228,8 @@ class CowNode(Node):
         if handler is None:
             self.report_error(f"node {self.cow_name}: unknown phase {phase!r}", rid)
             return
+        if self._warm_up is None:
+            self._warm_up = self.start_warm_up()
         self.state = "busy"
         t0 = time.perf_counter()
         try:

@@ -18,6 +18,12 @@ class InversionNode(CowNode):
         super().__init__("inversion")
         self.options = InversionOptions()
 
+    def warm_up(self):
+        # cvxpy is ~0.7 s of import: it happens here, while the heart and the network run,
+        # rather than before the node can answer the coordinator
+        from cow_inversion.solve import warm_up
+        warm_up()
+
     def on_configure(self, cmd):
         self.options = InversionOptions.from_params(params_of(cmd))
         return {"solver": self.options.solver, "ensemble": self.options.ensemble.members}

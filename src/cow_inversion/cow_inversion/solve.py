@@ -15,7 +15,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cvxpy as cp
 import numpy as np
 
 from cow_interfaces.errors import ConfigError, NumericalError
@@ -39,6 +38,8 @@ class PathFlowProblem:
     def __init__(self, system, solver="CLARABEL"):
         if solver not in SOLVERS:
             raise ConfigError(f"inversion.solver must be one of {', '.join(SOLVERS)}")
+        import cvxpy as cp   # imported on first use: ~0.7 s, paid by the node's warm-up
+
         self.system = system
         self.solver = solver
         m = system.W.shape[1]
@@ -57,6 +58,8 @@ class PathFlowProblem:
 
     def solve(self, b=None, delta=1e-3, sigma=1e-3) -> InversionResult:
         import time
+
+        import cvxpy as cp
 
         b_ml = self.system.b if b is None else np.asarray(b, float)
         self.b.value = b_ml * UL_PER_ML
@@ -84,3 +87,14 @@ class PathFlowProblem:
                                        time.perf_counter() - t0)
             last = f"{name}: status {status}"
         raise NumericalError(f"inversion: the QP could not be solved ({last})")
+
+
+def warm_up():
+    """cvxpy's first compilation and solve (lazy imports, solver set-up) on a 2-path problem."""
+    import scipy.sparse as sp
+
+    from cow_inversion.system import PathSystem
+
+    w = sp.csr_matrix(np.array([[1.0, 1.0], [1.0, 0.0]]))
+    PathFlowProblem(PathSystem(w, np.array([2.0, 1.0]), np.array([1.0, 1.0]),
+                               np.array([0, 1]), 2, 0, 0)).solve()

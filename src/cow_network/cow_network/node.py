@@ -23,6 +23,10 @@ class NetworkNode(CowNode):
         self.cycle = None
         self.cycle_pressure = None
 
+    def warm_up(self):
+        from cow_network.oned import warm_up
+        warm_up()
+
     def validate_input(self, topic, msg):
         if self.model is None:
             return

@@ -130,3 +130,13 @@ class OneDSolver:
         self.cycles += 1
         return OneDCycle(out["qin"], out["qout"], out["qmid"], out["amid"], rint / period,
                          vin, vout, steps, int(np.sum(steps * (self.n - 1))), wall)
+
+
+def warm_up():
+    """Load the compiled kernels (numba cache) with a few steps of one short vessel."""
+    s = OneDSolver([0.01], [1.5e-3], [1.0e6], [3.0e-4], 1060.0, 3.5e-3)
+    p = np.full((2, 5), 1.2e4)
+    p[0] += 100.0
+    s.set_reference_pressure(1.2e4)
+    s.set_state_from_pressure(1.2e4)
+    s.run_cycle(0.005, 5, p, [0], [1])

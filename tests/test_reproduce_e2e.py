@@ -1,0 +1,114 @@
+"""`cow reproduce --quick`: every condition over ROS 2, one offline report whose numbers are the
+runs' own (issue 6)."""
+import csv
+import json
+import os
+import re
+import html
+
+import pytest
+
+from cowtest import cow, load_summary
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+RUNS = ("baseline", "baseline_nocam", "fetal_pca", "fetal_pca_nocam", "hypoplastic_a1",
+        "hypoplastic_a1_nocam")
+FIGURES = ("fig3a", "fig3b", "fig3c", "fig4a", "fig4b", "fig4c", "fig5a", "fig5b", "fig5c",
+           "fig6b", "fig7", "fig8a", "fig8b", "fig8c", "figB1_baseline", "figB1_fetal_pca",
+           "figB1_hypoplastic_a1")
+TABLES = ("zarrinkoob.csv", "communicating.csv", "attribution.csv", "claims.csv", "timing.csv")
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = str(tmp_path_factory.mktemp("reproduce") / "rep")
+    proc = cow("reproduce", "--quick", "--out", out, timeout=1800)
+    assert proc.returncode == 0, proc.stderr
+    with open(os.path.join(out, "report.html")) as f:
+        page = f.read()
+    data = json.loads(html.unescape(re.search(
+        r'<script type="application/json" id="report-data">(.*?)</script>', page, re.S)[1]))
+    return out, page, data, proc
+
+
+def _csv(out, name):
+    with open(os.path.join(out, "tables", name)) as f:
+        return list(csv.DictReader(f))
+
+
+def test_progress_and_claims_printed(report):
+    _, _, data, proc = report
+    assert "runs," in proc.stderr and "ETA" in proc.stderr        # overall bar
+    for name in RUNS:
+        assert f"| {name} done in" in proc.stderr
+    assert "claims hold" in proc.stdout
+    for c in data["claims"]:
+        assert c["id"] in proc.stdout
+
+
+def test_every_figure_and_table_exists_and_is_embedded(report):
+    out, page, _, _ = report
+    figs = os.listdir(os.path.join(out, "figures"))
+    for key in FIGURES:
+        match = [f for f in figs if f.startswith(key + "_") or f == key + ".png"]
+        assert match, key
+        path = os.path.join(out, "figures", match[0])
+        assert os.path.getsize(path) > 5000
+        assert f'alt="{match[0]}"' in page                          # embedded, base64
+    for name in TABLES:
+        assert len(_csv(out, name)) > 0, name
+    assert "<script src" not in page and "http://" not in page and "https://" not in page
+    assert page.count("data:image/png;base64,") >= len(FIGURES)
+
+
+def test_claims_table_has_every_claim(report):
+    out, _, data, _ = report
+    ids = [c["id"] for c in data["claims"]]
+    assert ids == [f"C{i}" for i in range(1, 21)]
+    rows = _csv(out, "claims.csv")
+    assert [r["id"] for r in rows] == ids
+    assert {r["result"] for r in rows} <= {"PASS", "FAIL", "NOT RUN"}
+    # --quick runs no 20 % level: that claim is reported as not run rather than guessed
+    assert next(r for r in rows if r["id"] == "C15")["result"] == "NOT RUN"
+    # claims that only need the six condition runs are all decided
+    assert all(r["result"] != "NOT RUN" for r in rows if int(r["id"][1:]) <= 14)
+
+
+def test_report_numbers_are_the_runs_numbers(report):
+    out, _, data, _ = report
+    for name in RUNS:
+        s = load_summary(os.path.join(out, "runs", name))
+        rep = data["summaries"][name]
+        assert rep["zarrinkoob"] == s["zarrinkoob"]
+        assert rep["communicating"] == s["communicating"]
+        assert rep["vessels"] == s["vessels"]
+        assert rep.get("attribution") == s.get("attribution")
+    z = _csv(out, "zarrinkoob.csv")
+    for r in z:
+        name = r["condition"] + ("" if r["cam"] == "on" else "_nocam")
+        s = load_summary(os.path.join(out, "runs", name))
+        row = s["zarrinkoob"]["rows"][r["vessel"]]
+        assert float(r["model_pct"]) == pytest.approx(row["model_pct"], abs=1e-4)
+        assert (r["within"] == "PASS") == row["within"]
+    for r in _csv(out, "communicating.csv"):
+        if r["condition"] in RUNS:
+            s = load_summary(os.path.join(out, "runs", r["condition"]))
+            assert float(r["mean_flow_ml_s"]) == pytest.approx(
+                s["communicating"][r["artery"]]["mean_flow_ml_s"], abs=1e-6)
+    sweep = json.load(open(os.path.join(out, "runs", "sweep_rp1", "sweep.json")))
+    assert data["sweep"]["levels"] == sweep["levels"]
+    # claim C1 quotes the baseline Zarrinkoob count from the baseline run
+    b = load_summary(os.path.join(out, "runs", "baseline"))
+    assert data["claims"][0]["measured"].startswith(f"{b['zarrinkoob']['passed']}/10")
+
+
+def test_runs_are_full_ros_runs(report):
+    out, _, _, _ = report
+    for name in RUNS:
+        s = load_summary(os.path.join(out, "runs", name))
+        assert s["converged"] and s["oned"] and s["heart_mode"] == "model"
+        assert len(set(s["processes"].values())) == 6       # coordinator, 4 nodes, recorder
+        assert os.path.getsize(os.path.join(out, "runs", name, "run.mcap")) > 0
+    ens = load_summary(os.path.join(out, "runs", "baseline"))["inversion"]["ensemble"]
+    assert ens["members"] == 20                             # --quick
