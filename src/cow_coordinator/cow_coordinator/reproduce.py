@@ -25,6 +25,9 @@ from cow_coordinator.scenario import load_scenario
 from cow_interfaces.labels import COMMUNICATING, SOURCES, TERRITORIES
 
 VARIANTS = ("baseline", "fetal_pca", "hypoplastic_a1")
+#: the share a territory must take from a source for "mostly / almost exclusively / almost
+#: entirely supplied by" to count as holding (docs/validation.md)
+ALMOST_ALL = 0.8
 
 
 class Progress:
@@ -136,7 +139,7 @@ def claims(S, sw, auto):
     pca = min(att["RPCA"]["RVA"] + att["RPCA"]["LVA"], att["LPCA"]["RVA"] + att["LPCA"]["LVA"])
     add("C3", "Baseline: MCA territories mostly ipsilateral ICA, PCA almost entirely vertebral",
         "3.1, Fig 3c, 4.2", f"MCA ≥ {100 * mca:.0f} % ipsi ICA; PCA ≥ {100 * pca:.0f} % VAs",
-        mca >= 0.8 and pca >= 0.8)
+        mca >= ALMOST_ALL and pca >= ALMOST_ALL)
     zf = f["zarrinkoob"]
     add("C4", "Fetal PCA with CAM: fractions within clinical ranges", "3.2, Fig 4b",
         f"{zf['passed']}/10 within", zf["passed"] >= 9)
@@ -157,8 +160,9 @@ def claims(S, sw, auto):
         rfn["ipsi_PCA"]["model_pct"] < rf["ipsi_PCA"]["model_pct"] and
         rfn["contra_PCA"]["model_pct"] > rf["contra_PCA"]["model_pct"])
     add("C8", "Fetal PCA: ipsi-PCA almost exclusively supplied by the ipsi-ICA", "3.2, Fig 4c",
-        f"RPCA from RICA {100 * f['attribution']['RPCA']['RICA']:.0f} %",
-        f["attribution"]["RPCA"]["RICA"] > 0.5)
+        f"RPCA from RICA {100 * f['attribution']['RPCA']['RICA']:.0f} %, VAs "
+        f"{100 * (f['attribution']['RPCA']['RVA'] + f['attribution']['RPCA']['LVA']):.0f} %",
+        f["attribution"]["RPCA"]["RICA"] >= ALMOST_ALL)
     za = a["zarrinkoob"]
     add("C9", "Hypoplastic A1 with CAM: fractions within clinical ranges", "3.2, Fig 5b",
         f"{za['passed']}/10 within (misses: " + ", ".join(
@@ -176,7 +180,7 @@ def claims(S, sw, auto):
         f" % with CAM", ran["contra_ACA"]["model_pct"] < ra["contra_ACA"]["model_pct"])
     aca = min(a["attribution"]["RACA"]["LICA"], a["attribution"]["LACA"]["LICA"])
     add("C13", "Hypoplastic A1: ACA region almost entirely supplied by the cont-ICA", "3.2, Fig 5c",
-        f"ACA territories ≥ {100 * aca:.0f} % LICA", aca >= 0.7)
+        f"ACA territories ≥ {100 * aca:.0f} % LICA", aca >= ALMOST_ALL)
     add("C14", "ACoA the most sensitive collateral: markedly increased in both variants",
         "3.2, Fig 6b", f"×{abs(_comm(f, 'ACoA')) / acoa:.1f} (fetal), "
                        f"×{abs(_comm(a, 'ACoA')) / acoa:.1f} (A1)",
