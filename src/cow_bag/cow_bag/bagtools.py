@@ -6,6 +6,7 @@ import json
 import os
 import sys
 import time
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -138,10 +139,114 @@ def _parse_remaps(remaps):
     return out
 
 
-def play(path, domain=None, rate=1.0, topics=None, remaps=None, loop=False, start_delay=1.0,
+STALL_S = 0.002
+#: after every publisher of a replay sees a subscriber, the subscribers still have to match the
+#: publishers on their side (a volatile reader drops samples of a writer it does not know yet)
+MATCH_SETTLE_S = 1.0
+#: at the end, how long the player waits for its subscribers to acknowledge every message
+ACK_WAIT_S = 10.0
+
+
+class StallClock:
+    """time.monotonic() that notices when this process was not running: a gap of more than
+    STALL_S between two consecutive readings of the busy-wait (or a sleep that ended that much
+    late) is a stall of the OS / hypervisor scheduler, not of the player; time spent publishing
+    is listed apart (slow_publishes). On the 2-core
+    VMs cowsim is developed on a bare busy loop sees 3-7 such stalls of 5-85 ms per second."""
+
+    def __init__(self):
+        self.last = time.monotonic()
+        self.last_stall_end = -1.0
+        self.stalls = []
+        self.slow_publishes = []
+
+    def now(self):
+        t = time.monotonic()
+        if t - self.last > STALL_S:
+            self._stall(t, t - self.last)
+        self.last = t
+        return t
+
+    def resume(self):
+        """Continue without counting the time since the last reading as a stall."""
+        self.last = time.monotonic()
+
+    def published(self, started):
+        """After a publish call: one that took longer than STALL_S is listed (slow_publishes)
+        — a VM pause or transport back-pressure, which cannot be told apart from here — and the
+        following messages' own error counts from its end."""
+        t = time.monotonic()
+        if t - started > STALL_S:
+            self.slow_publishes.append(t - started)
+            self.last_stall_end = t
+        self.last = t
+
+    def _stall(self, t, length):
+        self.last_stall_end = t
+        self.stalls.append(length)
+
+    def wait_until(self, due):
+        left = due - self.now()
+        if left > STALL_S + 0.001:
+            target = due - STALL_S
+            time.sleep(target - time.monotonic())
+            t = time.monotonic()
+            if t - target > STALL_S:
+                self._stall(t, t - target)
+            self.last = t
+        while self.now() < due:
+            pass
+
+
+def _realtime_thread():
+    """Give the replay thread (only it: the DDS threads keep their policy) a real-time
+    priority when the OS allows it (root or CAP_SYS_NICE), so other processes on a small
+    machine — the recorder, a monitor — do not delay the next message. Returns the function
+    that restores the old policy, or None when not permitted."""
+    try:
+        old = os.sched_getscheduler(0), os.sched_getparam(0)
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
+    except (AttributeError, OSError):
+        return None
+    return lambda: os.sched_setscheduler(0, old[0], old[1])
+
+
+@dataclass
+class PlayTiming:
+    """Per message: the timing error (publish time − due time, s), and the player's own part
+    of it — measured from when the process last came back from a scheduler stall, so a message
+    that was due while the process was not running counts only the time after it resumed."""
+    error: list = field(default_factory=list)
+    own: list = field(default_factory=list)
+    stalls: list = field(default_factory=list)
+    slow_publishes: list = field(default_factory=list)
+
+    def add(self, t, due, stall_end):
+        self.error.append(t - due)
+        self.own.append(t - max(due, stall_end))
+
+    @property
+    def size(self):
+        return len(self.error)
+
+    def summary(self) -> str:
+        e, o = np.array(self.error) * 1e3, np.array(self.own) * 1e3
+        st = np.array(self.stalls) * 1e3
+        out = (f"timing error p50 {np.percentile(e, 50):.3f} ms, p99 {np.percentile(e, 99):.3f}"
+               f" ms; player's own p99 {np.percentile(o, 99):.3f} ms")
+        if st.size:
+            out += (f"; {st.size} scheduler stalls of this process, longest {st.max():.1f} ms")
+        sp = np.array(self.slow_publishes) * 1e3
+        out += f"; {sp.size} publish calls over {STALL_S * 1e3:g} ms"
+        if sp.size:
+            out += f", longest {sp.max():.1f} ms"
+        return out + f"; {int(np.sum(e - o > 1e-3))} messages delayed by stalls"
+
+
+def play(path, domain=None, rate=1.0, topics=None, remaps=None, loop=False, match_wait=3.0,
          stream=sys.stderr):
     """Republish recorded topics as recorded (raw CDR) with the original timing scaled by
-    1/rate (rate 0: as fast as possible). Returns the timing errors (s) of every message."""
+    1/rate (rate 0: as fast as possible). Returns the PlayTiming of the messages."""
     from cow_bag.mcap_io import message_class
     from cow_interfaces import qos
 
@@ -155,7 +260,7 @@ def play(path, domain=None, rate=1.0, topics=None, remaps=None, loop=False, star
     for t in topics or ():
         if t not in known:
             raise ConfigError(f"{path}: topic {t} is not in the recording")
-    errors = []
+    timing = PlayTiming()
     with _rclpy_session(domain) as (rclpy, ex, did):
         node = rclpy.create_node(f"cow_bag_play_{os.getpid()}")
         ex.add_node(node)
@@ -169,34 +274,55 @@ def play(path, domain=None, rate=1.0, topics=None, remaps=None, loop=False, star
         stream.write(f"playing {len(msgs)} messages of {path} on ROS domain {did}"
                      f"{' at full speed' if rate == 0 else f' at {rate:g}x'}\n")
         stream.flush()
-        end = time.monotonic() + start_delay            # let subscribers match
+        # let subscribers match: until every topic has one (a recorder, say), or match_wait s
+        end = time.monotonic() + match_wait
         while time.monotonic() < end:
             ex.spin_once(timeout_sec=0.02)
+            if all(p.get_subscription_count() > 0 for p in pubs.values()):
+                end = min(end, time.monotonic() + MATCH_SETTLE_S)   # the readers match too
+        # the player only publishes: between messages it sleeps (no executor wake-ups) and
+        # busy-waits the last 2 ms; the garbage collector is held off so no collection pause
+        # lands on a message
+        import gc
+
+        clock = StallClock()
+        gc.collect()
+        gc.disable()
+        restore = _realtime_thread() if rate > 0 else None
         try:
             while True:
                 t0_log = msgs[0][2]
-                t0 = time.monotonic()
+                t0 = clock.now()
                 for t, _, log_ns, data in msgs:
                     if rate > 0:
                         due = t0 + (log_ns - t0_log) / 1e9 / rate
-                        while True:
-                            left = due - time.monotonic()
-                            if left <= 0:
-                                break
-                            if left > 0.003:
-                                ex.spin_once(timeout_sec=left - 0.002)
-                            # final stretch: busy-wait for sub-millisecond timing
-                        errors.append(time.monotonic() - due)
+                        clock.wait_until(due)
+                        timing.add(clock.now(), due, clock.last_stall_end)
+                    tp = time.monotonic()
                     pubs[t].publish(data)
+                    clock.published(tp)
                 if not loop:
                     break
         except KeyboardInterrupt:
             pass
-        end = time.monotonic() + 0.5
-        while time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.02)
+        finally:
+            gc.enable()
+            if restore is not None:
+                restore()
+        timing.stalls = clock.stalls
+        timing.slow_publishes = clock.slow_publishes
+        # every subscriber has every message before the player leaves (reliable repair of
+        # what a burst overflowed takes a writer heartbeat, 0.1 s with the cowsim profile)
+        from rclpy.duration import Duration
+
+        deadline = time.monotonic() + ACK_WAIT_S
+        for p in pubs.values():
+            left = max(deadline - time.monotonic(), 0.0)
+            if not p.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                stream.write(f"warning: not every subscriber acknowledged {p.topic_name} "
+                             f"within {ACK_WAIT_S:g} s\n")
         node.destroy_node()
-    return np.array(errors)
+    return timing
 
 
 def foxglove(domain=None, host="127.0.0.1", port=8765, duration=None, stream=sys.stderr):

@@ -117,10 +117,10 @@ def bag(args):
         print(f"{args.out}: {sum(counts.values())} messages")
         return 0
     if args.bcmd == "play":
-        err = bagtools.play(args.file, args.domain, args.rate, args.topics, args.remap, args.loop)
-        if err.size:
-            print(f"played {err.size} messages; timing error p50 {np.percentile(err, 50) * 1e3:.3f}"
-                  f" ms, p99 {np.percentile(err, 99) * 1e3:.3f} ms")
+        timing = bagtools.play(args.file, args.domain, args.rate, args.topics, args.remap,
+                               args.loop)
+        if timing.size:
+            print(f"played {timing.size} messages; {timing.summary()}")
         return 0
     from cow_bag.retest import Mismatch, retest
     try:

@@ -171,13 +171,18 @@ def topic_hz(topic, domain=None, window=5.0, wait=1.0, out=sys.stdout):
         topics = _require_run(node, did, wait)
         cls = _msg_class(topic, topics)
         stamps = []
-        node.create_subscription(cls, topic, lambda m: stamps.append(time.monotonic()),
-                                 _qos(topic))
+        # publication times (the sender's clock), and only of messages sent after subscribing:
+        # samples a transient-local topic keeps for late joiners arrive in one burst and are
+        # not part of the rate
+        since = time.time_ns()
+        node.create_subscription(cls, topic, lambda m, info: stamps.append(
+            info["source_timestamp"]), _qos(topic))
         spin(window)
+        stamps = sorted(s for s in stamps if s >= since)
         if len(stamps) < 2:
             raise ConfigError(f"topic {topic}: {len(stamps)} message(s) in {window:g} s; "
                               f"no rate to report")
-        dt = np.diff(stamps)
+        dt = np.diff(stamps) / 1e9
         out.write(f"{topic}: {len(stamps)} messages in {window:g} s, average rate "
                   f"{1.0 / dt.mean():.3f} Hz; interval min {dt.min() * 1e3:.2f} ms, max "
                   f"{dt.max() * 1e3:.2f} ms, std {dt.std() * 1e3:.2f} ms\n")

@@ -143,7 +143,7 @@ def _rhs(t, x, is_open, prm, qcer, nt, out):
     return d
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def integrate_cycle(x, is_open, t0, prm, qcer, nsteps, n_out, rec, openings):
     """RK4 over one period from time t0; records n_out samples of
     [P_ra, P_rv, P_la, P_lv, P_sas, P_sat, P_svn, P_pas, P_pat, P_pvn, Q_cer, V_ra, V_rv,

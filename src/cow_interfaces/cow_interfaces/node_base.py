@@ -15,6 +15,7 @@ The model work lives in plain classes; subclasses only map commands to model cal
 from __future__ import annotations
 
 import os
+import threading
 import time
 import traceback
 from collections import OrderedDict
@@ -65,7 +66,14 @@ class CowNode(Node):
             cls = Float64MultiArray if topic in ARRAY_TOPICS else String
             self.create_subscription(cls, topic, lambda m, t=topic: self._on_input(t, m),
                                      qos.profile(topic), event_callbacks=self.match_events())
-        self.create_timer(heartbeat_s, self._heartbeat)
+        # heartbeats come from their own thread, so a node busy in a long model call (a 1D
+        # cycle on a fine grid takes seconds) still shows as alive and "busy"; the compiled
+        # kernels release the GIL (numba nogil) for it
+        self._status_lock = threading.Lock()
+        self._hb_stop = threading.Event()
+        self._hb_thread = threading.Thread(target=self._heartbeat_loop, args=(heartbeat_s,),
+                                           name=f"{name}-heartbeat", daemon=True)
+        self._hb_thread.start()
 
     # ---- publishing ------------------------------------------------------------------
     def publish_array(self, topic, values, request_id, iteration="", period=None):
@@ -79,6 +87,10 @@ class CowNode(Node):
         self._pubs[topic].publish(msg)
 
     def publish_status(self, state, request_id=None, error=None, info=None, timing=None):
+        with self._status_lock:
+            self._publish_status(state, request_id, error, info, timing)
+
+    def _publish_status(self, state, request_id, error, info, timing):
         self.seq += 1
         body = {"node": self.cow_name, "state": state, "seq": self.seq, "pid": os.getpid(),
                 "error": error, "info": info if info is not None else self.heartbeat_info(),
@@ -119,7 +131,13 @@ class CowNode(Node):
         t.start()
         return t
 
+    def _heartbeat_loop(self, period):
+        while not self._hb_stop.wait(period):
+            self._heartbeat()
+
     def _heartbeat(self):
+        if self._hb_stop.is_set():
+            return
         try:
             self.publish_status(self.state, self.last_request, self.error)
         except Exception:  # noqa: BLE001 — a heartbeat must never end the node
@@ -273,7 +291,14 @@ class CowNode(Node):
         """Release resources once (commanded shutdown, signal or error exit)."""
         if not getattr(self, "_closed", False):
             self._closed = True
+            self._hb_stop.set()
+            self._hb_thread.join(timeout=2.0)
             self.on_shutdown()
+
+    def destroy_node(self):
+        self._hb_stop.set()
+        self._hb_thread.join(timeout=2.0)
+        return super().destroy_node()
 
     def on_shutdown(self):
         """Subclasses release resources here (called once, by :meth:`close`)."""

@@ -26,5 +26,6 @@ def profile(topic: str, depth: int | None = None):
 
 
 def recorder_profile(topic: str):
-    """Recorder subscriptions: same reliability/durability, deep queue so bursts are kept."""
-    return profile(topic, depth=RECORDER_DEPTH if not topic.endswith("topology") else 1)
+    """Recorder subscriptions: same reliability/durability, deep queue so bursts are kept (the
+    transient-local topology too: a run publishes one per condition, possibly back to back)."""
+    return profile(topic, depth=RECORDER_DEPTH)

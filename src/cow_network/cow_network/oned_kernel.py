@@ -283,7 +283,7 @@ def _r_eff(A, lo, n, dx, kr, rho):
     return kr * rho * acc * dx
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, parallel=True, nogil=True, error_model="numpy")
 def run_independent(A, Q, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl, t_period, nt,
                     ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa, sb,
                     qin, qout, qmid, amid, rint, vin, vout, steps, status):
@@ -351,7 +351,7 @@ def _junction(A, Q, ends, m, traces, lo, n, a0, b, p_ref, law, rho):
     return OK if big < 1e-8 else BAD_BC
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def run_coupled(A, Q, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl, t_period, nt,
                 ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa, sb, jptr, jends,
                 qin, qout, qmid, amid, rint, vin, vout, steps, status):
