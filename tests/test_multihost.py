@@ -51,7 +51,7 @@ def two_hosts():
             sh("ip", "-n", ns, "link", "set", dev, "up")
             sh("ip", "-n", ns, "link", "set", "lo", "up")
             sh("ip", "-n", ns, "route", "add", "224.0.0.0/4", "dev", dev)
-        yield (a, "10.231.7.1"), (b, "10.231.7.2")
+        yield (a, "10.231.7.1", va), (b, "10.231.7.2", vb)
     finally:
         subprocess.run(["ip", "netns", "del", a], capture_output=True)
         subprocess.run(["ip", "netns", "del", b], capture_output=True)
@@ -59,15 +59,18 @@ def two_hosts():
 
 @pytest.mark.skipif(REASON is not None, reason=REASON or "")
 def test_cam_on_another_host(two_hosts, tmp_path):
-    (ns_a, ip_a), (ns_b, ip_b) = two_hosts
+    (ns_a, ip_a, _), (ns_b, ip_b, dev_b) = two_hosts
     one = str(tmp_path / "one_host")
     p = cow("run", "baseline", "--out", one, "--quiet")
     assert p.returncode == 0, p.stderr
     domain = "97"
     env = dict(os.environ, COWSIM_WORKSPACE=os.path.join(ROOT, "ros2_ws"))
     env_b = dict(env, ROS_STATIC_PEERS=ip_a)
-    cam = subprocess.Popen(["ip", "netns", "exec", ns_b, COW, "node", "run", "cam", "--domain",
-                            domain, "--discovery", "subnet"], env=env_b,
+    # the other "host" also gets its own /dev/shm, so no shared-memory transport can join the
+    # two sides: every byte between them crosses the veth pair
+    cam = subprocess.Popen(["ip", "netns", "exec", ns_b, "sh", "-c",
+                            'mount -t tmpfs tmpfs /dev/shm && exec "$0" "$@"', COW, "node", "run",
+                            "cam", "--domain", domain, "--discovery", "subnet"], env=env_b,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     try:
         two = str(tmp_path / "two_hosts")
@@ -80,6 +83,10 @@ def test_cam_on_another_host(two_hosts, tmp_path):
     finally:
         if cam.poll() is None:
             cam.kill()
+    link = json.loads(subprocess.run(["ip", "-n", ns_b, "-s", "-j", "link", "show", dev_b],
+                                     capture_output=True, text=True, check=True).stdout)[0]
+    # discovery plus the CAM node's inputs and outputs of every iteration went over the link
+    assert link["stats64"]["rx"]["bytes"] > 50_000 and link["stats64"]["tx"]["bytes"] > 50_000
     a, b = load_summary(one), load_summary(two)
     for key in PHYSICS:
         assert a[key] == b[key], key
