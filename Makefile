@@ -24,10 +24,10 @@ run: $(STAMP)
 	$(VENV)/bin/cow run baseline --out ros2_ws/runs/baseline
 
 test: $(STAMP)
-	$(PY) -m pytest -n $(JOBS)
+	$(PY) -m pytest -n $(JOBS) --dist loadgroup
 
 test-fast: $(STAMP)
-	$(PY) -m pytest -n $(JOBS) -m "not slow"
+	$(PY) -m pytest -n $(JOBS) --dist loadgroup -m "not slow"
 
 bench: $(STAMP)
 	$(VENV)/bin/cow bench --out benchmarks/results

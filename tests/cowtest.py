@@ -41,3 +41,12 @@ def cowsim_processes():
             pids.append(int(d))
     return pids
 
+
+
+def record_figure(name, data):
+    """Write a measured figure of the suite (docs/reliability.md quotes them) to
+    build/reliability/<name>.json."""
+    d = os.path.join(ROOT, "build", "reliability")
+    os.makedirs(d, exist_ok=True)
+    with open(os.path.join(d, f"{name}.json"), "w") as f:
+        json.dump(data, f, indent=1, sort_keys=True)

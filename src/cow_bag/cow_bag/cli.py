@@ -5,11 +5,12 @@ import sys
 
 import numpy as np
 
+from cow_interfaces.cliargs import domain_id, port
 from cow_interfaces.errors import ConfigError
 
 
 def _domain_arg(p):
-    p.add_argument("--domain", type=int, default=None,
+    p.add_argument("--domain", type=domain_id, default=None,
                    help="ROS domain of the run (default: the newest running cow run)")
 
 
@@ -49,7 +50,7 @@ def add_node(p):
     _domain_arg(ls)
     r = sub.add_parser("run", help="run one node of a run on this host (several hosts)")
     r.add_argument("name", choices=("heart", "network", "cam", "inversion"))
-    r.add_argument("--domain", type=int, required=True)
+    r.add_argument("--domain", type=domain_id, required=True)
     r.add_argument("--discovery", choices=("localhost", "subnet"), default="localhost")
 
 
@@ -136,7 +137,7 @@ def bag(args):
 def add_foxglove(p):
     _domain_arg(p)
     p.add_argument("--host", default="127.0.0.1", help="bind address (default loopback only)")
-    p.add_argument("--port", type=int, default=8765)
+    p.add_argument("--port", type=port, default=8765)
     p.add_argument("--duration", type=float)
 
 

@@ -9,15 +9,20 @@ from rclpy.node import Node
 
 from cow_bag.mcap_io import schema_text
 from cow_bag.tap import RawTap
+from cow_interfaces.errors import ConfigError
 
 
 class FoxgloveBridge(RawTap, Node):
     def __init__(self, host="127.0.0.1", port=8765, name="cowsim"):
         import foxglove
 
+        try:
+            server = foxglove.start_server(name=name, host=host, port=port)
+        except Exception as exc:  # noqa: BLE001 — the SDK raises several kinds
+            raise ConfigError(f"foxglove: cannot serve on {host}:{port} ({exc})") from None
         super().__init__("cow_foxglove_bridge")
         self._foxglove = foxglove
-        self.server = foxglove.start_server(name=name, host=host, port=port)
+        self.server = server
         self.port = self.server.port if hasattr(self.server, "port") else port
         self.channels = {}
         self.forwarded = 0

@@ -8,6 +8,7 @@ import json
 import os
 import sys
 
+from cow_interfaces.cliargs import domain_id, port
 from cow_interfaces.errors import CowError
 
 EXIT_BAD_INPUT = 2
@@ -29,16 +30,6 @@ def _levels(text):
     return vals
 
 
-def _domain(text):
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"domain must be an integer 0-232 (got {text!r})")
-    if not 0 <= v <= 232:
-        raise argparse.ArgumentTypeError(f"domain must be in 0-232 (got {v})")
-    return v
-
-
 def parser():
     p = OneLineParser(prog="cow", description="cowsim: multiscale Circle of Willis simulator "
                                               "on ROS 2 (see README.md)")
@@ -50,10 +41,10 @@ def parser():
     r.add_argument("--out", required=True, help="output directory")
     r.add_argument("--single-process", action="store_true",
                    help="all nodes in one process (same numbers bit for bit)")
-    r.add_argument("--domain", type=_domain, help="ROS_DOMAIN_ID (default: a free one)")
+    r.add_argument("--domain", type=domain_id, help="ROS_DOMAIN_ID (default: a free one)")
     r.add_argument("--discovery", choices=("localhost", "subnet"), default="localhost",
                    help="DDS discovery range (default localhost: nothing leaves the machine)")
-    r.add_argument("--foxglove", nargs="?", const=8765, type=int, metavar="PORT",
+    r.add_argument("--foxglove", nargs="?", const=8765, type=port, metavar="PORT",
                    help="serve the run live to Foxglove on 127.0.0.1:PORT (default 8765)")
     r.add_argument("--quiet", action="store_true", help="no progress line")
     r.add_argument("--remote", nargs="*", default=[], metavar="NODE",
@@ -104,6 +95,12 @@ def main(argv=None):
         return 130
     except BrokenPipeError:
         return 0
+    except Exception as exc:  # noqa: BLE001 — a bug: still one line (COWSIM_DEBUG=1 re-raises)
+        if os.environ.get("COWSIM_DEBUG"):
+            raise
+        sys.stderr.write(f"cow: internal error ({type(exc).__name__}: {exc}); run again with "
+                         f"COWSIM_DEBUG=1 for the traceback and please report it\n")
+        return 70
 
 
 def _dispatch(args):

@@ -14,7 +14,7 @@ import numpy as np
 
 from cow_coordinator.machine import Condition, Plan, RunFailed, RunMachine
 from cow_coordinator.outputs import RunRecord, write_outputs
-from cow_coordinator.scenario import load_scenario
+from cow_coordinator.scenario import Scenario, load_scenario
 from cow_interfaces import topics as T
 from cow_interfaces.errors import ConfigError, CowError
 
@@ -118,12 +118,17 @@ def build_plan(scen, doc, path, net):
     return plan, source, baseline_flows
 
 
-def prepare(scenario_name: str):
-    """Load and check everything a run needs, raising one-line ConfigErrors."""
-    scen = load_scenario(scenario_name)
+def prepare(scenario):
+    """Load (a name or path) and check everything a run needs, raising one-line ConfigErrors."""
+    scen = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     doc, path = _network_document(scen)
-    net = _validate_edits(scen, doc, path)
-    plan, source, baseline_flows = build_plan(scen, doc, path, net)
+    try:
+        net = _validate_edits(scen, doc, path)
+        plan, source, baseline_flows = build_plan(scen, doc, path, net)
+    except ConfigError as exc:
+        if scen.path in str(exc) or (path and path in str(exc)):
+            raise
+        raise ConfigError(f"{scen.path}: {exc}") from None     # every error names the file
     return scen, plan, source, baseline_flows
 
 

@@ -221,10 +221,17 @@ def load_scenario(name_or_path: str) -> Scenario:
                           ) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{path}: cannot read ({exc})") from None
+    return parse_scenario(doc, path)
+
+
+def parse_scenario(doc, path: str) -> Scenario:
+    """A scenario from its parsed YAML document; ``path`` names it in errors and anchors its
+    relative input paths."""
     if doc is None:
         doc = {}
     if not isinstance(doc, dict):
         raise ConfigError(f"{path}: top level must be a mapping")
+    doc = dict(doc)
     name = doc.pop("name", None) or os.path.splitext(os.path.basename(path))[0]
     if not isinstance(name, str):
         raise ConfigError(f"{path}: field 'name' must be a string")
