@@ -3,6 +3,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -50,3 +51,44 @@ def record_figure(name, data):
     os.makedirs(d, exist_ok=True)
     with open(os.path.join(d, f"{name}.json"), "w") as f:
         json.dump(data, f, indent=1, sort_keys=True)
+
+
+def alive(pid):
+    """The process exists and is not a zombie."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split(") ")[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def children_of(pid):
+    out = []
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as f:
+                    if int(f.read().split(") ")[1].split()[1]) == pid:
+                        out.append(int(d))
+            except (OSError, IndexError, ValueError):
+                pass
+    return out
+
+
+def node_pid(parent, module, timeout=60.0):
+    """PID of the child of ``parent`` running ``python -m <module>`` (waits for it)."""
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        for k in children_of(parent):
+            try:
+                with open(f"/proc/{k}/cmdline", "rb") as f:
+                    if module.encode() in f.read():
+                        return k
+            except OSError:
+                pass
+        time.sleep(0.05)
+    return None

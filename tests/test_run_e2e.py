@@ -9,7 +9,7 @@ import time
 import numpy as np
 import pytest
 
-from cowtest import COW, ROOT, cow, load_summary
+from cowtest import COW, ROOT, alive as _alive, children_of as _children_of, cow, load_summary
 from cow_bag.mcap_io import bag_info, deserialize, read_messages
 from cow_interfaces import arrays
 from cow_interfaces.labels import COMMUNICATING, SEGMENTS
@@ -28,15 +28,6 @@ def baseline_runs(tmp_path_factory):
     p1 = cow("run", "baseline", "--out", multi, "--quiet")
     p2 = cow("run", "baseline", "--out", single, "--quiet", "--single-process")
     return (multi, p1), (single, p2)
-
-
-def _alive(pid):
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    with open(f"/proc/{pid}/stat") as f:
-        return f.read().split()[2] != "Z"
 
 
 def test_baseline_multiprocess_summary(baseline_runs):
@@ -183,19 +174,6 @@ def test_figure_and_flows_csv(baseline_runs):
     assert all(r.strip().split(",")[-1] == "false" for r in rows)
 
 
-def _children_of(pid):
-    out = []
-    for d in os.listdir("/proc"):
-        if d.isdigit():
-            try:
-                with open(f"/proc/{d}/stat") as f:
-                    if int(f.read().split(") ")[1].split()[1]) == pid:
-                        out.append(int(d))
-            except (OSError, IndexError, ValueError):
-                pass
-    return out
-
-
 def _start(args, tmp):
     env = dict(os.environ, COWSIM_WORKSPACE=os.path.join(ROOT, "ros2_ws"))
     return subprocess.Popen([COW, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -224,28 +202,3 @@ def test_ctrl_c_leaves_readable_mcap_and_no_processes(tmp_path):
     assert info.messages > 0
     time.sleep(0.5)
     assert kids and not any(_alive(k) for k in kids)
-
-
-def test_frozen_node_is_named(tmp_path):
-    out = str(tmp_path / "frozen")
-    proc = _start(["run", LONG_RUN, "--out", out, "--quiet"], tmp_path)
-    target = None
-    deadline = time.time() + 60
-    while time.time() < deadline and target is None:
-        for k in _children_of(proc.pid):
-            try:
-                with open(f"/proc/{k}/cmdline", "rb") as f:
-                    if b"cow_cam.node" in f.read():
-                        target = k
-            except OSError:
-                pass
-        time.sleep(0.05)
-    assert target is not None
-    time.sleep(3.0)
-    os.kill(target, signal.SIGSTOP)          # stops answering, heartbeat stops
-    t0 = time.time()
-    _, err = proc.communicate(timeout=90)
-    assert proc.returncode == 1
-    assert "cam node" in err and ("stopped responding" in err or "did not" in err), err
-    assert time.time() - t0 < 30
-    assert not _alive(target)

@@ -12,4 +12,4 @@ oned:
 outer:
   max_iterations: 1000
 inversion:
-  enabled: false
+  enabled: true              # so the inversion node runs (and can be killed) too

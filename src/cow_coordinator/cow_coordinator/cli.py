@@ -119,13 +119,21 @@ def cmd_run(args):
     from cow_coordinator.report_text import print_run
     from cow_coordinator.run import run
 
+    announced = []
+
+    def announce(message):          # at once, while the other nodes are being stopped
+        sys.stderr.write(f"cow: error: {message}\n")
+        sys.stderr.flush()
+        announced.append(message)
+
     code, summ, error = run(args.scenario, args.out, single_process=args.single_process,
                             domain=args.domain, discovery=args.discovery, quiet=args.quiet,
-                            foxglove=args.foxglove, remote=args.remote)
+                            foxglove=args.foxglove, remote=args.remote, on_error=announce)
     if summ is not None:
         print_run(summ, args.out)
     if error:
-        sys.stderr.write(f"cow: error: {error}\n")
+        if error not in announced:
+            sys.stderr.write(f"cow: error: {error}\n")
         if os.path.exists(os.path.join(args.out, "run.mcap")):
             sys.stderr.write(f"cow: the recording up to the fault is in "
                              f"{os.path.join(args.out, 'run.mcap')}\n")

@@ -63,17 +63,27 @@ class Launcher:
         """Children that exited: {name: returncode}."""
         return {n: p.returncode for n, p in self.procs.items() if p.poll() is not None}
 
-    def stop(self, grace_s: float = 5.0):
-        """Wait for commanded exits, then SIGTERM, then SIGKILL; returns exit codes."""
+    def stop(self, grace_s: float = 5.0, acked=None):
+        """Wait for commanded exits, then SIGTERM, then SIGKILL; returns exit codes.
+
+        ``acked``: the nodes that acknowledged the shutdown; when given (a failed run), only
+        they get the grace period and the others (dead, hung) are terminated at once."""
         deadline = time.monotonic() + grace_s
-        for p in self.procs.values():
+        for name, p in self.procs.items():
+            if acked is not None and name not in acked:
+                continue
             left = deadline - time.monotonic()
             if left > 0:
                 try:
                     p.wait(timeout=left)
                 except subprocess.TimeoutExpired:
                     pass
-        for sig, wait in ((signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+        if acked is not None:       # dead or hung: no clean exit to wait for
+            for name, p in self.procs.items():
+                if name not in acked and p.poll() is None:
+                    with contextlib.suppress(ProcessLookupError):
+                        os.killpg(p.pid, signal.SIGKILL)
+        for sig, wait in ((signal.SIGTERM, 1.0), (signal.SIGKILL, 3.0)):
             alive = [p for p in self.procs.values() if p.poll() is None]
             if not alive:
                 break

@@ -231,13 +231,21 @@ class CoordinatorNode(Node):
                                                             "inputs": {}, "params": {}},
                                              request_id or self.SHUTDOWN_RID))
 
-    def shutdown_nodes(self, spin, timeout_s=5.0, request_id=None):
-        """Ask every node to stop; returns the names that acknowledged."""
+    def unresponsive(self):
+        """Nodes whose last heartbeat is older than the heartbeat timeout (or never came)."""
+        now = time.monotonic()
+        return {n for n in self.nodes
+                if now - self.last_seen.get(n, -1e9) > self.heartbeat_s}
+
+    def shutdown_nodes(self, spin, timeout_s=5.0, request_id=None, exclude=()):
+        """Ask every node to stop; waits for the acknowledgements of all but ``exclude`` (dead
+        or hung nodes); returns the names that acknowledged."""
         rid = request_id or self.SHUTDOWN_RID
         self.request_shutdown(rid)
         deadline = time.monotonic() + timeout_s
         done = set()
-        while time.monotonic() < deadline and len(done) < len(self.nodes):
+        waiting = [n for n in self.nodes if n not in set(exclude)]
+        while time.monotonic() < deadline and not done >= set(waiting):
             spin(0.02)
             for n in self.nodes:
                 st = self.status.get(n, {})

@@ -179,8 +179,10 @@ class Progress:
 
 
 def run(scenario_name, out_dir, single_process=False, domain=None, discovery="localhost",
-        quiet=False, foxglove=None, remote=()):
-    """Run a scenario; returns (exit code, summary dict or None, error message or None)."""
+        quiet=False, foxglove=None, remote=(), on_error=None):
+    """Run a scenario; returns (exit code, summary dict or None, error message or None).
+
+    ``on_error(message)`` is called as soon as the run fails, before the nodes are stopped."""
     scen, plan, source, baseline_flows = prepare(scenario_name)
     nodes = [n for n in RUN_NODES if n != "inversion" or plan.inversion is not None]
     remote = tuple(remote or ())
@@ -269,16 +271,16 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
         except KeyboardInterrupt:
             progress.done()
             code, error = 130, "interrupted"
-        except RunFailed as exc:
+        except (RunFailed, CowError) as exc:
             progress.done()
             code, error = 1, str(exc)
-        except CowError as exc:
-            progress.done()
-            code, error = 1, str(exc)
+            if on_error is not None:
+                on_error(error)
         finally:
+            acked = set()
             try:
                 if launcher is None or "recorder" not in launcher.dead():
-                    _shutdown(executor, locals().get("coord"), launcher)
+                    acked = _shutdown(executor, locals().get("coord"), launcher)
             finally:
                 for n in local_nodes:
                     n.close()
@@ -295,7 +297,7 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
                 gc.collect()
                 pids = []
                 if launcher is not None:
-                    launcher.stop()
+                    launcher.stop(acked=acked if code else None)
                     pids = [p.pid for p in launcher.procs.values()]
                 clean_shared_memory(pids)
                 registry.unregister(entry)
@@ -303,12 +305,16 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
 
 
 def _shutdown(executor, coord, launcher):
+    """Ask the nodes to stop; dead and hung ones are not waited for. Returns those that
+    acknowledged."""
     if coord is None:
-        return
+        return set()
+    gone = set(launcher.dead()) if launcher is not None else set()
     try:
-        coord.shutdown_nodes(lambda t: executor.spin_once(timeout_sec=t), timeout_s=5.0)
+        return coord.shutdown_nodes(lambda t: executor.spin_once(timeout_sec=t), timeout_s=5.0,
+                                    exclude=gone | coord.unresponsive())
     except Exception:  # noqa: BLE001 — best effort; the launcher terminates what is left
-        pass
+        return set()
 
 
 def _local_nodes(nodes, mcap_path):

@@ -1,0 +1,89 @@
+"""Killed and hung nodes (issue 7.2): any node process SIGKILLed or SIGSTOPped at a random
+point of a run is named, with the phase, within 5 s; the run stops the others, exits non-zero,
+and leaves a readable MCAP; no process and no shared-memory file is left behind.
+
+Detection times are recorded in build/reliability/faults_<kind>_<node>.json."""
+import glob
+import os
+import random
+import signal
+import subprocess
+import time
+
+import pytest
+
+from cowtest import COW, ROOT, alive, children_of, node_pid, record_figure
+from cow_bag.mcap_io import bag_info
+from cow_coordinator.launcher import NODE_MODULES
+
+pytestmark = [pytest.mark.ros]
+LONG_RUN = os.path.join(ROOT, "tests", "data", "long_run.yaml")
+NODES = ("heart", "network", "cam", "inversion", "recorder")
+
+
+def _rest_points_to_recording(lines):
+    """The error is one line; the only other line says where the partial recording is."""
+    return len(lines) == 1 or (len(lines) == 2 and lines[1].startswith(
+        "cow: the recording up to the fault is in "))
+
+
+def _fault(tmp_path, node, sig):
+    out = str(tmp_path / "run")
+    env = dict(os.environ, COWSIM_WORKSPACE=os.path.join(ROOT, "ros2_ws"))
+    proc = subprocess.Popen([COW, "run", LONG_RUN, "--out", out, "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        target = node_pid(proc.pid, NODE_MODULES[node])
+        assert target is not None, f"{node} process never started"
+        kids = children_of(proc.pid)
+        # a random point once the coupling loop runs (seeded: the same points every time)
+        time.sleep(3.0 + random.Random(f"{node}{sig}").uniform(0.0, 3.0))
+        assert proc.poll() is None, proc.stderr.read()
+        os.kill(target, sig)
+        t_fault = time.monotonic()
+        first = proc.stderr.readline()                   # the error, printed when detected
+        detected = time.monotonic() - t_fault
+        _, rest = proc.communicate(timeout=60)
+        exited = time.monotonic() - t_fault
+        err = first + rest
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        if sig == signal.SIGSTOP and alive(target):
+            os.kill(target, signal.SIGKILL)
+    assert exited < 10.0, exited                          # and everything is stopped soon
+    return proc, err, (detected, exited), out, target, kids
+
+
+@pytest.mark.parametrize("node", NODES)
+def test_killed_node_is_named_within_5s(tmp_path, node):
+    proc, err, (detected, exited), out, target, kids = _fault(tmp_path, node, signal.SIGKILL)
+    lines = err.strip().splitlines()
+    assert proc.returncode == 1, err
+    assert lines[0].startswith("cow: error: phase ") and _rest_points_to_recording(lines), err
+    assert f"{node} node process exited (code -9)" in lines[0], lines[0]
+    assert detected < 5.0, detected
+    info = bag_info(os.path.join(out, "run.mcap"))      # readable up to the fault
+    assert info.messages > 0 and (info.truncated or node != "recorder")
+    time.sleep(0.5)
+    assert not any(alive(k) for k in kids)              # the others were stopped
+    assert not [f for f in glob.glob("/dev/shm/fastrtps_*") if str(target) in f]
+    record_figure(f"faults_kill_{node}", {"node": node, "detected_s": round(detected, 3),
+                                          "exited_s": round(exited, 3), "exit_code": proc.returncode, "message": lines[0],
+                                          "mcap_messages": info.messages,
+                                          "mcap_truncated": info.truncated})
+
+
+@pytest.mark.parametrize("node", NODES)
+def test_hung_node_is_named_within_5s(tmp_path, node):
+    proc, err, (detected, exited), out, target, kids = _fault(tmp_path, node, signal.SIGSTOP)
+    lines = err.strip().splitlines()
+    assert proc.returncode == 1, err
+    assert f"{node} node stopped responding" in lines[0] and _rest_points_to_recording(lines), err
+    assert lines[0].startswith("cow: error: phase ")
+    assert detected < 5.0, detected
+    assert bag_info(os.path.join(out, "run.mcap")).messages > 0
+    time.sleep(0.5)
+    assert not any(alive(k) for k in kids)
+    record_figure(f"faults_hang_{node}", {"node": node, "detected_s": round(detected, 3),
+                                          "exited_s": round(exited, 3), "exit_code": proc.returncode, "message": lines[0]})
