@@ -1,0 +1,52 @@
+"""Concurrent runs on one machine (issue 7.3): runs started at once get distinct ROS domains
+(reserved machine-wide), never see each other's messages, and give the numbers of a run alone.
+Recorded in build/reliability/concurrency.json."""
+import json
+import os
+import subprocess
+import time
+
+import pytest
+
+from cowtest import COW, ROOT, cow, load_summary, record_figure
+from cow_bag.mcap_io import deserialize, read_messages
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+RUNS = int(os.environ.get("COWSIM_CONCURRENT_RUNS", "8"))
+PHYSICS = ("vessels", "zarrinkoob", "communicating", "territories", "J", "cam_iterations",
+           "total_cerebral_flow_ml_s", "cam_setpoints", "converged", "outer_iterations",
+           "attribution")
+
+
+def test_concurrent_runs_are_isolated_and_identical(tmp_path):
+    alone = str(tmp_path / "alone")
+    p = cow("run", "baseline", "--out", alone, "--quiet")
+    assert p.returncode == 0, p.stderr
+    ref = load_summary(alone)
+    env = dict(os.environ, COWSIM_WORKSPACE=os.path.join(ROOT, "ros2_ws"))
+    outs = [str(tmp_path / f"run{i}") for i in range(RUNS)]
+    t0 = time.monotonic()
+    procs = [subprocess.Popen([COW, "run", "baseline", "--out", o, "--quiet"], env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for o in outs]
+    results = [p.communicate(timeout=900) for p in procs]
+    wall = time.monotonic() - t0
+    for p, (_, err) in zip(procs, results):
+        assert p.returncode == 0, err
+    summaries = [load_summary(o) for o in outs]
+    domains = [s["run"]["domain_id"] for s in summaries]
+    assert len(set(domains)) == RUNS                          # distinct, reserved
+    for s in summaries:
+        for key in PHYSICS:
+            assert s[key] == ref[key], key                    # the numbers of a run alone
+    for o, s in zip(outs, summaries):
+        # every status message in a run's recording comes from that run's own processes
+        pids = set(s["processes"].values())
+        seen = set()
+        for topic, typ, _, data in read_messages(os.path.join(o, "run.mcap")):
+            if topic.endswith("/status") and not topic.startswith("/cow/coordinator"):
+                seen.add(json.loads(deserialize(typ, data).data)["pid"])
+        assert seen and seen <= pids, (seen, pids)
+    record_figure("concurrency", {"runs": RUNS, "wall_s": round(wall, 1),
+                                  "alone_wall_s": round(ref["timing_s"]["total"], 2),
+                                  "domains": domains, "identical_to_alone": True})
