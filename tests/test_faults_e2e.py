@@ -87,3 +87,19 @@ def test_hung_node_is_named_within_5s(tmp_path, node):
     assert not any(alive(k) for k in kids)
     record_figure(f"faults_hang_{node}", {"node": node, "detected_s": round(detected, 3),
                                           "exited_s": round(exited, 3), "exit_code": proc.returncode, "message": lines[0]})
+
+
+def test_cam_not_converging_stops_the_run_with_no_summary(tmp_path):
+    scen = tmp_path / "nonconv.yaml"
+    scen.write_text("condition: fetal_PCA\nvariant:\n  - remove: RP1\nheart:\n  mode: model\n"
+                    "cam:\n  max_iterations: 1\noned:\n  enabled: false\ninversion:\n"
+                    "  enabled: false\n")
+    out = str(tmp_path / "run")
+    p = subprocess.run([COW, "run", str(scen), "--out", out, "--quiet"], capture_output=True,
+                       text=True, timeout=300)
+    assert p.returncode == 1
+    first = p.stderr.splitlines()[0]
+    assert first.startswith("cow: error: phase cam_update: CAM did not converge in 1 "
+                            "iterations") and " at outlet " in first, p.stderr
+    assert not os.path.exists(os.path.join(out, "summary.json"))   # no garbage results
+    assert bag_info(os.path.join(out, "run.mcap")).messages > 0

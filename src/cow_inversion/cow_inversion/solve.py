@@ -62,6 +62,9 @@ class PathFlowProblem:
         import cvxpy as cp
 
         b_ml = self.system.b if b is None else np.asarray(b, float)
+        if not np.all(np.isfinite(b_ml)):
+            raise NumericalError(f"inversion: non-finite data b at row "
+                                 f"{int(np.flatnonzero(~np.isfinite(b_ml))[0])} (NaN/inf flow)")
         self.b.value = b_ml * UL_PER_ML
         self.delta.value = float(delta)
         self.sigma.value = float(sigma)
