@@ -92,3 +92,28 @@ def node_pid(parent, module, timeout=60.0):
                 pass
         time.sleep(0.05)
     return None
+
+
+def leaked_shm(before, settle_s=3.0):
+    """Fast DDS shared-memory files that appeared since ``before`` and that no live process
+    uses, now and ``settle_s`` later (a run of another test that is just exiting unmaps its
+    files a moment before it removes them; those do not count)."""
+    from cow_coordinator.launcher import dds_shm_files, shm_in_use
+
+    import re
+
+    def unused():
+        # participant segments only (fastrtps_<16 hex>): their owner maps them for its whole
+        # life, so an unused one is a leak; port files and mutexes are shared by every
+        # participant of the machine and only mapped while used, so under parallel tests an
+        # unmapped one may well belong to a live run
+        new = {f for f in dds_shm_files() - set(before)
+               if re.fullmatch(r"/dev/shm/fastrtps_[0-9a-f]{16}", f)}
+        used = shm_in_use()
+        return {f for f in new if os.path.realpath(f) not in used and os.path.exists(f)}
+
+    first = unused()
+    if not first:
+        return []
+    time.sleep(settle_s)
+    return sorted(first & unused())

@@ -3,7 +3,6 @@ point of a run is named, with the phase, within 5 s; the run stops the others, e
 and leaves a readable MCAP; no process and no shared-memory file is left behind.
 
 Detection times are recorded in build/reliability/faults_<kind>_<node>.json."""
-import glob
 import os
 import random
 import signal
@@ -12,9 +11,9 @@ import time
 
 import pytest
 
-from cowtest import COW, ROOT, alive, children_of, node_pid, record_figure
+from cowtest import COW, ROOT, alive, children_of, leaked_shm, node_pid, record_figure
 from cow_bag.mcap_io import bag_info
-from cow_coordinator.launcher import NODE_MODULES
+from cow_coordinator.launcher import NODE_MODULES, dds_shm_files
 
 pytestmark = [pytest.mark.ros]
 LONG_RUN = os.path.join(ROOT, "tests", "data", "long_run.yaml")
@@ -57,6 +56,7 @@ def _fault(tmp_path, node, sig):
 
 @pytest.mark.parametrize("node", NODES)
 def test_killed_node_is_named_within_5s(tmp_path, node):
+    shm_before = dds_shm_files()
     proc, err, (detected, exited), out, target, kids = _fault(tmp_path, node, signal.SIGKILL)
     lines = err.strip().splitlines()
     assert proc.returncode == 1, err
@@ -67,7 +67,7 @@ def test_killed_node_is_named_within_5s(tmp_path, node):
     assert info.messages > 0 and (info.truncated or node != "recorder")
     time.sleep(0.5)
     assert not any(alive(k) for k in kids)              # the others were stopped
-    assert not [f for f in glob.glob("/dev/shm/fastrtps_*") if str(target) in f]
+    assert not leaked_shm(shm_before)                   # the killed node's files removed
     record_figure(f"faults_kill_{node}", {"node": node, "detected_s": round(detected, 3),
                                           "exited_s": round(exited, 3), "exit_code": proc.returncode, "message": lines[0],
                                           "mcap_messages": info.messages,

@@ -98,14 +98,21 @@ class Launcher:
         return {n: p.returncode for n, p in self.procs.items()}
 
 
+def dds_shm_files() -> set:
+    """Fast DDS shared-memory files (segments, port locks, semaphores) in /dev/shm."""
+    return set(glob.glob("/dev/shm/fastrtps_*") + glob.glob("/dev/shm/sem.fastrtps_*"))
+
+
 def clean_shared_memory(pids=()):
     """Remove Fast DDS shared-memory files (segments, port locks, semaphores) that no live
     process maps or holds open — what a SIGKILLed participant leaves behind in /dev/shm.
     (`fastdds shm clean` does the same but is not shipped in the PyPI wheels.)"""
-    files = glob.glob("/dev/shm/fastrtps_*") + glob.glob("/dev/shm/sem.fastrtps_*")
+    files = dds_shm_files()
     if not files:
         return 0
-    in_use = _files_in_use()
+    # this process's own mappings do not count: its ROS context is shut down by now, and a
+    # mapping outlives the unlink (what a killed node left, this process still maps)
+    in_use = shm_in_use(exclude=(os.getpid(),))
     removed = 0
     for path in files:
         if os.path.realpath(path) in in_use:
@@ -118,9 +125,13 @@ def clean_shared_memory(pids=()):
     return removed
 
 
-def _files_in_use() -> set:
+def shm_in_use(exclude=()) -> set:
+    """/dev/shm files some live process (other than ``exclude``) maps or holds open."""
     used = set()
+    skip = {f"/proc/{p}" for p in exclude}
     for proc in glob.glob("/proc/[0-9]*"):
+        if proc in skip:
+            continue
         try:
             with open(os.path.join(proc, "maps")) as f:
                 for line in f:

@@ -234,6 +234,7 @@ class RunMachine:
 
     def _condition_done(self):
         res, cond = self.result, self.condition
+        self.store.pin(res.topology_rid, res.cycle_rid, res.mean_rid, res.heart_rid, res.cam_rid)
         if cond.setpoint_mode:
             state = self.store.get(T.OUTLET_STATE.name, res.mean_rid)
             res.setpoints = state.values[:, 0].copy()

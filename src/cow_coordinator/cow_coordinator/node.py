@@ -7,7 +7,7 @@ watchdogs: the per-request timeout, the heartbeat of every node (a silent node i
 from __future__ import annotations
 
 import time
-from collections import defaultdict
+from collections import OrderedDict, defaultdict
 
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, String
@@ -22,15 +22,30 @@ DATA_JSON = (TOPOLOGY.name, PATHS.name, HEART_METRICS.name)
 
 
 class Store:
-    """Decoded data messages by (topic, request id), as received by the coordinator."""
+    """Decoded data messages by (topic, request id), as received by the coordinator.
 
-    def __init__(self):
-        self._d = defaultdict(dict)
+    Bounded, so a long run does not grow: per topic the last ``limit`` messages are kept, plus
+    those of the request ids the machine pins (the final state of each finished condition)."""
+
+    def __init__(self, limit=32):
+        self._d = defaultdict(OrderedDict)
         self.counts = defaultdict(int)
+        self.limit = limit
+        self.pinned = set()
 
     def put(self, topic, rid, value):
-        self._d[topic][rid] = value
+        d = self._d[topic]
+        d[rid] = value
         self.counts[topic] += 1
+        if len(d) > self.limit:
+            for old in list(d):
+                if len(d) <= self.limit:
+                    break
+                if old not in self.pinned and old != rid:
+                    del d[old]
+
+    def pin(self, *rids):
+        self.pinned.update(r for r in rids if r is not None)
 
     def get(self, topic, rid):
         return self._d[topic].get(rid)

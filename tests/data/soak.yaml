@@ -1,0 +1,18 @@
+# 200 outer iterations that cannot converge (unreachable 1D tolerance) on a coarse 1D grid:
+# the soak test of the messaging, the caches and the recorder (tests/test_soak_e2e.py).
+description: soak - 200 outer iterations of the full coupling loop
+network: default
+condition: complete
+heart:
+  mode: model
+cam:
+  enabled: true
+oned:
+  enabled: true
+  tolerance: 1.0e-15
+  dx_max_mm: 5.0
+  max_cycles: 1
+outer:
+  max_iterations: 200
+inversion:
+  enabled: false
