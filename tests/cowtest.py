@@ -27,8 +27,10 @@ def load_summary(out_dir):
         return json.load(f)
 
 
-def cowsim_processes():
-    """PIDs of live cowsim node processes (python -m cow_*.node / cow_bag.recorder)."""
+def cowsim_processes(tag=None):
+    """PIDs of live cowsim node processes (python -m cow_*.node / cow_bag.recorder); with
+    ``tag``, only those started under COWSIM_TEST_TAG=tag (so tests running at the same time do
+    not count)."""
     pids = []
     for d in os.listdir("/proc"):
         if not d.isdigit():
@@ -36,6 +38,10 @@ def cowsim_processes():
         try:
             with open(f"/proc/{d}/cmdline", "rb") as f:
                 cmd = f.read().split(b"\0")
+            if tag is not None:
+                with open(f"/proc/{d}/environ", "rb") as f:
+                    if f"COWSIM_TEST_TAG={tag}".encode() not in f.read().split(b"\0"):
+                        continue
         except OSError:
             continue
         if b"-m" in cmd and any(c.startswith(b"cow_") for c in cmd):

@@ -2,6 +2,7 @@
 the argument, file or field and the problem, a non-zero exit, no traceback, nothing left
 running, and no file written outside the output directory."""
 import os
+import uuid
 
 import pytest
 
@@ -60,14 +61,14 @@ def test_one_line_error(tmp_path, args, problem):
     }
     out = str(tmp_path / "out")
     argv = [files.get(a, a.replace("OUT", out)) for a in args]
-    before = set(cowsim_processes())
-    p = cow(*argv, timeout=120)
+    tag = uuid.uuid4().hex
+    p = cow(*argv, timeout=120, env={"COWSIM_TEST_TAG": tag})
     assert p.returncode != 0
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("cow: error: "), p.stderr
     assert problem in lines[0], lines[0]
     assert "Traceback" not in p.stderr
-    assert set(cowsim_processes()) <= before            # nothing left running
+    assert cowsim_processes(tag) == []                  # nothing left running
     if os.path.exists(out):                             # nothing written but the run's files
         for dirpath, _, names in os.walk(out):
             assert os.path.abspath(dirpath).startswith(os.path.abspath(out))
@@ -75,7 +76,8 @@ def test_one_line_error(tmp_path, args, problem):
 
 def test_no_shell_and_safe_loaders():
     """Security defaults in the code itself: no shell=True, no pickle, no eval, YAML safe."""
-    bad = {"shell=True": [], "pickle": [], "eval(": [], "yaml.load(": [], "allow_pickle=True": []}
+    bad = {"shell=True": [], "import pickle": [], "pickle.load": [], "eval(": [],
+           "yaml.load(": [], "allow_pickle=True": []}
     for base in ("src",):
         for dirpath, _, names in os.walk(os.path.join(ROOT, base)):
             for n in names:

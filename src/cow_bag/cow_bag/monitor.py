@@ -68,11 +68,21 @@ def topic_list(domain=None, wait=1.0, out=sys.stdout):
     return 0
 
 
-def node_list(domain=None, wait=1.0, out=sys.stdout):
+def node_list(domain=None, wait=1.0, settle=1.0, wait_max=5.0, out=sys.stdout):
+    """The cowsim nodes of a domain: discovery goes on until the list has not changed for
+    ``settle`` s (at least ``wait``, at most ``wait_max`` s)."""
     with session(domain) as (node, spin, did):
-        spin(wait)
-        names = sorted(n for n, _ in node.get_node_names_and_namespaces()
-                       if n.startswith("cow_") and not n.startswith("cow_monitor_"))
+        t0 = time.monotonic()
+        names, since = [], t0
+        while True:
+            spin(0.1)
+            now = time.monotonic()
+            cur = sorted(n for n, _ in node.get_node_names_and_namespaces()
+                         if n.startswith("cow_") and not n.startswith("cow_monitor_"))
+            if cur != names:
+                names, since = cur, now
+            if (now - t0 >= wait and now - since >= settle) or now - t0 >= wait_max:
+                break
         if not names:
             raise ConfigError(f"domain {did}: no cowsim nodes found after {wait:g} s")
         for n in names:

@@ -103,6 +103,11 @@ def compare(topic, recorded_msg, replayed_msg, rtol, atol):
                          jsonmsg.from_msg(topic, replayed_msg), rtol, atol, "")
 
 
+#: commands that carry no model computation to compare: stopping, resending, and the
+#: checkpoints of `cow run --resume` (they write files of the original run's directory)
+NOT_REPLAYED = ("shutdown", "republish", "checkpoint", "restore")
+
+
 def retest(path, node_name, rtol=1e-9, atol=1e-12, overrides=None, timeout=120.0,
            stream=sys.stderr):
     """Returns (commands run, messages compared); raises Mismatch on the first difference."""
@@ -122,7 +127,7 @@ def retest(path, node_name, rtol=1e-9, atol=1e-12, overrides=None, timeout=120.0
         if topic == COMMAND.name:
             body = jsonmsg.from_msg(topic, deserialize(typ, data))
             if body.get("target") in (node_name, "all") and body.get("phase") not in (
-                    "shutdown", "republish"):
+                    NOT_REPLAYED):
                 cmds.append(body)
         elif topic in outputs:
             msg = deserialize(typ, data)
@@ -182,7 +187,7 @@ def retest(path, node_name, rtol=1e-9, atol=1e-12, overrides=None, timeout=120.0
                 elif topic == COMMAND.name:
                     body = jsonmsg.from_msg(topic, deserialize(typ, data))
                     if body.get("request_id") in by_rid and body.get("phase") not in (
-                            "shutdown", "republish"):
+                            NOT_REPLAYED):
                         order.append(("cmd", body, None))
             for kind, a, data in order:
                 if kind == "in":

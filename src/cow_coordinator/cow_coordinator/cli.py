@@ -9,7 +9,7 @@ import os
 import sys
 
 from cow_interfaces.cliargs import domain_id, port
-from cow_interfaces.errors import CowError
+from cow_interfaces.errors import ConfigError, CowError
 
 EXIT_BAD_INPUT = 2
 
@@ -37,8 +37,11 @@ def parser():
     sub.required = True
 
     r = sub.add_parser("run", help="run a scenario, every node in its own process")
-    r.add_argument("scenario", help="scenario name (ros2_ws/config/scenarios) or YAML path")
-    r.add_argument("--out", required=True, help="output directory")
+    r.add_argument("scenario", nargs="?",
+                   help="scenario name (ros2_ws/config/scenarios) or YAML path")
+    r.add_argument("--out", help="output directory")
+    r.add_argument("--resume", metavar="DIR",
+                   help="continue the interrupted run in DIR from its last checkpoint")
     r.add_argument("--single-process", action="store_true",
                    help="all nodes in one process (same numbers bit for bit)")
     r.add_argument("--domain", type=domain_id, help="ROS_DOMAIN_ID (default: a free one)")
@@ -126,17 +129,31 @@ def cmd_run(args):
         sys.stderr.flush()
         announced.append(message)
 
+    if args.resume:
+        if args.scenario or (args.out and os.path.abspath(args.out) !=
+                             os.path.abspath(args.resume)):
+            raise ConfigError("--resume DIR: the scenario and the output directory are the "
+                              "interrupted run's (give neither, or --out DIR)")
+        args.out = args.resume
+    elif not args.scenario or not args.out:
+        raise ConfigError("cow run: the following arguments are required: scenario, --out "
+                          "(or --resume DIR)")
     code, summ, error = run(args.scenario, args.out, single_process=args.single_process,
                             domain=args.domain, discovery=args.discovery, quiet=args.quiet,
-                            foxglove=args.foxglove, remote=args.remote, on_error=announce)
+                            foxglove=args.foxglove, remote=args.remote, on_error=announce,
+                            resume=bool(args.resume))
     if summ is not None:
         print_run(summ, args.out)
     if error:
         if error not in announced:
             sys.stderr.write(f"cow: error: {error}\n")
-        if os.path.exists(os.path.join(args.out, "run.mcap")):
+        if code == 1 and os.path.exists(os.path.join(args.out, "run.mcap")):
             sys.stderr.write(f"cow: the recording up to the fault is in "
-                             f"{os.path.join(args.out, 'run.mcap')}\n")
+                             f"{os.path.join(args.out, 'run.mcap')}"
+                             + (f"; continue with: cow run --resume {args.out}"
+                                if os.path.exists(os.path.join(args.out, "checkpoint",
+                                                               "manifest.json")) else "")
+                             + "\n")
     return code
 
 

@@ -22,7 +22,6 @@ feeds the results back through :meth:`RunMachine.on_done`.
 from __future__ import annotations
 
 import enum
-import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -40,6 +39,8 @@ class Phase(enum.Enum):
     NETWORK_CYCLE = "network_cycle"
     ONED = "oned"
     CHECK = "check"
+    CHECKPOINT = "checkpoint"
+    RESTORE = "restore"
     INVERSION = "inversion"
     FINALIZE = "finalize"
     DONE = "done"
@@ -85,6 +86,7 @@ class Plan:
     cam_max_iterations: int = 100
     phase_timeout_s: float = 300.0
     setpoints: np.ndarray | None = None      # given (from an earlier baseline run)
+    checkpoints: bool = False                # checkpoint the stateful nodes every iteration
 
 
 @dataclass
@@ -114,13 +116,14 @@ class RunMachine:
         self.plan = plan
         self.store = store
         self.phase = Phase.STARTUP
-        self.ids = itertools.count(1)
+        self.next_id = 1                # request ids: 1, 2, 3, ...
         self.ci = 0                     # condition index
         self.results = []
         self.error = None
         self.setpoints = plan.setpoints
         self.inversion_rid = None
         self.history = []               # (phase, request id) for the status topic
+        self.checkpoint_due = None      # tag of a finished node checkpoint to complete
 
     # ---- helpers -----------------------------------------------------------------------
     @property
@@ -133,11 +136,16 @@ class RunMachine:
 
     def _req(self, phase, target, step, inputs=None, params=None, expects=(), iteration=""):
         self.phase = phase
-        r = Request(next(self.ids), target, step, inputs or {}, params or {}, iteration,
+        r = Request(self._take_id(), target, step, inputs or {}, params or {}, iteration,
                     tuple(expects), self.plan.phase_timeout_s)
         self.pending = r
         self.history.append((phase.value, r.request_id))
         return [r]
+
+    def _take_id(self):
+        rid = self.next_id
+        self.next_id += 1
+        return rid
 
     def _it(self):
         res = self.result
@@ -230,7 +238,74 @@ class RunMachine:
         if res.outer_iterations >= plan.max_outer:
             res.converged = False
             return self._condition_done()
+        if plan.checkpoints:
+            return self._checkpoint()
         return self._heart()
+
+    # ---- checkpoints (cow run --resume) ---------------------------------------------------
+    #: nodes whose state carries from one outer iteration to the next (CAM restarts its Eq 6
+    #: iteration from the set-points every iteration; the inversion runs once at the end)
+    STATEFUL = ("heart", "network")
+
+    def _checkpoint(self, queue=None):
+        """CHECKPOINT: the stateful nodes write their state (tag = the iteration), then the
+        coordinator saves its own (``checkpoint_due``) and the next outer iteration starts."""
+        res = self.result
+        if queue is None:
+            queue = list(self.STATEFUL)
+        self._ckpt_queue = queue
+        target = queue.pop(0)
+        inputs = {}
+        if target == "heart" and self.plan.closed_loop and res.cycle_rid is not None:
+            inputs = {T.CEREBRAL_INFLOW.name: res.cycle_rid}
+        return self._req(Phase.CHECKPOINT, target, "checkpoint", inputs,
+                         {"tag": self.checkpoint_tag()})
+
+    def checkpoint_tag(self):
+        return f"c{self.ci}i{self.result.outer_iterations}"
+
+    def state(self) -> dict:
+        """The machine between two outer iterations (a checkpoint)."""
+        def res_state(r):
+            d = {k: getattr(r, k) for k in ConditionResult.__dataclass_fields__}
+            d["setpoints"] = None if r.setpoints is None else np.asarray(r.setpoints)
+            return d
+        return {"ci": self.ci, "next_id": self.next_id, "results":
+                [res_state(r) for r in self.results],
+                "setpoints": None if self.setpoints is None else np.asarray(self.setpoints),
+                "history": [list(h) for h in self.history], "tag": self.checkpoint_tag()}
+
+    def restore(self, state: dict):
+        self.ci = int(state["ci"])
+        self.next_id = int(state["next_id"])
+        self.results = []
+        for d in state["results"]:
+            r = ConditionResult(d["name"])
+            for k in ConditionResult.__dataclass_fields__:
+                setattr(r, k, d[k])
+            self.results.append(r)
+        self.setpoints = state["setpoints"]
+        self.history = [tuple(h) for h in state["history"]]
+        self._restore_tag = state["tag"]
+
+    def resume(self):
+        """After :meth:`restore`: configure the nodes for the current condition, put the
+        stateful nodes' state back, and continue with the next outer iteration."""
+        self._resuming = True
+        cond = self.condition
+        self._config_queue = [("heart", cond.heart, (), None),
+                              ("network", cond.network, (T.TOPOLOGY.name,), None),
+                              ("cam", None, (T.CAM_SETPOINT.name,), "topology")]
+        if self.plan.inversion is not None and self.ci == len(self.plan.conditions) - 1:
+            self._config_queue.append(("inversion", self.plan.inversion, (), "topology"))
+        return self._next_config()
+
+    def _restore_next(self, queue=None):
+        if queue is None:
+            queue = list(self.STATEFUL)
+        self._restore_queue = queue
+        return self._req(Phase.RESTORE, queue.pop(0), "restore", {},
+                         {"tag": self._restore_tag})
 
     def _condition_done(self):
         res, cond = self.result, self.condition
@@ -264,7 +339,20 @@ class RunMachine:
                 res.topology_rid = rid
             if self._config_queue:
                 return self._next_config()
+            if getattr(self, "_resuming", False):
+                return self._restore_next()
             return self._heart()
+        if phase is Phase.RESTORE:
+            if self._restore_queue:
+                return self._restore_next(self._restore_queue)
+            self._resuming = False
+            return self._heart()
+        if phase is Phase.CHECKPOINT:
+            if self._ckpt_queue:
+                return self._checkpoint(self._ckpt_queue)
+            self.checkpoint_due = self.checkpoint_tag()
+            return []                   # the coordinator saves its state, then after_checkpoint
+
         if phase is Phase.HEART:
             if self.plan.closed_loop and res.heart_rid is not None:
                 prev = self.store.get(T.AORTIC_PRESSURE.name, res.heart_rid).values
@@ -306,6 +394,11 @@ class RunMachine:
             self.phase = Phase.FINALIZE
             return []
         raise RunFailed(f"unexpected acknowledgement in phase {phase.value}")
+
+    def after_checkpoint(self):
+        """The coordinator has saved its state: the next outer iteration."""
+        self.checkpoint_due = None
+        return self._heart()
 
     def fail(self, message: str):
         self.phase = Phase.FAILED

@@ -72,6 +72,11 @@ class CoordinatorNode(Node):
         self._acks = {}                     # request id -> status body
         self._cmd_pub = self.create_publisher(String, COMMAND.name, qos.profile(COMMAND.name))
         self._status_pub = self.create_publisher(String, STATUS.name, qos.profile(STATUS.name))
+        # the run's status again every second, so a monitor that joins while a node is busy
+        # for a long while still sees the phase (cow status, Foxglove)
+        self._last_status = None
+        self.create_timer(1.0, lambda: self._last_status and self.publish_status(
+            *self._last_status))
         for n in self.nodes:
             t = node_status_topic(n)
             self.create_subscription(String, t, lambda m, t=t: self._on_status(t, m),
@@ -126,6 +131,7 @@ class CoordinatorNode(Node):
         self.commands_sent += 1
 
     def publish_status(self, machine, progress=None, error=None):
+        self._last_status = (machine, progress, error)
         res = machine.results[-1] if machine.results else None
         body = {"phase": machine.phase.value, "condition": res.name if res else None,
                 "outer_iteration": res.outer_iterations if res else 0,
@@ -168,14 +174,21 @@ class CoordinatorNode(Node):
         matched = st.get("inputs_matched", {})
         return all(matched.get(t, 0) >= 1 for t in topics)
 
-    def execute(self, machine: RunMachine, spin, on_progress=None):
-        """Run the machine to FINALIZE (or FAILED); returns the machine."""
+    def execute(self, machine: RunMachine, spin, on_progress=None, save_checkpoint=None,
+                resume=False):
+        """Run the machine to FINALIZE (or FAILED); returns the machine.
+
+        ``save_checkpoint(machine)`` saves the coordinator's side of a checkpoint once the
+        stateful nodes have written theirs; ``resume``: continue a restored machine."""
         try:
-            requests = machine.start()
+            requests = machine.resume() if resume else machine.start()
             while requests:
                 req = requests[0]
                 info = self._round_trip(req, spin, machine)
                 requests = machine.on_done(req, info)
+                if not requests and machine.checkpoint_due:
+                    save_checkpoint(machine)
+                    requests = machine.after_checkpoint()
                 self.publish_status(machine)
                 if on_progress:
                     on_progress(machine)

@@ -179,12 +179,21 @@ class Progress:
 
 
 def run(scenario_name, out_dir, single_process=False, domain=None, discovery="localhost",
-        quiet=False, foxglove=None, remote=(), on_error=None):
+        quiet=False, foxglove=None, remote=(), on_error=None, resume=False):
     """Run a scenario; returns (exit code, summary dict or None, error message or None).
 
-    ``on_error(message)`` is called as soon as the run fails, before the nodes are stopped."""
+    ``on_error(message)`` is called as soon as the run fails, before the nodes are stopped.
+    ``resume``: continue the interrupted run in ``out_dir`` from its last checkpoint (the
+    scenario is the one saved there; ``scenario_name`` is ignored)."""
+    from cow_coordinator import checkpoints
+
+    restored = None
+    if resume:
+        restored = checkpoints.load_latest(out_dir)
+        scenario_name = restored.scenario
     scen, plan, source, baseline_flows = prepare(scenario_name)
     nodes = [n for n in RUN_NODES if n != "inversion" or plan.inversion is not None]
+    plan.checkpoints = not remote
     remote = tuple(remote or ())
     for r in remote:
         if r not in nodes or r == "recorder":
@@ -194,11 +203,17 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
         raise ConfigError("--remote needs an explicit --domain shared with the remote host")
     out_dir = os.path.abspath(out_dir)
     os.makedirs(out_dir, exist_ok=True)
+    if resume and remote:
+        raise ConfigError("--resume: runs with --remote nodes keep no checkpoints")
+    mcap_path = os.path.join(out_dir, "run.mcap")
+    if resume:
+        checkpoints.keep_recording(mcap_path)        # run.mcap → run.part<k>.mcap
+    else:
+        checkpoints.clear(out_dir)
     for stale in ("run.mcap", "summary.json", "flows.csv", "paths.csv", "attribution.csv"):
         p = os.path.join(out_dir, stale)
         if os.path.exists(p):
             os.remove(p)
-    mcap_path = os.path.join(out_dir, "run.mcap")
     from cow_coordinator.launcher import Launcher, clean_shared_memory, reserved_domain, ros_env
     from cow_coordinator.launcher import stop_signals
 
@@ -210,6 +225,8 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
     with reserved_domain(domain) as did:
         entry = registry.register(did, out_dir, scen.name)
         env = ros_env(did, discovery)
+        env["COWSIM_RUN_DIR"] = out_dir          # where the nodes may write checkpoints
+        os.environ["COWSIM_RUN_DIR"] = out_dir   # (the nodes of --single-process, too)
         dds.join(did, discovery)
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
@@ -253,7 +270,11 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
 
             coord.wait_for_nodes(spin, expected_links(nodes))
             machine = RunMachine(plan, coord.store)
-            coord.execute(machine, spin, progress)
+            if restored is not None:
+                restored.apply(machine, coord.store)
+            coord.execute(machine, spin, progress, resume=restored is not None,
+                          save_checkpoint=lambda m: checkpoints.save(out_dir, scen, m,
+                                                                     coord.store))
             progress.done()
             if machine.error:
                 raise RunFailed(machine.error)
@@ -264,6 +285,7 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
             # below collects their acknowledgements and exit codes)
             coord.request_shutdown()
             summ = write_outputs(rec, out_dir)
+            checkpoints.clear(out_dir)               # finished: nothing left to resume
             if not rec.converged:
                 code = 3
                 error = (f"run did not converge in {plan.max_outer} outer iterations "

@@ -288,6 +288,21 @@ class ClosedLoopHeart:
         self.last_change = change
         return self.last[:, 4].copy()
 
+    #: what changes from cycle to cycle (a checkpoint; the parameters come from configure)
+    STATE = ("x", "is_open", "t", "cycles_total", "cycles_to_periodic", "last", "openings",
+             "last_change", "prm", "q_initial")
+
+    def state(self) -> dict:
+        return {k: getattr(self, k, None) for k in self.STATE}
+
+    def restore(self, state: dict):
+        for k in self.STATE:
+            v = state[k]
+            cur = getattr(self, k, None)
+            setattr(self, k, np.array(v, dtype=cur.dtype) if isinstance(cur, np.ndarray)
+                    else (None if v is None else np.array(v) if isinstance(v, np.ndarray)
+                          else v))
+
     def metrics(self) -> dict:
         r = self.last
         q_av, v_lv = r[:, 18], r[:, 14]

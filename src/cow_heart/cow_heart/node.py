@@ -20,6 +20,13 @@ class HeartNode(CowNode):
         from cow_heart.closed_loop import warm_up
         warm_up()
 
+    def model_state(self):
+        return self.heart.state() if hasattr(self.heart, "state") else {}
+
+    def restore_model_state(self, state):
+        if state and hasattr(self.heart, "restore"):
+            self.heart.restore(state)
+
     def validate_input(self, topic, msg):
         if self.heart is not None and msg.shape != (self.samples,):
             raise ContractError(f"topic {topic}: {msg.shape[0]} samples, run uses {self.samples}")

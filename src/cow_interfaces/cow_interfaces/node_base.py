@@ -20,6 +20,7 @@ import time
 import traceback
 from collections import OrderedDict
 
+import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, String
 
@@ -286,6 +287,59 @@ class CowNode(Node):
         msg = self._last_out.get(topic)
         if msg is not None:
             self._pubs[topic].publish(msg)
+
+    # ---- checkpoints (cow run --resume) ------------------------------------------------
+    def model_state(self) -> dict:
+        """The model state that changes from one outer iteration to the next (subclasses)."""
+        return {}
+
+    def restore_model_state(self, state: dict):
+        """Put back what :meth:`model_state` returned (subclasses)."""
+
+    def _checkpoint_path(self, cmd):
+        """Checkpoints go only to <run dir>/checkpoint/<node>-<tag>.npz, the run directory
+        being the one the launcher gave this process (COWSIM_RUN_DIR): a command cannot make
+        a node write anywhere else."""
+        run_dir = os.environ.get("COWSIM_RUN_DIR")
+        if not run_dir:
+            raise ContractError(f"node {self.cow_name}: no run directory to checkpoint to "
+                                f"(started without COWSIM_RUN_DIR)")
+        tag = str(params_of(cmd).get("tag", ""))
+        if not tag.isalnum():
+            raise ContractError(f"node {self.cow_name}: checkpoint tag must be alphanumeric")
+        d = os.path.join(run_dir, "checkpoint")
+        os.makedirs(d, exist_ok=True)
+        return os.path.join(d, f"{self.cow_name}-{tag}.npz")
+
+    def on_checkpoint(self, cmd):
+        """Write the model state and the array inputs the command names (those the next
+        iteration will read from this node's cache)."""
+        from cow_interfaces import checkpoint
+
+        cache = {}
+        for topic, rid in (cmd.get("inputs") or {}).items():
+            m = self._cache[topic].get(rid)
+            if m is not None and topic in ARRAY_TOPICS:
+                cache[topic] = {"values": m.values, "request_id": m.request_id,
+                                "iteration": m.iteration, "period": m.period,
+                                "labels": list(m.labels)}
+        path = checkpoint.save(self._checkpoint_path(cmd), {"node": self.cow_name,
+                                                            "model": self.model_state(),
+                                                            "cache": cache})
+        return {"path": path}
+
+    def on_restore(self, cmd):
+        from cow_interfaces import checkpoint
+
+        state = checkpoint.load(self._checkpoint_path(cmd))
+        if state.get("node") != self.cow_name:
+            raise ContractError(f"node {self.cow_name}: checkpoint is of node {state.get('node')}")
+        self.restore_model_state(state["model"])
+        for topic, m in state["cache"].items():
+            self._cache[topic][int(m["request_id"])] = arrays.ArrayMessage(
+                topic, np.asarray(m["values"]), int(m["request_id"]), m["iteration"],
+                m["period"], tuple(m["labels"]))
+        return {"restored": True}
 
     def close(self):
         """Release resources once (commanded shutdown, signal or error exit)."""

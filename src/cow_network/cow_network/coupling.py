@@ -74,6 +74,31 @@ class OneDCoupling:
         self.cycle = 0
         self.history = []
 
+    #: the 1D solver's state that carries from one coupled cycle to the next
+    SOLVER_STATE = ("A", "Q", "p_ref", "wk", "wk_state", "sa", "sb", "cycles")
+    PREVIOUS = ("q_in", "q_out", "q_mid", "a_mid", "r_eff", "v_in", "v_out", "steps")
+
+    def state(self) -> dict:
+        prev = self.previous
+        return {"solver": {k: getattr(self.solver, k) for k in self.SOLVER_STATE},
+                "cycle": self.cycle, "history": list(self.history),
+                "previous": None if prev is None else {k: getattr(prev, k)
+                                                       for k in self.PREVIOUS}}
+
+    def restore(self, state: dict):
+        from cow_network.oned import OneDCycle
+
+        for k in self.SOLVER_STATE:
+            cur = getattr(self.solver, k)
+            v = state["solver"][k]
+            setattr(self.solver, k, np.array(v, dtype=cur.dtype) if isinstance(cur, np.ndarray)
+                    else type(cur)(v))
+        self.cycle = int(state["cycle"])
+        self.history = list(state["history"])
+        prev = state["previous"]
+        self.previous = None if prev is None else OneDCycle(
+            **{k: np.asarray(prev[k]) for k in self.PREVIOUS}, cell_steps=0, wall_s=0.0)
+
     def run_cycle(self, model, node_pressure_mmhg, period) -> CouplingResult:
         p = np.asarray(node_pressure_mmhg, float) * MMHG_PA
         nt = p.shape[1]

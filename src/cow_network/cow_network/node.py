@@ -27,6 +27,17 @@ class NetworkNode(CowNode):
         from cow_network.oned import warm_up
         warm_up()
 
+    def model_state(self):
+        self._require_model()
+        return {"resistance": self.model.resistance,
+                "oned": None if self.oned is None else self.oned.state()}
+
+    def restore_model_state(self, state):
+        self._require_model()
+        self.model.resistance = np.array(state["resistance"], dtype=float)
+        if self.oned is not None and state["oned"] is not None:
+            self.oned.restore(state["oned"])
+
     def validate_input(self, topic, msg):
         if self.model is None:
             return
