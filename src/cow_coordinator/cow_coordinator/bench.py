@@ -170,6 +170,9 @@ def bench_inversion(members=500, rebuild_members=50, sizes=(100, 1000, 10000)):
     from cow_network.generate import generate_network
     from cow_network.loader import load_network
 
+    from cow_inversion.solve import warm_up
+
+    warm_up()               # cvxpy's import and first use: a once-per-process cost, not this
     paths, system, t_enum = _inversion_system(load_network(default_network_path()))
     t0 = time.perf_counter()
     prob = PathFlowProblem(system)
@@ -345,6 +348,10 @@ def run_all(out_dir, quick=False, only=None):
                                              ("baseline",) if quick else bench_system.__defaults__[1]))]
     for name, fn in steps:
         if only and name not in only:
+            kept = os.path.join(out_dir, f"{name}.json")      # keep an earlier measurement
+            if os.path.exists(kept):
+                with open(kept) as f:
+                    results[name] = json.load(f)
             continue
         t0 = time.perf_counter()
         sys.stderr.write(f"[bench] {name} …\n")

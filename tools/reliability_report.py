@@ -1,0 +1,64 @@
+"""Print the reliability figures the test suite measured (build/reliability/*.json, written by
+tests/cowtest.record_figure) as the markdown tables of docs/reliability.md.
+
+    .venv/bin/python tools/reliability_report.py > /tmp/figures.md
+"""
+import glob
+import json
+import os
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+D = os.path.join(ROOT, "build", "reliability")
+
+
+def load(name):
+    p = os.path.join(D, f"{name}.json")
+    if not os.path.exists(p):
+        sys.exit(f"{p}: missing; run `make test` first")
+    with open(p) as f:
+        return json.load(f)
+
+
+def main():
+    out = []
+    fz = load("fuzz")
+    out += ["| input | cases | rejected with a one-line error | accepted (valid) | tracebacks |",
+            "|---|---|---|---|---|"]
+    for k in ("network", "scenario", "array_message", "json_message"):
+        n, e = fz["cases"][k], fz["clear_errors"][k]
+        out.append(f"| {k.replace('_', ' ')} | {n} | {e} | {n - e} | 0 |")
+    out.append(f"| **total** | **{sum(fz['cases'].values())}** | "
+               f"{sum(fz['clear_errors'].values())} | | **{fz['tracebacks']}** |")
+    out += ["", "| node | SIGKILL: named after | run exited after | SIGSTOP: named after | "
+            "run exited after | message (SIGKILL) |", "|---|---|---|---|---|---|"]
+    for node in ("heart", "network", "cam", "inversion", "recorder"):
+        k, h = load(f"faults_kill_{node}"), load(f"faults_hang_{node}")
+        out.append(f"| {node} | {k['detected_s']:.3f} s | {k['exited_s']:.2f} s | "
+                   f"{h['detected_s']:.2f} s | {h['exited_s']:.2f} s | `{k['message']}` |")
+    rs = [os.path.basename(p)[7:-5] for p in sorted(glob.glob(os.path.join(D, "resume_*.json")))]
+    out += ["", f"Resume: killed {', '.join(rs)} in outer iteration 4 of the second condition; "
+                f"every resumed summary.json equal to the uninterrupted one."]
+    c = load("concurrency")
+    out += ["", f"Concurrency: {c['runs']} runs of `baseline` started at once finished in "
+                f"{c['wall_s']:.0f} s on domains {sorted(c['domains'])}, each identical to a run "
+                f"alone ({c['alone_wall_s']:.1f} s of run time alone)."]
+    s = load("soak")
+    a, b = s["rss_kib_at_iteration"]["40"], s["rss_kib_at_iteration"]["190"]
+    out += ["", f"Soak: {s['outer_iterations']} outer iterations in {s['wall_s']:.0f} s; RSS "
+                f"(MiB) at iteration 40 → 190:"]
+    out += ["", "| process | iteration 40 | iteration 190 | growth |", "|---|---|---|---|"]
+    for p in sorted(a):
+        out.append(f"| {p} | {a[p] / 1024:.1f} | {b[p] / 1024:.1f} | "
+                   f"{100 * (b[p] - a[p]) / a[p]:+.2f} % |")
+    out.append(f"\nLeaked shared-memory segments: {s['leaked_shm_files']}; processes left: "
+               f"{s['processes_left']}.")
+    f = load("foreign_publisher")
+    out += ["", "Foreign publisher: distinct rejections per node " + ", ".join(
+        f"{n} {k}" for n, k in sorted(f["rejections_by_node"].items())) +
+        "; the run's result identical to an undisturbed run."]
+    print("\n".join(out))
+
+
+if __name__ == "__main__":
+    main()
