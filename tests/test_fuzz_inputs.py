@@ -3,14 +3,13 @@ whole pre-run check), array messages and JSON messages. Every malformed input mu
 one-line error naming where it came from — never a traceback (any other exception fails the
 test), never a hang (each case is bounded by hypothesis' deadline).
 
-The case counts are recorded in build/reliability/fuzz.json for docs/reliability.md."""
+The case counts are recorded in build/reliability/fuzz_<kind>.json for docs/reliability.md."""
 import copy
 import json
 import math
 import os
 
 import numpy as np
-import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -34,7 +33,6 @@ SCENARIO_FILE = os.path.join(ROOT, "ros2_ws", "config", "scenarios", "fuzz.yaml"
 
 CASES = {"network": 0, "scenario": 0, "array_message": 0, "json_message": 0}
 ERRORS = {k: 0 for k in CASES}
-pytestmark = pytest.mark.xdist_group("fuzz")
 FUZZ = settings(max_examples=300, deadline=5000, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
@@ -93,7 +91,7 @@ def _check_error(exc, where, kind):
 
 @FUZZ
 @given(st.data())
-def test_malformed_networks(data):
+def _fuzz_networks(data):
     CASES["network"] += 1
     doc = _mutate(BASE_NETWORK, data.draw)
     try:
@@ -106,7 +104,7 @@ def test_malformed_networks(data):
 
 @FUZZ
 @given(st.data())
-def test_malformed_scenarios(data):
+def _fuzz_scenarios(data):
     CASES["scenario"] += 1
     doc = _mutate(BASE_SCENARIO, data.draw)
     if data.draw(st.booleans()):               # also edits deep in the sections
@@ -130,7 +128,7 @@ def _array_msg(topic, data_draw):
 
 @FUZZ
 @given(st.data())
-def test_malformed_array_messages(data):
+def _fuzz_array_messages(data):
     CASES["array_message"] += 1
     topic = data.draw(st.sampled_from(sorted(ARRAY_TOPICS)))
     msg = _array_msg(topic, data.draw)
@@ -175,7 +173,7 @@ def test_malformed_array_messages(data):
 
 @FUZZ
 @given(st.data())
-def test_malformed_json_messages(data):
+def _fuzz_json_messages(data):
     CASES["json_message"] += 1
     topic = data.draw(st.sampled_from(sorted(JSON_TOPICS)))
     good = json.loads(jsonmsg.dumps(topic, {"node": "cam", "state": "ready", "segments": [],
@@ -197,9 +195,28 @@ def test_malformed_json_messages(data):
         _check_error(exc, topic, "json_message")
 
 
-def test_zz_case_counts():
-    """Runs last in this module (name order; the module is one xdist group, so one worker):
-    the four properties ran ≥ 1000 cases."""
-    total = sum(CASES.values())
-    assert total >= 1000, CASES
-    record_figure("fuzz", {"cases": CASES, "clear_errors": ERRORS, "tracebacks": 0})
+def _run_property(kind, prop):
+    """Run one property to the end, then check it really ran its cases and record the counts
+    (build/reliability/fuzz_<kind>.json). Each test is self-contained: xdist may run them on
+    any worker in any order."""
+    CASES[kind] = ERRORS[kind] = 0
+    prop()
+    assert CASES[kind] >= 250, (kind, CASES[kind])
+    record_figure(f"fuzz_{kind}", {"cases": CASES[kind], "clear_errors": ERRORS[kind],
+                                   "tracebacks": 0})
+
+
+def test_malformed_networks():
+    _run_property("network", _fuzz_networks)
+
+
+def test_malformed_scenarios():
+    _run_property("scenario", _fuzz_scenarios)
+
+
+def test_malformed_array_messages():
+    _run_property("array_message", _fuzz_array_messages)
+
+
+def test_malformed_json_messages():
+    _run_property("json_message", _fuzz_json_messages)

@@ -22,14 +22,15 @@ def load(name):
 
 def main():
     out = []
-    fz = load("fuzz")
+    fz = {k: load(f"fuzz_{k}") for k in ("network", "scenario", "array_message", "json_message")}
     out += ["| input | cases | rejected with a one-line error | accepted (valid) | tracebacks |",
             "|---|---|---|---|---|"]
     for k in ("network", "scenario", "array_message", "json_message"):
-        n, e = fz["cases"][k], fz["clear_errors"][k]
+        n, e = fz[k]["cases"], fz[k]["clear_errors"]
         out.append(f"| {k.replace('_', ' ')} | {n} | {e} | {n - e} | 0 |")
-    out.append(f"| **total** | **{sum(fz['cases'].values())}** | "
-               f"{sum(fz['clear_errors'].values())} | | **{fz['tracebacks']}** |")
+    out.append(f"| **total** | **{sum(v['cases'] for v in fz.values())}** | "
+               f"{sum(v['clear_errors'] for v in fz.values())} | | "
+               f"**{sum(v['tracebacks'] for v in fz.values())}** |")
     out += ["", "| node | SIGKILL: named after | run exited after | SIGSTOP: named after | "
             "run exited after | message (SIGKILL) |", "|---|---|---|---|---|---|"]
     for node in ("heart", "network", "cam", "inversion", "recorder"):

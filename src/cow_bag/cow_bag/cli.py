@@ -68,7 +68,8 @@ def node(args):
 
 def add_status(p):
     _domain_arg(p)
-    p.add_argument("--timeout", type=float, default=3.0)
+    p.add_argument("--timeout", type=float, default=10.0,
+                   help="wait this long for a status to arrive (s, default 10)")
 
 
 def status(args):

@@ -64,6 +64,7 @@ class RosMcapWriter:
         self._f = open(path, "wb")
         self._w = Writer(self._f, chunk_size=chunk_size, compression=CompressionType.ZSTD)
         self._w.start(profile=ROS2_PROFILE, library="cowsim")
+        self._f.flush()             # the magic and header are on disk from the start
         self._schemas, self._channels = {}, {}
         self.counts = {}
         self.seq = {}

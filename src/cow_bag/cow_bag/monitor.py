@@ -199,7 +199,7 @@ def topic_hz(topic, domain=None, window=5.0, wait=1.0, out=sys.stdout):
     return 0
 
 
-def status(domain=None, timeout=3.0, out=sys.stdout):
+def status(domain=None, timeout=10.0, out=sys.stdout):
     from std_msgs.msg import String
 
     from cow_interfaces.topics import NODE_STATUS

@@ -67,7 +67,8 @@ class Launcher:
         """Wait for commanded exits, then SIGTERM, then SIGKILL; returns exit codes.
 
         ``acked``: the nodes that acknowledged the shutdown; when given (a failed run), only
-        they get the grace period and the others (dead, hung) are terminated at once."""
+        they get the grace period and the others (dead, hung) are terminated at once (SIGTERM,
+        SIGKILL 1 s later)."""
         deadline = time.monotonic() + grace_s
         for name, p in self.procs.items():
             if acked is not None and name not in acked:
@@ -78,11 +79,8 @@ class Launcher:
                     p.wait(timeout=left)
                 except subprocess.TimeoutExpired:
                     pass
-        if acked is not None:       # dead or hung: no clean exit to wait for
-            for name, p in self.procs.items():
-                if name not in acked and p.poll() is None:
-                    with contextlib.suppress(ProcessLookupError):
-                        os.killpg(p.pid, signal.SIGKILL)
+        # dead or hung (or merely slow to acknowledge, e.g. the recorder on a loaded machine):
+        # SIGTERM lets a live one close its files (the MCAP), then the loop below SIGKILLs
         for sig, wait in ((signal.SIGTERM, 1.0), (signal.SIGKILL, 3.0)):
             alive = [p for p in self.procs.values() if p.poll() is None]
             if not alive:

@@ -133,10 +133,10 @@ def parse_network(doc, where: str = "<network>") -> Network:
             ctx.fail("units", f"missing unit for '{key}'")
     scale = {}
     for key, val in units.items():
-        table = UNIT_TABLES.get(key)
+        table = UNIT_TABLES.get(key) if isinstance(key, str) else None
         if table is None:
             ctx.fail("units", f"unknown quantity '{key}'")
-        if val not in table:
+        if not isinstance(val, str) or val not in table:
             ctx.fail("units", f"unit '{val}' for {key} not recognised "
                               f"(use one of {', '.join(table)})")
         scale[key] = table[val]
