@@ -10,7 +10,9 @@ import pytest
 
 from cowtest import cow, load_summary
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+# one worker runs the module: its module-scoped runs are made once
+pytestmark = [pytest.mark.ros, pytest.mark.slow,
+              pytest.mark.xdist_group("reproduce")]
 
 RUNS = ("baseline", "baseline_nocam", "fetal_pca", "fetal_pca_nocam", "hypoplastic_a1",
         "hypoplastic_a1_nocam")

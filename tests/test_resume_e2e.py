@@ -13,7 +13,9 @@ from cowtest import COW, ROOT, alive, cow, load_summary, node_pid, record_figure
 from cow_bag.mcap_io import bag_info
 from cow_coordinator.launcher import NODE_MODULES
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+# one worker runs the module: its module-scoped runs are made once
+pytestmark = [pytest.mark.ros, pytest.mark.slow,
+              pytest.mark.xdist_group("resume")]
 SCENARIO = os.path.join(ROOT, "tests", "data", "resume.yaml")
 RUN_SPECIFIC = ("timing_s", "processes", "run")
 

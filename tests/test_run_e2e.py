@@ -14,7 +14,8 @@ from cow_bag.mcap_io import bag_info, deserialize, read_messages
 from cow_interfaces import arrays
 from cow_interfaces.labels import COMMUNICATING, SEGMENTS
 
-pytestmark = pytest.mark.ros
+# one worker runs the module: its module-scoped runs are made once
+pytestmark = [pytest.mark.ros, pytest.mark.xdist_group("run_e2e")]
 
 LONG_RUN = os.path.join(ROOT, "tests", "data", "long_run.yaml")
 PHYSICS_KEYS = ("vessels", "zarrinkoob", "communicating", "territories", "J", "cam_iterations",

@@ -7,6 +7,7 @@ import pytest
 from cowtest import cow, load_summary
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
+RP1 = pytest.mark.xdist_group("sweep_rp1")   # one worker: the RP1 sweep is made once
 
 
 @pytest.fixture(scope="module")
@@ -27,6 +28,7 @@ def fetal(tmp_path_factory):
     return load_summary(out)
 
 
+@RP1
 def test_sweep_json_and_runs(rp1_sweep):
     out, doc = rp1_sweep
     assert doc["schema"] == "cowsim.sweep/1" and doc["segment"] == "RP1"
@@ -42,6 +44,7 @@ def test_sweep_json_and_runs(rp1_sweep):
     assert os.path.getsize(os.path.join(out, "figures", "sweep.png")) > 10000
 
 
+@RP1
 def test_paper_stenosis_claims(rp1_sweep, fetal):
     _, doc = rp1_sweep
     lv = {e["level"]: e for e in doc["levels"]}
@@ -55,6 +58,7 @@ def test_paper_stenosis_claims(rp1_sweep, fetal):
         assert abs(q(80, art) - f) <= 0.25 * abs(f), art
 
 
+@RP1
 def test_bisection_of_reversals(rp1_sweep):
     _, doc = rp1_sweep
     b = doc["bisection"]

@@ -8,7 +8,8 @@ from cowtest import cow, load_summary
 from cow_bag.mcap_io import bag_info, deserialize, read_messages
 from cow_interfaces import arrays
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+# one worker runs the module: its module-scoped runs are made once
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.xdist_group("validation")]
 SCENARIOS = ("baseline", "fetal_pca", "hypoplastic_a1", "fetal_pca_nocam",
              "hypoplastic_a1_nocam")
 

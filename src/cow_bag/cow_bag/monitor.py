@@ -68,23 +68,32 @@ def topic_list(domain=None, wait=1.0, out=sys.stdout):
     return 0
 
 
-def node_list(domain=None, wait=1.0, settle=1.0, wait_max=5.0, out=sys.stdout):
-    """The cowsim nodes of a domain: discovery goes on until the list has not changed for
-    ``settle`` s (at least ``wait``, at most ``wait_max`` s)."""
+def node_list(domain=None, wait=1.0, settle=1.0, wait_max=10.0, out=sys.stdout):
+    """The cowsim nodes of a domain. A node is listed when the graph names it or when its
+    heartbeat topic has a publisher (endpoint discovery can be ahead of the node graph on a
+    loaded machine). Discovery goes on until every node with a heartbeat publisher is in the
+    graph and the list has not changed for ``settle`` s (at least ``wait``, at most
+    ``wait_max`` s)."""
+    from cow_interfaces.topics import NODE_STATUS
+
     with session(domain) as (node, spin, did):
         t0 = time.monotonic()
         names, since = [], t0
         while True:
             spin(0.1)
             now = time.monotonic()
-            cur = sorted(n for n, _ in node.get_node_names_and_namespaces()
-                         if n.startswith("cow_") and not n.startswith("cow_monitor_"))
+            graph = {n for n, _ in node.get_node_names_and_namespaces()
+                     if n.startswith("cow_") and not n.startswith("cow_monitor_")}
+            beating = {f"cow_{n}" for n, spec in NODE_STATUS.items()
+                       if node.count_publishers(spec.name) > 0}
+            cur = sorted(graph | beating)
             if cur != names:
                 names, since = cur, now
-            if (now - t0 >= wait and now - since >= settle) or now - t0 >= wait_max:
+            settled = now - t0 >= wait and now - since >= settle and beating <= graph
+            if settled or now - t0 >= wait_max:
                 break
         if not names:
-            raise ConfigError(f"domain {did}: no cowsim nodes found after {wait:g} s")
+            raise ConfigError(f"domain {did}: no cowsim nodes found after {wait_max:g} s")
         for n in names:
             out.write(n + "\n")
     return 0

@@ -206,10 +206,12 @@ def bench_inversion(members=500, rebuild_members=50, sizes=(100, 1000, 10000)):
 
 
 # ---------------------------------------------------------------------------- system (6)
+COW = os.path.join(os.path.dirname(sys.executable), "cow")
+
+
 def _cow(*args):
-    cow = os.path.join(os.path.dirname(sys.executable), "cow")
     t0 = time.perf_counter()
-    proc = subprocess.run([cow, *args], capture_output=True, text=True)
+    proc = subprocess.run([COW, *args], capture_output=True, text=True)
     if proc.returncode not in (0, 3):
         raise RuntimeError(f"cow {' '.join(args)}: {proc.stderr.strip()[-300:]}")
     return time.perf_counter() - t0
@@ -259,6 +261,50 @@ def bench_system(out_dir, repeats=3, scenarios=("baseline", "fetal_pca", "hypopl
                               statistics.median(single),
                               "identical_numbers": bool(same)}
     return {"scenarios": rows, "processes_vs_single": comparisons}
+
+
+# ---------------------------------------------------------------------------- replay (issue 5)
+def bench_replay(out_dir, repeats=5):
+    """`cow bag play` of a baseline run's MCAP at the recorded rate while `cow bag record`
+    listens on the same (reserved) domain: timing error p50 / p99 (publish time − due time),
+    the player's own p99 (from the end of the last scheduler stall; goal < 5 ms), the stalls,
+    and the messages the recorder lost (goal 0)."""
+    import io
+    import signal
+
+    from domain_coordinator import domain_id
+
+    from cow_bag import bagtools
+    from cow_bag.mcap_io import bag_info
+
+    src = os.path.join(out_dir, "runs", "replay-source")
+    _cow("run", "baseline", "--out", src, "--quiet")
+    mcap = os.path.join(src, "run.mcap")
+    original = {t: c.count for t, c in bag_info(mcap).channels.items()}
+    rows = []
+    with domain_id() as did:
+        for k in range(repeats):
+            out = os.path.join(out_dir, "runs", f"replay-{k}.mcap")
+            rec = subprocess.Popen([COW, "bag", "record", "--out", out, "--domain", str(did)],
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            time.sleep(2.0)
+            timing = bagtools.play(mcap, domain=did, rate=1.0, stream=io.StringIO())
+            time.sleep(1.0)
+            rec.send_signal(signal.SIGINT)
+            rec.wait(timeout=30)
+            got = {t: c.count for t, c in bag_info(out).channels.items()}
+            e, o = np.array(timing.error) * 1e3, np.array(timing.own) * 1e3
+            rows.append({"messages": timing.size, "p50_ms": float(np.percentile(e, 50)),
+                         "p99_ms": float(np.percentile(e, 99)),
+                         "own_p99_ms": float(np.percentile(o, 99)),
+                         "stalls": len(timing.stalls),
+                         "longest_stall_ms": 1e3 * max(timing.stalls, default=0.0),
+                         "slow_publishes": len(timing.slow_publishes),
+                         "lost": sum(max(n - got.get(t, 0), 0) for t, n in original.items())})
+    med = {key: statistics.median(r[key] for r in rows)
+           for key in ("p50_ms", "p99_ms", "own_p99_ms", "stalls", "longest_stall_ms")}
+    return {"rows": rows, "median": med, "lost": sum(r["lost"] for r in rows),
+            "messages": rows[0]["messages"]}
 
 
 # ---------------------------------------------------------------------------- report
@@ -330,6 +376,15 @@ def write(results: dict, out_dir: str):
                          f"{p['ratio_median']:.3f} ({statistics.median(p['multi_s']):.1f} vs "
                          f"{statistics.median(p['single_s']):.1f} s), identical numbers: "
                          f"{p['identical_numbers']} | ≤ 1.10 |")
+    rp = results.get("replay")
+    if rp:
+        m = rp["median"]
+        lines.append(f"| `cow bag play` at the recorded rate ({rp['messages']} messages, "
+                     f"{len(rp['rows'])} replays, recorder listening): timing error p50 / p99, "
+                     f"player's own p99 | {m['p50_ms']:.3f} / {m['p99_ms']:.1f} / "
+                     f"{m['own_p99_ms']:.2f} ms ({m['stalls']:.0f} scheduler stalls, longest "
+                     f"{m['longest_stall_ms']:.0f} ms); {rp['lost']} messages lost | own p99 "
+                     f"< 5 ms, 0 lost |")
     with open(os.path.join(out_dir, "README.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
     return "\n".join(lines)
@@ -345,7 +400,8 @@ def run_all(out_dir, quick=False, only=None):
              ("inversion", lambda: bench_inversion(100 if quick else 500, 10 if quick else 50,
                                                    (100, 1000) if quick else (100, 1000, 10000))),
              ("system", lambda: bench_system(out_dir, 1 if quick else 3,
-                                             ("baseline",) if quick else bench_system.__defaults__[1]))]
+                                             ("baseline",) if quick else bench_system.__defaults__[1])),
+             ("replay", lambda: bench_replay(out_dir, 2 if quick else 5))]
     for name, fn in steps:
         if only and name not in only:
             kept = os.path.join(out_dir, f"{name}.json")      # keep an earlier measurement
@@ -364,7 +420,7 @@ def run_all(out_dir, quick=False, only=None):
 def _add_args(p):
     p.add_argument("--out", default="benchmarks/results")
     p.add_argument("--quick", action="store_true", help="fewer repeats and sizes")
-    p.add_argument("--only", nargs="*", help="heart oned oned_scaling boileau inversion system")
+    p.add_argument("--only", nargs="*", help="heart oned oned_scaling boileau inversion system replay")
 
 
 def _cmd(args):
