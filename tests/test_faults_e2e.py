@@ -50,7 +50,8 @@ def _fault(tmp_path, node, sig):
             proc.kill()
         if sig == signal.SIGSTOP and alive(target):
             os.kill(target, signal.SIGKILL)
-    assert exited < 10.0, exited                          # and everything is stopped soon
+    # and everything is stopped soon (idle: ~5 s; twice that with the other test worker busy)
+    assert exited < 15.0, exited
     return proc, err, (detected, exited), out, target, kids
 
 

@@ -63,12 +63,19 @@ class Launcher:
         """Children that exited: {name: returncode}."""
         return {n: p.returncode for n, p in self.procs.items() if p.poll() is not None}
 
-    def stop(self, grace_s: float = 5.0, acked=None):
+    def stop(self, grace_s: float = 5.0, acked=None, hung=()):
         """Wait for commanded exits, then SIGTERM, then SIGKILL; returns exit codes.
 
         ``acked``: the nodes that acknowledged the shutdown; when given (a failed run), only
-        they get the grace period and the others (dead, hung) are terminated at once (SIGTERM,
-        SIGKILL 1 s later)."""
+        they get the grace period and the others are terminated at once: ``hung`` ones (no
+        heartbeat: they cannot act on a signal handler) by SIGKILL, the rest by SIGTERM, so a
+        merely slow one (the recorder on a loaded machine) still closes its files, and SIGKILL
+        1 s later."""
+        for name in hung:
+            p = self.procs.get(name)
+            if p is not None and p.poll() is None:
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(p.pid, signal.SIGKILL)
         deadline = time.monotonic() + grace_s
         for name, p in self.procs.items():
             if acked is not None and name not in acked:

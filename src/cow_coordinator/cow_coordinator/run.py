@@ -299,8 +299,10 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
             if on_error is not None:
                 on_error(error)
         finally:
-            acked = set()
+            acked, hung = set(), set()
             try:
+                if locals().get("coord") is not None:
+                    hung = coord.unresponsive()
                 if launcher is None or "recorder" not in launcher.dead():
                     acked = _shutdown(executor, locals().get("coord"), launcher)
             finally:
@@ -319,7 +321,7 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
                 gc.collect()
                 pids = []
                 if launcher is not None:
-                    launcher.stop(acked=acked if code else None)
+                    launcher.stop(acked=acked if code else None, hung=hung if code else ())
                     pids = [p.pid for p in launcher.procs.values()]
                 clean_shared_memory(pids)
                 registry.unregister(entry)
