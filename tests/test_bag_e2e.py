@@ -145,8 +145,11 @@ def test_retest_detects_a_perturbed_parameter(recording):
 
 
 @pytest.fixture
-def live_run(tmp_path):
+def live_run(tmp_path, monkeypatch):
     out = str(tmp_path / "live")
+    # a registry of its own: the tools below find this run without --domain, and not a run
+    # that the other test worker happens to start meanwhile (the newest run wins)
+    monkeypatch.setenv("COWSIM_RUNTIME_DIR", str(tmp_path / "runtime"))
     env = dict(os.environ, COWSIM_WORKSPACE=os.path.join(ROOT, "ros2_ws"))
     proc = subprocess.Popen([COW, "run", LONG, "--out", out, "--quiet"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env)

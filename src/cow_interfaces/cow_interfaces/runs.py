@@ -1,6 +1,7 @@
 """Registry of running `cow run`s, so that monitoring tools find a run's ROS domain:
 ``<runtime dir>/cowsim/runs/<pid>.json`` holds pid, domain id, output directory, scenario and
-start time while the run lives (the runtime dir is $XDG_RUNTIME_DIR, else /tmp/cowsim-<uid>)."""
+start time while the run lives (the runtime dir is $COWSIM_RUNTIME_DIR, else $XDG_RUNTIME_DIR,
+else /tmp/cowsim-<uid>)."""
 from __future__ import annotations
 
 import json
@@ -11,7 +12,8 @@ from cow_interfaces.errors import ConfigError
 
 
 def registry_dir() -> str:
-    base = os.environ.get("XDG_RUNTIME_DIR") or f"/tmp/cowsim-{os.getuid()}"
+    base = (os.environ.get("COWSIM_RUNTIME_DIR") or os.environ.get("XDG_RUNTIME_DIR")
+            or f"/tmp/cowsim-{os.getuid()}")
     return os.path.join(base, "cowsim", "runs")
 
 

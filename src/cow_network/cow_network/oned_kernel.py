@@ -29,8 +29,10 @@ from cow_network.tube_law import area, dpda, phi, pressure, wave_speed
 
 P_TYPE, Q_TYPE, WK_TYPE, J_TYPE = 0, 1, 2, 3
 OK, BAD_AREA, BAD_BC = 0, 1, 2
-# LLVM fast-math without the no-NaN/no-inf assumptions (the kernel must still see NaNs)
-FAST = {"nsz", "arcp", "contract", "afn", "reassoc"}
+# No LLVM fast-math, not even FMA contraction: with it the machine code numba compiles afresh
+# and the code it loads from its cache round differently (last bits), so the first run after
+# a change would differ from later ones and from --single-process. Costs ~6 % of speed.
+FAST = False
 CHECK_EVERY = 16        # steps between wave-speed scans and NaN/area checks
 
 
