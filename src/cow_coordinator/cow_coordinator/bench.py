@@ -111,21 +111,26 @@ def bench_oned_scaling(outlets=(10, 100, 1000, 10000, 40000), period=0.05, repea
         net = generate_network(n, 1, min_length_mm=10.0)
         model, pressure, coupling = _coupled_setup(net, period)
         coupling.run_cycle(model, pressure, period)
-        walls = [coupling.run_cycle(model, pressure, period).wall_s for _ in range(repeats)]
-        w = statistics.median(walls) / period
+        results = [coupling.run_cycle(model, pressure, period) for _ in range(repeats)]
+        w = statistics.median(r.wall_s for r in results) / period
         rows.append({"outlets": n, "cells": coupling.solver.total_cells,
-                     "segments": coupling.solver.n_seg, "wall_s_per_simulated_s": w})
+                     "segments": coupling.solver.n_seg, "wall_s_per_simulated_s": w,
+                     "cell_steps_per_simulated_s": results[-1].cell_steps / period})
     x = np.log([r["cells"] for r in rows])
     y = np.log([r["wall_s_per_simulated_s"] for r in rows])
     slope = float(np.polyfit(x, y, 1)[0])
     big = float(np.polyfit(x[-3:], y[-3:], 1)[0]) if len(rows) >= 3 else slope
+    xw = np.log([r["cell_steps_per_simulated_s"] for r in rows])
     for r in rows:
         r["cells_per_segment"] = r["cells"] / r["segments"]
+        r["ns_per_cell_step"] = 1e9 * r["wall_s_per_simulated_s"] / r["cell_steps_per_simulated_s"]
     return {"rows": rows, "growth_exponent": slope, "growth_exponent_largest3": big,
+            "growth_exponent_vs_cell_steps": float(np.polyfit(xw, y, 1)[0]),
             "simulated_window_s": period,
-            "note": "generated networks with tree segments >= 10 mm (Δx = 1 mm); the cost per "
-                    "cell rises where the mean cells per segment falls toward the 10-cell "
-                    "minimum (per-segment boundary work), then grows linearly"}
+            "note": "generated networks with tree segments >= 10 mm (Δx = 1 mm); larger trees "
+                    "have shorter, narrower (stiffer) segments: more time steps per cell and "
+                    "more per-segment boundary work as the mean cells per segment falls toward "
+                    "the 10-cell minimum"}
 
 
 def bench_boileau():
@@ -338,6 +343,10 @@ def write(results: dict, out_dir: str):
         cells = ", ".join(f"{r['cells']:.0f}" for r in s["rows"])
         lines.append(f"| 1D cost growth with cells ({cells}) | exponent {s['growth_exponent']:.3f}"
                      f" overall, {s['growth_exponent_largest3']:.3f} over the 3 largest | ≤ 1.1 |")
+        if "growth_exponent_vs_cell_steps" in s:
+            ns = ", ".join(f"{r['ns_per_cell_step']:.1f}" for r in s["rows"])
+            lines.append(f"| 1D cost growth with cell-steps (same networks; ns per cell-step: "
+                         f"{ns}) | exponent {s['growth_exponent_vs_cell_steps']:.3f} | — |")
     b = results.get("boileau")
     if b:
         for case, v in b.items():
