@@ -127,10 +127,10 @@ def bench_oned_scaling(outlets=(10, 100, 1000, 10000, 40000), period=0.05, repea
     return {"rows": rows, "growth_exponent": slope, "growth_exponent_largest3": big,
             "growth_exponent_vs_cell_steps": float(np.polyfit(xw, y, 1)[0]),
             "simulated_window_s": period,
-            "note": "generated networks with tree segments >= 10 mm (Δx = 1 mm); larger trees "
-                    "have shorter, narrower (stiffer) segments: more time steps per cell and "
-                    "more per-segment boundary work as the mean cells per segment falls toward "
-                    "the 10-cell minimum"}
+            "note": "generated networks with tree segments >= 10 mm (Δx = 1 mm); the time "
+                    "steps per cell stay about constant, the cost per cell-step grows as the "
+                    "mean cells per segment falls toward the 10-cell minimum (per-segment "
+                    "boundary work) and the state outgrows the cache"}
 
 
 def bench_boileau():
@@ -408,8 +408,8 @@ def run_all(out_dir, quick=False, only=None):
              ("boileau", bench_boileau),
              ("inversion", lambda: bench_inversion(100 if quick else 500, 10 if quick else 50,
                                                    (100, 1000) if quick else (100, 1000, 10000))),
-             ("system", lambda: bench_system(out_dir, 1 if quick else 3,
-                                             ("baseline",) if quick else bench_system.__defaults__[1])),
+             ("system", lambda: bench_system(out_dir, 1 if quick else 3, ("baseline",) if quick
+                                             else bench_system.__defaults__[1])),
              ("replay", lambda: bench_replay(out_dir, 2 if quick else 5))]
     for name, fn in steps:
         if only and name not in only:
@@ -429,7 +429,8 @@ def run_all(out_dir, quick=False, only=None):
 def _add_args(p):
     p.add_argument("--out", default="benchmarks/results")
     p.add_argument("--quick", action="store_true", help="fewer repeats and sizes")
-    p.add_argument("--only", nargs="*", help="heart oned oned_scaling boileau inversion system replay")
+    p.add_argument("--only", nargs="*",
+                   help="heart oned oned_scaling boileau inversion system replay")
 
 
 def _cmd(args):

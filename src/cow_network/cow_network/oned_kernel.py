@@ -31,7 +31,8 @@ P_TYPE, Q_TYPE, WK_TYPE, J_TYPE = 0, 1, 2, 3
 OK, BAD_AREA, BAD_BC = 0, 1, 2
 # No LLVM fast-math, not even FMA contraction: with it the machine code numba compiles afresh
 # and the code it loads from its cache round differently (last bits), so the first run after
-# a change would differ from later ones and from --single-process. Costs ~6 % of speed.
+# a change would differ from later ones and from --single-process. No measurable speed cost
+# (benchmarks/results: 2.53x real time on one core with and without).
 FAST = False
 CHECK_EVERY = 16        # steps between wave-speed scans and NaN/area checks
 
