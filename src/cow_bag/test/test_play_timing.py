@@ -29,10 +29,13 @@ def test_wait_until_is_on_time_without_stalls():
         errs.append(c.now() - due)
     errs = np.array(errs)
     assert np.all(errs >= 0)
-    if not c.stalls:                      # on an undisturbed run every wake-up is sub-ms
-        assert errs.max() < 1e-3
-    else:                                 # otherwise the late ones are the stalled ones
-        assert np.sum(errs > 1e-3) <= len(c.stalls)
+    # a late wake-up beyond the stall threshold is a detected stall; below it (a preemption
+    # of 1-2 ms on a loaded machine is not told apart) it stays within the threshold
+    if not c.stalls:
+        assert errs.max() < STALL_S
+    else:
+        assert np.sum(errs > STALL_S) <= len(c.stalls)
+    assert np.median(errs) < 2e-4                      # typically on time to a few µs
 
 
 def test_own_error_counts_from_the_end_of_the_last_stall():
