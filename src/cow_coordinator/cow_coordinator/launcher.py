@@ -67,27 +67,18 @@ class Launcher:
         """Wait for commanded exits, then SIGTERM, then SIGKILL; returns exit codes.
 
         ``acked``: the nodes that acknowledged the shutdown; when given (a failed run), only
-        they get the grace period and the others are terminated at once: ``hung`` ones (no
-        heartbeat: they cannot act on a signal handler) by SIGKILL, the rest by SIGTERM, so a
-        merely slow one (the recorder on a loaded machine) still closes its files, and SIGKILL
-        1 s later."""
+        they get the grace period (at most 3 s) and the others are terminated at once: ``hung``
+        ones (no heartbeat: they cannot act on a signal handler) by SIGKILL, the rest by
+        SIGTERM, so a merely slow one (the recorder on a loaded machine) still closes its
+        files, and SIGKILL 1 s later. Every wait is one deadline for all processes."""
         for name in hung:
             p = self.procs.get(name)
             if p is not None and p.poll() is None:
                 with contextlib.suppress(ProcessLookupError):
                     os.killpg(p.pid, signal.SIGKILL)
-        deadline = time.monotonic() + grace_s
-        for name, p in self.procs.items():
-            if acked is not None and name not in acked:
-                continue
-            left = deadline - time.monotonic()
-            if left > 0:
-                try:
-                    p.wait(timeout=left)
-                except subprocess.TimeoutExpired:
-                    pass
-        # dead or hung (or merely slow to acknowledge, e.g. the recorder on a loaded machine):
-        # SIGTERM lets a live one close its files (the MCAP), then the loop below SIGKILLs
+        if acked is not None:
+            grace_s = min(grace_s, 3.0)
+        _wait_all([p for n, p in self.procs.items() if acked is None or n in acked], grace_s)
         for sig, wait in ((signal.SIGTERM, 1.0), (signal.SIGKILL, 3.0)):
             alive = [p for p in self.procs.values() if p.poll() is None]
             if not alive:
@@ -95,12 +86,21 @@ class Launcher:
             for p in alive:
                 with contextlib.suppress(ProcessLookupError):
                     os.killpg(p.pid, sig)
-            for p in alive:
-                with contextlib.suppress(subprocess.TimeoutExpired):
-                    p.wait(timeout=wait)
+            _wait_all(alive, wait)
         for log in self._logs:
             log.close()
         return {n: p.returncode for n, p in self.procs.items()}
+
+
+def _wait_all(procs, seconds: float):
+    """Wait until every process has exited or ``seconds`` have passed, whichever is first."""
+    deadline = time.monotonic() + seconds
+    for p in procs:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            p.wait(timeout=left)
 
 
 def dds_shm_files() -> set:
