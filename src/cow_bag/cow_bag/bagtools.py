@@ -103,23 +103,32 @@ def _rclpy_session(domain):
     return ctx()
 
 
+def _run_domain(domain):
+    """The given domain, or the newest running cow run's."""
+    from cow_interfaces.runs import resolve_domain
+    return resolve_domain(domain)
+
+
+def _spin_until(rclpy, ex, duration):
+    """Spin ``ex`` until Ctrl-C, rclpy shutdown or ``duration`` seconds (None: no limit)."""
+    end = None if duration is None else time.monotonic() + duration
+    try:
+        while rclpy.ok() and (end is None or time.monotonic() < end):
+            ex.spin_once(timeout_sec=0.05)
+    except KeyboardInterrupt:
+        pass
+
+
 def record(out_path, domain, duration=None, stream=sys.stderr):
     """Record every /cow topic of a domain until Ctrl-C or ``duration`` seconds."""
     from cow_bag.recorder import RecorderNode
 
-    if domain is None:
-        from cow_interfaces.runs import resolve_domain
-        domain = resolve_domain(None)
-    with _rclpy_session(domain) as (rclpy, ex, did):
+    with _rclpy_session(_run_domain(domain)) as (rclpy, ex, did):
         node = RecorderNode(out_path)
         ex.add_node(node)
         stream.write(f"recording domain {did} to {out_path} (Ctrl-C to stop)\n")
-        end = None if duration is None else time.monotonic() + duration
         try:
-            while rclpy.ok() and (end is None or time.monotonic() < end):
-                ex.spin_once(timeout_sec=0.05)
-        except KeyboardInterrupt:
-            pass
+            _spin_until(rclpy, ex, duration)
         finally:
             node.close()
             counts = dict(node.writer.counts)
@@ -328,21 +337,14 @@ def play(path, domain=None, rate=1.0, topics=None, remaps=None, loop=False, matc
 def foxglove(domain=None, host="127.0.0.1", port=8765, duration=None, stream=sys.stderr):
     from cow_bag.foxglove_bridge import FoxgloveBridge
 
-    if domain is None:
-        from cow_interfaces.runs import resolve_domain
-        domain = resolve_domain(None)
-    with _rclpy_session(domain) as (rclpy, ex, did):
+    with _rclpy_session(_run_domain(domain)) as (rclpy, ex, did):
         bridge = FoxgloveBridge(host=host, port=port)
         ex.add_node(bridge)
         stream.write(f"Foxglove WebSocket server on ws://{host}:{port} forwarding /cow topics "
                      f"of domain {did} (Ctrl-C to stop)\n")
         stream.flush()
-        end = None if duration is None else time.monotonic() + duration
         try:
-            while rclpy.ok() and (end is None or time.monotonic() < end):
-                ex.spin_once(timeout_sec=0.05)
-        except KeyboardInterrupt:
-            pass
+            _spin_until(rclpy, ex, duration)
         finally:
             bridge.close()
             n = bridge.forwarded

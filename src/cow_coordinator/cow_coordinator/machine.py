@@ -158,16 +158,24 @@ class RunMachine:
 
     def _configure(self):
         """CONFIGURE: heart, network (→ topology), cam (needs the topology), inversion."""
-        cond = self.condition
-        self.results.append(ConditionResult(cond.name))
-        self._config_queue = [("heart", cond.heart, (), None),
-                              ("network", cond.network, (T.TOPOLOGY.name,), None),
-                              ("cam", None, (T.CAM_SETPOINT.name,), "topology")]
-        if self.plan.inversion is not None and self.ci == len(self.plan.conditions) - 1:
-            self._config_queue.append(("inversion", self.plan.inversion, (), "topology"))
-        return self._next_config()
+        self.results.append(ConditionResult(self.condition.name))
+        return self._next_config(self._config_queue_for_condition())
 
-    def _next_config(self):
+    def _config_queue_for_condition(self):
+        """(target, params, expected topics, needed input) for the current condition, in
+        order: heart, network (→ topology), cam (needs the topology), inversion (last
+        condition only)."""
+        cond = self.condition
+        queue = [("heart", cond.heart, (), None),
+                 ("network", cond.network, (T.TOPOLOGY.name,), None),
+                 ("cam", None, (T.CAM_SETPOINT.name,), "topology")]
+        if self.plan.inversion is not None and self.ci == len(self.plan.conditions) - 1:
+            queue.append(("inversion", self.plan.inversion, (), "topology"))
+        return queue
+
+    def _next_config(self, queue=None):
+        if queue is not None:
+            self._config_queue = queue
         target, params, expects, needs = self._config_queue.pop(0)
         inputs = {}
         if needs == "topology":
@@ -292,13 +300,7 @@ class RunMachine:
         """After :meth:`restore`: configure the nodes for the current condition, put the
         stateful nodes' state back, and continue with the next outer iteration."""
         self._resuming = True
-        cond = self.condition
-        self._config_queue = [("heart", cond.heart, (), None),
-                              ("network", cond.network, (T.TOPOLOGY.name,), None),
-                              ("cam", None, (T.CAM_SETPOINT.name,), "topology")]
-        if self.plan.inversion is not None and self.ci == len(self.plan.conditions) - 1:
-            self._config_queue.append(("inversion", self.plan.inversion, (), "topology"))
-        return self._next_config()
+        return self._next_config(self._config_queue_for_condition())
 
     def _restore_next(self, queue=None):
         if queue is None:

@@ -4,23 +4,21 @@ from __future__ import annotations
 import argparse
 
 
-def domain_id(text):
-    """ROS_DOMAIN_ID: an integer 0-232."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"domain must be an integer 0-232 (got {text!r})")
-    if not 0 <= v <= 232:
-        raise argparse.ArgumentTypeError(f"domain must be in 0-232 (got {v})")
-    return v
+def _int_in(what, lo, hi):
+    """An argparse type: an integer lo..hi, named ``what`` in the error."""
+    def parse(text):
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{what} must be an integer {lo}-{hi} (got {text!r})")
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{what} must be in {lo}-{hi} (got {v})")
+        return v
+    parse.__name__ = what
+    return parse
 
 
-def port(text):
-    """A TCP port 1-65535."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"port must be an integer 1-65535 (got {text!r})")
-    if not 1 <= v <= 65535:
-        raise argparse.ArgumentTypeError(f"port must be in 1-65535 (got {v})")
-    return v
+#: ROS_DOMAIN_ID: an integer 0-232
+domain_id = _int_in("domain", 0, 232)
+#: a TCP port 1-65535
+port = _int_in("port", 1, 65535)

@@ -120,8 +120,6 @@ class CowNode(Node):
         start-up and work instead of delaying the run (subclasses; see start_warm_up)."""
 
     def start_warm_up(self):
-        import threading
-
         def run():
             try:
                 self.warm_up()

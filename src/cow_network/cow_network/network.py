@@ -60,12 +60,8 @@ class Network:
 
     @property
     def node_index(self) -> dict:
-        key = (id(self.nodes), len(self.nodes))
-        cache = self.__dict__.get("_node_index")
-        if cache is None or cache[0] != key:
-            cache = (key, {n: i for i, n in enumerate(self.nodes)})
-            self.__dict__["_node_index"] = cache
-        return cache[1]
+        return self._cached("_node_index", self.nodes,
+                            lambda: {n: i for i, n in enumerate(self.nodes)})
 
     @property
     def segment_ids(self) -> list:
@@ -73,18 +69,23 @@ class Network:
 
     @property
     def segment_index(self) -> dict:
-        key = (id(self.segments), len(self.segments))
-        cache = self.__dict__.get("_segment_index")
+        return self._cached("_segment_index", self.segments,
+                            lambda: {s.id: i for i, s in enumerate(self.segments)})
+
+    _CACHES = ("_map_cache", "_node_index", "_segment_index")
+
+    def _cached(self, name, seq, build):
+        """``build()``, kept until the list ``seq`` is replaced or changes length."""
+        key = (id(seq), len(seq))
+        cache = self.__dict__.get(name)
         if cache is None or cache[0] != key:
-            cache = (key, {s.id: i for i, s in enumerate(self.segments)})
-            self.__dict__["_segment_index"] = cache
+            cache = (key, build())
+            self.__dict__[name] = cache
         return cache[1]
 
     def _maps(self):
         """(id/label → segment, node → segments) built once per segment list."""
-        key = (id(self.segments), len(self.segments))
-        cache = self.__dict__.get("_map_cache")
-        if cache is None or cache[0] != key:
+        def build():
             by_key, by_node = {}, {}
             for s in self.segments:
                 by_key.setdefault(s.id, s)
@@ -92,9 +93,8 @@ class Network:
                     by_key.setdefault(s.label, s)
                 by_node.setdefault(s.a, []).append(s)
                 by_node.setdefault(s.b, []).append(s)
-            cache = (key, by_key, by_node)
-            self.__dict__["_map_cache"] = cache
-        return cache[1], cache[2]
+            return by_key, by_node
+        return self._cached("_map_cache", self.segments, build)
 
     def segment(self, key: str) -> Segment:
         """A segment by id or label."""
@@ -130,7 +130,7 @@ class Network:
 
     def copy(self) -> "Network":
         out = copy.deepcopy(self)
-        for k in ("_map_cache", "_node_index", "_segment_index"):
+        for k in self._CACHES:
             out.__dict__.pop(k, None)
         return out
 
