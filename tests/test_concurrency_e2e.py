@@ -11,7 +11,10 @@ import pytest
 from cowtest import COW, ROOT, cow, load_summary, record_figure
 from cow_bag.mcap_io import deserialize, read_messages
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+# the fault tests time detection (< 5 s); they never run beside the 8-run concurrency
+# test, which loads both cores (same group: one worker, one after the other)
+pytestmark = [pytest.mark.ros, pytest.mark.slow,
+              pytest.mark.xdist_group("faults_and_load")]
 RUNS = int(os.environ.get("COWSIM_CONCURRENT_RUNS", "8"))
 PHYSICS = ("vessels", "zarrinkoob", "communicating", "territories", "J", "cam_iterations",
            "total_cerebral_flow_ml_s", "cam_setpoints", "converged", "outer_iterations",

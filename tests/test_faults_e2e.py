@@ -15,7 +15,9 @@ from cowtest import COW, ROOT, alive, children_of, leaked_shm, node_pid, record_
 from cow_bag.mcap_io import bag_info
 from cow_coordinator.launcher import NODE_MODULES, dds_shm_files
 
-pytestmark = [pytest.mark.ros]
+# the fault tests time detection (< 5 s); they never run beside the 8-run concurrency
+# test, which loads both cores (same group: one worker, one after the other)
+pytestmark = [pytest.mark.ros, pytest.mark.xdist_group("faults_and_load")]
 LONG_RUN = os.path.join(ROOT, "tests", "data", "long_run.yaml")
 NODES = ("heart", "network", "cam", "inversion", "recorder")
 
