@@ -27,9 +27,14 @@ def test_concurrent_runs_are_isolated_and_identical(tmp_path):
     assert p.returncode == 0, p.stderr
     ref = load_summary(alone)
     env = dict(os.environ, COWSIM_WORKSPACE=os.path.join(ROOT, "ros2_ws"))
+    # 8 runs x 6 processes on 2 cores (plus the other test worker) can starve a node for
+    # longer than the default 3 s heartbeat timeout; the timeout is not physics
+    scen = tmp_path / "baseline_loaded.yaml"
+    base = open(os.path.join(ROOT, "ros2_ws", "config", "scenarios", "baseline.yaml")).read()
+    scen.write_text(base + "timeouts: {heartbeat_s: 20}\n")
     outs = [str(tmp_path / f"run{i}") for i in range(RUNS)]
     t0 = time.monotonic()
-    procs = [subprocess.Popen([COW, "run", "baseline", "--out", o, "--quiet"], env=env,
+    procs = [subprocess.Popen([COW, "run", str(scen), "--out", o, "--quiet"], env=env,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
              for o in outs]
     results = [p.communicate(timeout=900) for p in procs]
