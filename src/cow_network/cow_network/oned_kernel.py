@@ -37,9 +37,9 @@ FAST = False
 CHECK_EVERY = 16        # steps between wave-speed scans and NaN/area checks
 
 
-@njit(cache=True, fastmath=FAST, error_model="numpy")
-def _lw_interior(A, Q, lo, n, dt, dx, law, a0, b, rho, kr, Qh, F, S):
-    """Two-step Lax–Wendroff update of the interior nodes lo+1 .. lo+n-2.
+@njit(cache=True, fastmath=FAST, inline="always", error_model="numpy")
+def _lw_interior(A, Q, lo, n, dt, r, law, a0, b, rho, kr, Qh, F, S):
+    """Two-step Lax–Wendroff update of the interior nodes lo+1 .. lo+n-2 (r = Δt/Δx).
 
     Half step:  U*_{i+½} = ½(U_i + U_{i+1}) − Δt/(2Δx) (F_{i+1} − F_i) + Δt/4 (S_i + S_{i+1})
     Full step:  U_i ← U_i − Δt/Δx (F*_{i+½} − F*_{i−½}) + Δt/2 (S*_{i−½} + S*_{i+½})
@@ -47,7 +47,6 @@ def _lw_interior(A, Q, lo, n, dt, dx, law, a0, b, rho, kr, Qh, F, S):
     state, with its fluxes (F, S now at half nodes); pass 2 the full step."""
     a = A[lo:lo + n]
     q = Q[lo:lo + n]
-    r = dt / dx
     hr = 0.5 * r
     qd = 0.25 * dt * kr
     fd = 0.5 * dt * kr
@@ -86,18 +85,20 @@ def _c_phi(law, a, a0, b, rho, kc, sq0):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _trace(A, Q, j0, j1, sign, dt, dx, law, a0, b, rho, kr, kc, sq0):
-    """Outgoing invariant at an end node j0 (neighbour j1): W = u + sign·Φ traced back along
+def _trace(A, Q, j0, j1, sign, dt, r, law, a0, b, rho, kr, kc, sq0):
+    """Outgoing invariant at an end node j0 (neighbour j1, r = Δt/Δx): W = u + sign·Φ traced back along
     λ = u + sign·c to time t_n and interpolated linearly between j0 and j1 (sign = −1 at the
     inlet: W₂ = u − Φ; +1 at the outlet: W₁ = u + Φ), plus the friction acting along the
     characteristic, dW/dt = −K_R u/A."""
-    u0 = Q[j0] / A[j0]
-    u1 = Q[j1] / A[j1]
+    i0 = 1.0 / A[j0]
+    i1 = 1.0 / A[j1]
+    u0 = Q[j0] * i0
+    u1 = Q[j1] * i1
     c0, f0 = _c_phi(law, A[j0], a0, b, rho, kc, sq0)
     _, f1 = _c_phi(law, A[j1], a0, b, rho, kc, sq0)
-    th = min(max(abs(u0 + sign * c0) * dt / dx, 0.0), 1.0)
+    th = min(max(abs(u0 + sign * c0) * r, 0.0), 1.0)
     w = (1.0 - th) * (u0 + sign * f0) + th * (u1 + sign * f1)
-    g = (1.0 - th) * u0 / A[j0] + th * u1 / A[j1]
+    g = (1.0 - th) * u0 * i0 + th * u1 * i1
     return w - dt * kr * g
 
 
@@ -172,18 +173,19 @@ def _max_speed(A, Q, lo, hi, law, a0, b, rho):
     return lam
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _step(s, A, Q, lo, hi, n, dt, left, right, dx, a0, b, p_ref, law, rho, kr, ltype, rtype,
           wk, wk_state, sa, sb, Qh, F, S, check, traces, trow):
     """One time step of segment s (interior + both ends) to boundary values ``left`` (pressure
     or flow) and ``right`` (pressure) at t + Δt; returns a status code."""
     kc = math.sqrt(b / rho)
     sq0 = math.sqrt(a0)
-    w_in = _trace(A, Q, lo, lo + 1, -1.0, dt, dx, law, a0, b, rho, kr, kc, sq0)
-    w_out = _trace(A, Q, hi, hi - 1, 1.0, dt, dx, law, a0, b, rho, kr, kc, sq0)
+    r = dt / dx                              # Courant ratio Δt/Δx, s/m
+    w_in = _trace(A, Q, lo, lo + 1, -1.0, dt, r, law, a0, b, rho, kr, kc, sq0)
+    w_out = _trace(A, Q, hi, hi - 1, 1.0, dt, r, law, a0, b, rho, kr, kc, sq0)
     traces[trow, 0] = w_in
     traces[trow, 1] = w_out
-    _lw_interior(A, Q, lo, n, dt, dx, law, a0, b, rho, kr, Qh, F, S)
+    _lw_interior(A, Q, lo, n, dt, r, law, a0, b, rho, kr, Qh, F, S)
     if ltype == J_TYPE:                      # set later by the junction solve
         pass
     elif ltype == P_TYPE:                      # inlet pressure: A from the tube law
@@ -239,6 +241,7 @@ def _segment_cycle(s, A, Q, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl, t_period
     dt_cfl = 0.0
     ltab = ptab if ltype == P_TYPE else qtab
     l0 = l1 = r0 = r1 = 0.0
+    v_in, v_out = vin[s], vout[s]               # ∫Q dt at both ends, kept in registers
     while True:
         if k < nt and t >= k * dts - eps:
             qin[s, k], qout[s, k], qmid[s, k], amid[s, k] = Q[lo], Q[hi], Q[mid], A[mid]
@@ -264,10 +267,11 @@ def _segment_cycle(s, A, Q, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl, t_period
         if code != OK:
             status[s] = code
             return
-        vin[s] += 0.5 * (q_in + Q[lo]) * dt
-        vout[s] += 0.5 * (q_out + Q[hi]) * dt
+        v_in += 0.5 * (q_in + Q[lo]) * dt
+        v_out += 0.5 * (q_out + Q[hi]) * dt
         t += dt
         nstep += 1
+    vin[s], vout[s] = v_in, v_out
     for j in range(lo, hi + 1):
         if not (A[j] > 0.0) or not math.isfinite(Q[j]):
             status[s] = BAD_AREA
