@@ -8,7 +8,7 @@ STAMP := $(VENV)/.cowsim-installed
 SETUPS := $(foreach p,$(PKGS),src/$(p)/setup.py src/$(p)/package.xml)
 JOBS ?= 2
 
-.PHONY: run test test-fast bench reproduce lock clean venv
+.PHONY: run test test-fast bench reproduce lock clean venv bytecode
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -20,19 +20,25 @@ $(STAMP): requirements.lock $(SETUPS) | $(PY)
 
 venv: $(STAMP)
 
-run: $(STAMP)
+# the packages are installed editable, so pip compiles no bytecode for them; every node process
+# would otherwise compile its modules again at start (more so where PYTHONDONTWRITEBYTECODE is
+# set); compileall skips up-to-date files
+bytecode: $(STAMP)
+	$(PY) -m compileall -q src
+
+run: $(STAMP) bytecode
 	$(VENV)/bin/cow run baseline --out ros2_ws/runs/baseline
 
-test: $(STAMP)
+test: $(STAMP) bytecode
 	$(PY) -m pytest -n $(JOBS) --dist loadgroup
 
-test-fast: $(STAMP)
+test-fast: $(STAMP) bytecode
 	$(PY) -m pytest -n $(JOBS) --dist loadgroup -m "not slow"
 
-bench: $(STAMP)
+bench: $(STAMP) bytecode
 	$(VENV)/bin/cow bench --out benchmarks/results
 
-reproduce: $(STAMP)
+reproduce: $(STAMP) bytecode
 	$(VENV)/bin/cow reproduce --out ros2_ws/runs/reproduce
 
 # regenerate requirements.lock from requirements.in in a scratch venv (needs the registry)

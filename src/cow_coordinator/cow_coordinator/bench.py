@@ -102,35 +102,51 @@ def bench_oned_default(repeats=3):
     return out
 
 
-def bench_oned_scaling(outlets=(10, 100, 1000, 10000, 40000), period=0.05, repeats=3):
-    """Cost per simulated second vs cells on generated networks (segments ≥ 10 mm)."""
-    from cow_network.generate import generate_network
-
-    rows = []
-    for n in outlets:
-        net = generate_network(n, 1, min_length_mm=10.0)
-        model, pressure, coupling = _coupled_setup(net, period)
-        coupling.run_cycle(model, pressure, period)
-        results = [coupling.run_cycle(model, pressure, period) for _ in range(repeats)]
-        w = statistics.median(r.wall_s for r in results) / period
-        rows.append({"outlets": n, "cells": coupling.solver.total_cells,
-                     "segments": coupling.solver.n_seg, "wall_s_per_simulated_s": w,
-                     "cell_steps_per_simulated_s": results[-1].cell_steps / period})
+def _scaling_fit(rows):
+    """Growth exponents of wall time per simulated second against cells (all sizes, the three
+    largest) and against cell-steps; ns per cell-step and cells per segment per row."""
     x = np.log([r["cells"] for r in rows])
     y = np.log([r["wall_s_per_simulated_s"] for r in rows])
-    slope = float(np.polyfit(x, y, 1)[0])
-    big = float(np.polyfit(x[-3:], y[-3:], 1)[0]) if len(rows) >= 3 else slope
-    xw = np.log([r["cell_steps_per_simulated_s"] for r in rows])
     for r in rows:
         r["cells_per_segment"] = r["cells"] / r["segments"]
         r["ns_per_cell_step"] = 1e9 * r["wall_s_per_simulated_s"] / r["cell_steps_per_simulated_s"]
-    return {"rows": rows, "growth_exponent": slope, "growth_exponent_largest3": big,
-            "growth_exponent_vs_cell_steps": float(np.polyfit(xw, y, 1)[0]),
-            "simulated_window_s": period,
-            "note": "generated networks with tree segments >= 10 mm (Δx = 1 mm); the time "
-                    "steps per cell stay about constant, the cost per cell-step grows as the "
-                    "mean cells per segment falls toward the 10-cell minimum (per-segment "
-                    "boundary work) and the state outgrows the cache"}
+    xw = np.log([r["cell_steps_per_simulated_s"] for r in rows])
+    return {"rows": rows, "growth_exponent": float(np.polyfit(x, y, 1)[0]),
+            "growth_exponent_largest3": float(np.polyfit(x[-3:], y[-3:], 1)[0])
+            if len(rows) >= 3 else float(np.polyfit(x, y, 1)[0]),
+            "growth_exponent_vs_cell_steps": float(np.polyfit(xw, y, 1)[0])}
+
+
+def bench_oned_scaling(outlets=(10, 100, 1000, 10000, 40000), period=0.05, repeats=3):
+    """Cost per simulated second vs cells on generated networks (segments ≥ 10 mm), on one
+    core (the algorithm's scaling: the goal is judged here) and on all cores (small networks
+    leave the second core partly idle, which flattens that curve)."""
+    import numba
+
+    from cow_network.generate import generate_network
+
+    out = {"simulated_window_s": period}
+    for threads in sorted({1, numba.config.NUMBA_NUM_THREADS}):
+        numba.set_num_threads(threads)
+        rows = []
+        for n in outlets:
+            net = generate_network(n, 1, min_length_mm=10.0)
+            model, pressure, coupling = _coupled_setup(net, period)
+            coupling.run_cycle(model, pressure, period)
+            results = [coupling.run_cycle(model, pressure, period) for _ in range(repeats)]
+            rows.append({"outlets": n, "cells": coupling.solver.total_cells,
+                         "segments": coupling.solver.n_seg,
+                         "wall_s_per_simulated_s":
+                             statistics.median(r.wall_s for r in results) / period,
+                         "cell_steps_per_simulated_s": results[-1].cell_steps / period})
+        out[f"{threads}_core"] = _scaling_fit(rows)
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    out["note"] = ("generated networks with tree segments >= 10 mm (Δx = 1 mm); the time "
+                   "steps per cell stay about constant, the cost per cell-step grows as the "
+                   "mean cells per segment falls toward the 10-cell minimum: each segment's "
+                   "two boundary nodes (characteristic trace + tube-law inversion) cost a "
+                   "fixed amount per step")
+    return out
 
 
 def bench_boileau():
@@ -339,14 +355,16 @@ def write(results: dict, out_dir: str):
             lines.append(f"| 1D, 2 cores | {two['simulated_s_per_wall_s']:.2f} simulated s per "
                          f"wall s, {two['cell_steps_per_s']:.3g} cell-steps/s | — |")
     s = results.get("oned_scaling")
-    if s:
-        cells = ", ".join(f"{r['cells']:.0f}" for r in s["rows"])
-        lines.append(f"| 1D cost growth with cells ({cells}) | exponent {s['growth_exponent']:.3f}"
-                     f" overall, {s['growth_exponent_largest3']:.3f} over the 3 largest | ≤ 1.1 |")
-        if "growth_exponent_vs_cell_steps" in s:
-            ns = ", ".join(f"{r['ns_per_cell_step']:.1f}" for r in s["rows"])
-            lines.append(f"| 1D cost growth with cell-steps (same networks; ns per cell-step: "
-                         f"{ns}) | exponent {s['growth_exponent_vs_cell_steps']:.3f} | — |")
+    for key in sorted(k for k in (s or {}) if k.endswith("_core")):
+        f = s[key]
+        cells = ", ".join(f"{r['cells']:.0f}" for r in f["rows"])
+        ns = ", ".join(f"{r['ns_per_cell_step']:.1f}" for r in f["rows"])
+        goal = "≤ 1.1" if key == "1_core" else "—"
+        n = int(key.split("_")[0])
+        lines.append(f"| 1D cost growth with cells, {n} core{'s' if n > 1 else ''} ({cells}; ns per "
+                     f"cell-step {ns}) | exponent {f['growth_exponent']:.3f} overall, "
+                     f"{f['growth_exponent_largest3']:.3f} over the 3 largest, "
+                     f"{f['growth_exponent_vs_cell_steps']:.3f} against cell-steps | {goal} |")
     b = results.get("boileau")
     if b:
         for case, v in b.items():

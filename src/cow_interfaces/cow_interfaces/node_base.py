@@ -15,6 +15,7 @@ The model work lives in plain classes; subclasses only map commands to model cal
 from __future__ import annotations
 
 import os
+import sys
 import threading
 import time
 import traceback
@@ -364,9 +365,14 @@ def params_of(cmd: dict) -> dict:
 
 
 def spin_node(node_factory, args=None):
-    """Process entry point: init, spin until shutdown is commanded or SIGTERM/SIGINT, clean up.
+    """Process entry point: init, spin until shutdown is commanded or SIGTERM/SIGINT, clean up,
+    and end the process.
 
-    Exits 0 after a commanded shutdown, 1 otherwise."""
+    Exits 0 after a commanded shutdown, 1 otherwise. The exit skips the interpreter's
+    finalisation (``os._exit`` after flushing stdout/stderr): the node has closed its files and
+    its ROS participant, and tearing down numpy, scipy, numba and cvxpy module by module costs
+    0.2–0.5 s of CPU per node — time the coordinator, writing the run's outputs on the same two
+    cores, would otherwise wait for."""
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
@@ -399,5 +405,7 @@ def spin_node(node_factory, args=None):
         node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
-    return code
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
