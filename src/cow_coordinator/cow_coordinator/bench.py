@@ -361,8 +361,8 @@ def write(results: dict, out_dir: str):
         ns = ", ".join(f"{r['ns_per_cell_step']:.1f}" for r in f["rows"])
         goal = "≤ 1.1" if key == "1_core" else "—"
         n = int(key.split("_")[0])
-        lines.append(f"| 1D cost growth with cells, {n} core{'s' if n > 1 else ''} ({cells}; ns per "
-                     f"cell-step {ns}) | exponent {f['growth_exponent']:.3f} overall, "
+        lines.append(f"| 1D cost growth with cells, {n} core{'s' if n > 1 else ''} ({cells}; "
+                     f"ns per cell-step {ns}) | exponent {f['growth_exponent']:.3f} overall, "
                      f"{f['growth_exponent_largest3']:.3f} over the 3 largest, "
                      f"{f['growth_exponent_vs_cell_steps']:.3f} against cell-steps | {goal} |")
     b = results.get("boileau")

@@ -86,10 +86,10 @@ def _c_phi(law, a, a0, b, rho, kc, sq0):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _trace(A, Q, j0, j1, sign, dt, r, law, a0, b, rho, kr, kc, sq0):
-    """Outgoing invariant at an end node j0 (neighbour j1, r = Δt/Δx): W = u + sign·Φ traced back along
+    """Outgoing invariant at an end node j0 (neighbour j1): W = u + sign·Φ traced back along
     λ = u + sign·c to time t_n and interpolated linearly between j0 and j1 (sign = −1 at the
     inlet: W₂ = u − Φ; +1 at the outlet: W₁ = u + Φ), plus the friction acting along the
-    characteristic, dW/dt = −K_R u/A."""
+    characteristic, dW/dt = −K_R u/A. r = Δt/Δx."""
     i0 = 1.0 / A[j0]
     i1 = 1.0 / A[j1]
     u0 = Q[j0] * i0
