@@ -31,33 +31,70 @@ ALMOST_ALL = 0.8
 
 
 class Progress:
-    """One line per finished run with an overall bar and ETA; the running run's own progress
-    (outer iteration) is shown on the same line on a terminal."""
+    """Progress of the whole reproduction on stderr: an overall bar (runs done of all, elapsed,
+    ETA) and a bar for the running step, whose fraction is its elapsed time against the
+    median wall time of the runs finished so far (a run's number of outer iterations is not
+    known in advance; "~" marks the estimate), with the step's latest progress line. On a
+    terminal both bars redraw in place at each of the step's progress lines; otherwise one
+    line is written per finished step."""
 
-    def __init__(self, total, stream=None):
+    BAR = 30
+
+    def __init__(self, total, stream=None, clock=time.monotonic):
         self.total = total
         self.done = 0
-        self.t0 = time.monotonic()
+        self.clock = clock
+        self.t0 = clock()
+        self.walls = []                   # wall times of the finished single runs
+        self.current = None               # (name, start time, runs it holds or None)
         self.stream = stream or sys.stderr
         self.tty = self.stream.isatty() if hasattr(self.stream, "isatty") else False
 
+    @classmethod
+    def _bar(cls, fraction):
+        k = int(round(cls.BAR * min(max(fraction, 0.0), 1.0)))
+        return f"[{'#' * k}{'.' * (cls.BAR - k)}]"
+
     def bar(self):
-        n = 30
-        k = int(n * self.done / max(self.total, 1))
-        el = time.monotonic() - self.t0
+        """The overall bar: runs done of all, elapsed, ETA."""
+        el = self.clock() - self.t0
         eta = el / self.done * (self.total - self.done) if self.done else float("nan")
-        return (f"[{'#' * k}{'.' * (n - k)}] {self.done}/{self.total} runs, "
+        return (f"{self._bar(self.done / max(self.total, 1))} {self.done}/{self.total} runs, "
                 f"{el:5.0f} s elapsed, ETA {eta:4.0f} s")
 
+    def step_bar(self):
+        """The running step's bar: elapsed against the median finished run (capped at 99 %
+        until it finishes); without a finished run yet, the elapsed time only."""
+        if self.current is None:
+            return ""
+        name, t_start, runs = self.current
+        el = self.clock() - t_start
+        if not self.walls or runs is None:
+            return f"{name} {el:4.0f} s"
+        expected = runs * float(np.median(self.walls))
+        f = min(el / expected, 0.99)
+        return f"{name} {self._bar(f)} ~{100 * f:3.0f} % ({el:.0f} of ~{expected:.0f} s)"
+
+    def start(self, name, runs=1, text="starting"):
+        """A step begins: ``runs`` single runs long (None: not known in advance)."""
+        self.current = (name, self.clock(), runs)
+        self.line(name, text)
+
     def line(self, name, text):
+        if self.current is None or self.current[0] != name:
+            self.current = (name, self.clock(), None)
         if self.tty:
-            self.stream.write(f"\r{self.bar()} | {name}: {text[-40:]}".ljust(120))
+            self.stream.write(f"\r{self.bar()} | {self.step_bar()} | {text[-40:]}".ljust(150))
             self.stream.flush()
 
-    def finished(self, name, wall):
+    def finished(self, name, wall, single_run=True):
+        """A step is done; ``single_run`` steps (one `cow run`) set the expected wall time."""
         self.done += 1
+        if single_run:
+            self.walls.append(wall)
+        self.current = None
         self.stream.write(("\r" if self.tty else "") +
-                          f"{self.bar()} | {name} done in {wall:.0f} s".ljust(120) + "\n")
+                          f"{self.bar()} | {name} done in {wall:.0f} s".ljust(150) + "\n")
         self.stream.flush()
 
 
@@ -66,6 +103,7 @@ def _run(prog, scen_name, out_dir, name, **changes):
     d = os.path.join(out_dir, "runs", name)
     path = write_scenario(scen, os.path.join(d, "scenario.yaml"), name=name, **changes)
     t0 = time.monotonic()
+    prog.start(name)
     summ = cow_run(path, d, on_line=lambda l: prog.line(name, l))
     prog.finished(name, time.monotonic() - t0)
     return summ
@@ -89,14 +127,15 @@ def run_all(out_dir, quick=False, stream=None):
                  "baseline": "auto" if v == "baseline" else base_dir}
         summaries[v + "_nocam"] = _run(prog, v + "_nocam", out_dir, v + "_nocam", cam=nocam)
     t0 = time.monotonic()
-    prog.line("stenosis sweep RP1", f"levels {levels}" + (" + bisection" if not quick else ""))
+    prog.start("stenosis sweep RP1", len(levels) if quick else None,
+               f"levels {levels}" + (" + bisection" if not quick else ""))
     sw = sweep("baseline", "RP1", levels, os.path.join(out_dir, "runs", "sweep_rp1"),
                bisect=not quick, stream=prog.stream)
-    prog.finished("stenosis sweep RP1", time.monotonic() - t0)
+    prog.finished("stenosis sweep RP1", time.monotonic() - t0, single_run=False)
     t0 = time.monotonic()
     from cow_coordinator.autoregulation_curve import run_study
     auto = run_study("baseline", os.path.join(out_dir, "runs", "autoregulation"))
-    prog.finished("autoregulation curve", time.monotonic() - t0)
+    prog.finished("autoregulation curve", time.monotonic() - t0, single_run=False)
     return summaries, sw, auto
 
 
