@@ -203,8 +203,10 @@ def bench_inversion(members=500, rebuild_members=50, sizes=(100, 1000, 10000)):
                        "build_and_first_solve_s": t_first, "residual_rel": res.residual_rel}}
     spec = EnsembleSpec(members)
     _, t_dpp = run_ensemble(system, spec, workers=1)
-    _, t_rebuild = run_ensemble(system, EnsembleSpec(rebuild_members), rebuild=True)
+    _, t_rebuild = run_ensemble(system, EnsembleSpec(rebuild_members), rebuild="parametric")
+    _, t_const = run_ensemble(system, EnsembleSpec(rebuild_members), rebuild="constant")
     per_dpp, per_rebuild = t_dpp / members, t_rebuild / rebuild_members
+    per_const = t_const / rebuild_members
     run_ensemble(system, EnsembleSpec(4), workers=2)          # spawn the pool (warm)
     _, t_par = run_ensemble(system, spec, workers=2)
     out["ensemble"] = {"members": members, "serial_dpp_s": t_dpp,
@@ -212,6 +214,8 @@ def bench_inversion(members=500, rebuild_members=50, sizes=(100, 1000, 10000)):
                        "per_member_rebuild_ms": 1e3 * per_rebuild,
                        "rebuild_members_measured": rebuild_members,
                        "dpp_speedup_vs_rebuild": per_rebuild / per_dpp,
+                       "per_member_rebuild_constant_ms": 1e3 * per_const,
+                       "dpp_speedup_vs_rebuild_constant": per_const / per_dpp,
                        "two_process_s": t_par, "two_process_speedup": t_dpp / t_par}
     pool(2).shutdown()
     rows = []
@@ -384,6 +388,11 @@ def write(results: dict, out_dir: str):
                      f"({e['rebuild_members_measured']} rebuilt) | "
                      f"{e['per_member_dpp_ms']:.2f} vs {e['per_member_rebuild_ms']:.1f} ms per "
                      f"member → {e['dpp_speedup_vs_rebuild']:.1f}× | ≥ 5× |")
+        if "per_member_rebuild_constant_ms" in e:
+            lines.append(f"| ensemble: DPP re-solve vs a problem with constant data built per "
+                         f"member (no Parameters) | {e['per_member_dpp_ms']:.2f} vs "
+                         f"{e['per_member_rebuild_constant_ms']:.1f} ms per member → "
+                         f"{e['dpp_speedup_vs_rebuild_constant']:.1f}× | — |")
         lines.append(f"| ensemble on 2 processes vs 1 | {e['two_process_speedup']:.2f}× "
                      f"({e['serial_dpp_s']:.2f} s → {e['two_process_s']:.2f} s) | ≥ 1.7× |")
         for r in i["scaling"]:

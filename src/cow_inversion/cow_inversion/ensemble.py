@@ -83,15 +83,19 @@ def shutdown_pools():
     _POOL.clear()
 
 
-def run_ensemble(system, spec: EnsembleSpec, solver="CLARABEL", workers=1, rebuild=False):
-    """x of every member (members × paths) and the wall time."""
+def run_ensemble(system, spec: EnsembleSpec, solver="CLARABEL", workers=1, rebuild=None):
+    """x of every member (members × paths) and the wall time.
+
+    ``rebuild`` (the baselines of the DPP benchmark, serial): "parametric" builds the
+    Parameter problem anew for every member (compiled every time), "constant" builds it with
+    the member's data as constants (no DPP)."""
     factors, delta, sigma, _ = draw(spec, len(system.b))
     b = system.b[None, :] * factors
     key = system_key(system, solver)
     t0 = time.perf_counter()
-    if rebuild:        # the baseline for the DPP benchmark: a new problem per member
-        xs = np.array([PathFlowProblem(system, solver).solve(b[k], delta[k], sigma[k]).x
-                       for k in range(spec.members)])
+    if rebuild is not None:
+        xs = np.array([PathFlowProblem(system, solver, parametric=rebuild == "parametric")
+                       .solve(b[k], delta[k], sigma[k]).x for k in range(spec.members)])
     elif workers <= 1:
         xs = _solve_chunk((system, solver, key, b, delta, sigma))
     else:

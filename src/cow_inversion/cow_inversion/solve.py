@@ -34,26 +34,41 @@ class InversionResult:
     solve_s: float
 
 
+def eq15_objective(x, W, b, delta, sigma, sqrt_r):
+    """Eq 15: ½ ‖W x − b‖² + δ Σ x + σ Σ_p (√R_p x_p)² (x ≥ 0, so ‖x‖₁ = Σ x); b, δ, σ may
+    be cvxpy Parameters or constants. Units: x and b in µL/s, √R_p in √(mmHg·s/µL)."""
+    import cvxpy as cp
+
+    return (0.5 * cp.sum_squares(W @ x - b) + delta * cp.sum(x)
+            + sigma * cp.sum_squares(cp.multiply(sqrt_r, x)))
+
+
 class PathFlowProblem:
-    def __init__(self, system, solver="CLARABEL"):
+    """Eq 15 for one path system. ``parametric=True`` (the default): b, δ, σ are Parameters,
+    compiled once and re-solved by assigning them. ``parametric=False``: a problem built with
+    the data of one solve as constants (no DPP) — the baseline of the DPP benchmark, as a user
+    without Parameters would rebuild it for every ensemble member."""
+
+    def __init__(self, system, solver="CLARABEL", parametric=True):
         if solver not in SOLVERS:
             raise ConfigError(f"inversion.solver must be one of {', '.join(SOLVERS)}")
         import cvxpy as cp   # imported on first use: ~0.7 s, paid by the node's warm-up
 
         self.system = system
         self.solver = solver
+        self.parametric = parametric
         m = system.W.shape[1]
         self.x = cp.Variable(m, nonneg=True)
-        self.b = cp.Parameter(system.W.shape[0])
-        self.delta = cp.Parameter(nonneg=True)
-        self.sigma = cp.Parameter(nonneg=True)
-        w = system.W                                       # dimensionless (±1, λ)
-        sqrt_r = np.sqrt(system.R_p / UL_PER_ML)           # mmHg·s/µL
-        objective = (0.5 * cp.sum_squares(w @ self.x - self.b) + self.delta * cp.sum(self.x)
-                     + self.sigma * cp.sum_squares(cp.multiply(sqrt_r, self.x)))
-        self.problem = cp.Problem(cp.Minimize(objective))
-        if not self.problem.is_dcp(dpp=True):
-            raise NumericalError("inversion: the problem is not DPP-compliant")
+        self._sqrt_r = np.sqrt(system.R_p / UL_PER_ML)    # mmHg·s/µL
+        self.problem = None
+        if parametric:
+            self.b = cp.Parameter(system.W.shape[0])
+            self.delta = cp.Parameter(nonneg=True)
+            self.sigma = cp.Parameter(nonneg=True)
+            self.problem = cp.Problem(cp.Minimize(eq15_objective(
+                self.x, system.W, self.b, self.delta, self.sigma, self._sqrt_r)))
+            if not self.problem.is_dcp(dpp=True):
+                raise NumericalError("inversion: the problem is not DPP-compliant")
         self.compilations = 0
 
     def solve(self, b=None, delta=1e-3, sigma=1e-3) -> InversionResult:
@@ -65,12 +80,17 @@ class PathFlowProblem:
         if not np.all(np.isfinite(b_ml)):
             raise NumericalError(f"inversion: non-finite data b at row "
                                  f"{int(np.flatnonzero(~np.isfinite(b_ml))[0])} (NaN/inf flow)")
-        self.b.value = b_ml * UL_PER_ML
-        self.delta.value = float(delta)
-        self.sigma.value = float(sigma)
+        t0 = time.perf_counter()
+        if self.parametric:
+            self.b.value = b_ml * UL_PER_ML
+            self.delta.value = float(delta)
+            self.sigma.value = float(sigma)
+        else:
+            self.problem = cp.Problem(cp.Minimize(eq15_objective(
+                self.x, self.system.W, b_ml * UL_PER_ML, float(delta), float(sigma),
+                self._sqrt_r)))
         order = [self.solver] + [s for s in SOLVERS if s != self.solver]
         last = None
-        t0 = time.perf_counter()
         for name in order:
             try:
                 # warm_start=False: a fresh solver state each time (the DPP compilation stays

@@ -84,6 +84,21 @@ def test_dpp_compiled_once_and_resolved():
     assert np.allclose(r2.x, 1.1 * r1.x, rtol=1e-3)
 
 
+def test_constant_data_problem_solves_the_same_eq15():
+    # the DPP benchmark's baseline: Eq 15 built with constants, not a different problem
+    topo, q, q_out, _ = loop_network()
+    paths = enumerate_paths(topo, q)
+    system = build_system(paths, topo, q, np.ones(len(q)), q_out)
+    b = system.b * 1.05
+    const = PathFlowProblem(system, parametric=False)
+    rc = const.solve(b, delta=0.3, sigma=2.0)
+    rp = PathFlowProblem(system).solve(b, delta=0.3, sigma=2.0)
+    assert not const.problem.parameters() and rc.x.max() > 0.1 * system.b.max()
+    assert rc.status == rp.status == "optimal"
+    assert np.allclose(rc.x, rp.x, rtol=1e-6, atol=1e-9)
+    assert abs(rc.objective - rp.objective) <= 1e-6 * abs(rp.objective)
+
+
 @pytest.fixture(scope="module")
 def default_runs():
     from cow_coordinator.steady import solve_steady
