@@ -27,27 +27,41 @@ def load_summary(out_dir):
         return json.load(f)
 
 
+def node_name(pid):
+    """The cowsim node a process runs — "heart", "network", … — or None: a forked node names
+    itself cow_<node> (/proc/PID/comm), a spawned one runs `python -m cow_<pkg>.node`."""
+    from cow_coordinator.launcher import NODE_MODULES
+
+    try:
+        with open(f"/proc/{pid}/comm") as f:
+            comm = f.read().strip()
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            cmd = f.read().split(b"\0")
+    except OSError:
+        return None
+    for name, module in NODE_MODULES.items():
+        if comm == f"cow_{name}"[:15] or ("-m".encode() in cmd and module.encode() in cmd):
+            return name
+    return None
+
+
 def cowsim_processes(tag=None):
-    """PIDs of live cowsim node processes (python -m cow_*.node / cow_bag.recorder); with
-    ``tag``, only those started under COWSIM_TEST_TAG=tag (so tests running at the same time do
-    not count)."""
+    """PIDs of live cowsim node processes (forked cow_<node> or python -m cow_*.node /
+    cow_bag.recorder); with ``tag``, only those started under COWSIM_TEST_TAG=tag (so tests
+    running at the same time do not count)."""
     pids = []
     for d in os.listdir("/proc"):
-        if not d.isdigit():
+        if not d.isdigit() or node_name(int(d)) is None:
             continue
-        try:
-            with open(f"/proc/{d}/cmdline", "rb") as f:
-                cmd = f.read().split(b"\0")
-            if tag is not None:
+        if tag is not None:
+            try:
                 with open(f"/proc/{d}/environ", "rb") as f:
                     if f"COWSIM_TEST_TAG={tag}".encode() not in f.read().split(b"\0"):
                         continue
-        except OSError:
-            continue
-        if b"-m" in cmd and any(c.startswith(b"cow_") for c in cmd):
-            pids.append(int(d))
+            except OSError:
+                continue
+        pids.append(int(d))
     return pids
-
 
 
 def record_figure(name, data):
@@ -86,16 +100,15 @@ def children_of(pid):
 
 
 def node_pid(parent, module, timeout=60.0):
-    """PID of the child of ``parent`` running ``python -m <module>`` (waits for it)."""
+    """PID of the child of ``parent`` running the node of ``module`` (waits for it)."""
+    from cow_coordinator.launcher import NODE_MODULES
+
+    name = next(n for n, m in NODE_MODULES.items() if m == module)
     deadline = time.time() + timeout
     while time.time() < deadline:
         for k in children_of(parent):
-            try:
-                with open(f"/proc/{k}/cmdline", "rb") as f:
-                    if module.encode() in f.read():
-                        return k
-            except OSError:
-                pass
+            if node_name(k) == name:
+                return k
         time.sleep(0.05)
     return None
 

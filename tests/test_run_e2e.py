@@ -31,6 +31,23 @@ def baseline_runs(tmp_path_factory):
     return (multi, p1), (single, p2)
 
 
+def test_spawned_node_processes_give_the_forked_runs_numbers(baseline_runs, tmp_path):
+    # cow run forks its node processes (cow_coordinator.launcher); COWSIM_SPAWN=1 starts each
+    # as a fresh `python -m cow_<pkg>.node` instead — the same run either way
+    (multi, _), _ = baseline_runs
+    spawned = str(tmp_path / "spawned")
+    p = cow("run", "baseline", "--out", spawned, "--quiet", env={"COWSIM_SPAWN": "1"})
+    assert p.returncode == 0, p.stderr
+    a, b = load_summary(multi), load_summary(spawned)
+    nodes = ("heart", "network", "cam", "inversion", "recorder")
+    assert a["run"]["node_start"] == {n: "forked" for n in nodes}
+    assert b["run"]["node_start"] == {n: "spawned" for n in nodes}
+    for key in PHYSICS_KEYS + ("attribution",):
+        assert a[key] == b[key], key
+    pids = [a["processes"][n] for n in nodes]
+    assert len(set(pids + [a["processes"]["coordinator"]])) == len(nodes) + 1
+
+
 def test_baseline_multiprocess_summary(baseline_runs):
     (out, proc), _ = baseline_runs
     assert proc.returncode == 0, proc.stderr
@@ -146,6 +163,7 @@ def test_single_process_identical(baseline_runs):
     for key in PHYSICS_KEYS:
         assert a[key] == b[key], key
     assert b["run"]["mode"] == "single-process"
+    assert set(b["run"]["node_start"].values()) == {"in-process"}
     assert len(set(b["processes"].values())) == 1
     flows = []
     for out in (multi, single):

@@ -8,7 +8,8 @@ import time
 
 import pytest
 
-from cowtest import COW, ROOT, alive, children_of, leaked_shm, load_summary, record_figure
+from cowtest import (COW, ROOT, alive, children_of, leaked_shm, load_summary, node_name,
+                     record_figure)
 from cow_coordinator.launcher import dds_shm_files
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -22,12 +23,7 @@ def _rss_kib(pid):
 
 
 def _names(pids):
-    out = {}
-    for p in pids:
-        with open(f"/proc/{p}/cmdline", "rb") as f:
-            cmd = f.read().split(b"\0")
-        out[p] = next((c.decode() for c in cmd if c.startswith(b"cow_")), "?")
-    return out
+    return {p: node_name(p) or "?" for p in pids}
 
 
 def test_200_iterations_no_growth_no_leaks(tmp_path):

@@ -8,8 +8,13 @@ import json
 import os
 import sys
 
-from cow_interfaces.cliargs import domain_id, port
-from cow_interfaces.errors import ConfigError, CowError
+# one BLAS thread unless the user asks for more, set before numpy loads: the matrices here are
+# small (BLAS threads only cost), and a process without extra threads may fork its node
+# processes (cow_coordinator.launcher)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from cow_interfaces.cliargs import domain_id, port  # noqa: E402
+from cow_interfaces.errors import ConfigError, CowError  # noqa: E402
 
 EXIT_BAD_INPUT = 2
 

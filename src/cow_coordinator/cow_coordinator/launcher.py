@@ -1,20 +1,47 @@
 """Process launcher: one OS process per node, on the run's ROS domain, stopped on every exit
 path (normal end, error, Ctrl-C, parent death).
 
-ROS 2 from PyPI has no ``launch``; this module is cowsim's. Children are started with an argv
-list (never a shell), in their own session, with ``COWSIM_PARENT_PID`` so they exit by themselves
-if the launcher dies (checked by :func:`cow_interfaces.node_base.spin_node`)."""
+ROS 2 from PyPI has no ``launch``; this module is cowsim's. A node process is either
+
+* forked from the launcher (``fork=True``, what ``cow run`` uses): the launcher imports the
+  node's model modules (``PRELOAD``) once and forks; the child starts its own session, points
+  stdout/stderr at the node's log, takes the run's environment, names itself ``cow_<node>``
+  (``/proc/PID/comm``, what ``ps`` and ``top`` show) and imports and runs the node module's
+  ``main``. Forking skips most of the 0.3–0.5 s of CPU each fresh interpreter spends on
+  imports (0.1 s is left: rclpy, its init and the node) — on two cores, the start-up of five
+  node processes was most of what an all-processes run costs over ``--single-process``. Only a
+  process with one thread and no ROS context may fork (checked each time; otherwise the node
+  is spawned);
+* or spawned as ``python -m cow_<pkg>.node`` with an argv list (never a shell), in its own
+  session (``fork=False``, ``COWSIM_SPAWN=1``, and the fallback above).
+
+Either way ``COWSIM_PARENT_PID`` makes the node exit by itself if the launcher dies (checked
+by :func:`cow_interfaces.node_base.spin_node`)."""
 from __future__ import annotations
 
 import contextlib
 import glob
+import importlib
 import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 from cow_interfaces.dds import ros_env  # noqa: F401  (re-exported for the launchers)
+
+#: the model modules of each node, imported by the launcher before it forks the node: rclpy-free
+#: (importing rclpy starts threads, and a process with threads must not fork); the child
+#: imports rclpy and the node module itself
+PRELOAD = {
+    "heart": ("numpy", "cow_heart.build"),
+    "network": ("numpy", "scipy.sparse.linalg", "cow_network.build", "cow_network.conversions",
+                "cow_network.oned"),
+    "cam": ("numpy", "cow_cam.autoregulation", "cow_cam.conversions", "cow_cam.territories"),
+    "inversion": ("numpy", "cow_inversion.model"),
+    "recorder": ("cow_bag.mcap_io",),
+}
 
 NODE_MODULES = {
     "heart": "cow_heart.node",
@@ -38,11 +65,90 @@ def reserved_domain(requested=None):
         yield did
 
 
+class ForkedProcess:
+    """A node process forked by the launcher, with the part of ``subprocess.Popen``'s
+    interface the launcher uses (pid, poll, wait, returncode: −N when killed by signal N)."""
+
+    def __init__(self, pid: int):
+        self.pid = pid
+        self.returncode = None
+
+    def poll(self):
+        if self.returncode is None:
+            try:
+                pid, status = os.waitpid(self.pid, os.WNOHANG)
+            except ChildProcessError:         # reaped elsewhere: it is gone
+                self.returncode = -signal.SIGKILL
+                return self.returncode
+            if pid:
+                self.returncode = os.waitstatus_to_exitcode(status)
+        return self.returncode
+
+    def wait(self, timeout=None):
+        end = None if timeout is None else time.monotonic() + timeout
+        while self.poll() is None:
+            if end is not None and time.monotonic() >= end:
+                raise subprocess.TimeoutExpired(f"pid {self.pid}", timeout)
+            time.sleep(0.005)
+        return self.returncode
+
+
+def fork_safe() -> bool:
+    """This process may fork a node: one thread (a fork copies only the calling one, so locks
+    held by others would stay locked in the child) and no ROS context (rclpy.init must run in
+    the child)."""
+    if threading.active_count() != 1:
+        return False
+    try:
+        if len(os.listdir("/proc/self/task")) != 1:      # native threads too
+            return False
+    except OSError:
+        return False
+    rclpy = sys.modules.get("rclpy")
+    return rclpy is None or not rclpy.ok()
+
+
+def _node_child(name, module, args, env, log_path):
+    """The forked child: becomes the node process; never returns."""
+    code = 1
+    try:
+        os.setsid()
+        fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        os.dup2(fd, 1)
+        os.dup2(fd, 2)
+        os.close(fd)
+        nul = os.open(os.devnull, os.O_RDONLY)
+        os.dup2(nul, 0)
+        os.close(nul)
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGPIPE):
+            signal.signal(sig, signal.SIG_DFL)
+        os.environ.clear()
+        os.environ.update(env)
+        with contextlib.suppress(Exception):
+            import ctypes
+            ctypes.CDLL(None).prctl(15, f"cow_{name}"[:15].encode())   # PR_SET_NAME
+        sys.argv = [module, *args]
+        code = importlib.import_module(module).main(list(args))
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else 1
+    except BaseException:  # noqa: BLE001  (the child must never return into the launcher)
+        import traceback
+        traceback.print_exc()
+        code = 1
+    finally:
+        with contextlib.suppress(Exception):
+            sys.stdout.flush()
+            sys.stderr.flush()
+        os._exit(code if isinstance(code, int) else 1)
+
+
 class Launcher:
-    def __init__(self, env: dict, log_dir: str):
+    def __init__(self, env: dict, log_dir: str, fork: bool = False):
         self.env = env
         self.log_dir = log_dir
+        self.fork = fork and os.environ.get("COWSIM_SPAWN", "") != "1" and hasattr(os, "fork")
         self.procs = {}
+        self.started = {}                     # node → "forked" | "spawned"
         self._logs = []
         os.makedirs(log_dir, exist_ok=True)
 
@@ -51,12 +157,27 @@ class Launcher:
         env = dict(self.env)
         env["COWSIM_PARENT_PID"] = str(os.getpid())
         env["COWSIM_NODE"] = name
-        log = open(os.path.join(self.log_dir, f"{name}.log"), "wb")
+        log_path = os.path.join(self.log_dir, f"{name}.log")
+        if self.fork:
+            for m in PRELOAD.get(name, ()):           # once, here; the child inherits them
+                with contextlib.suppress(Exception):  # (a broken one fails in the child)
+                    importlib.import_module(m)
+            if fork_safe():
+                sys.stdout.flush()
+                sys.stderr.flush()
+                pid = os.fork()
+                if pid == 0:
+                    _node_child(name, module, list(extra_args), env, log_path)
+                self.procs[name] = ForkedProcess(pid)
+                self.started[name] = "forked"
+                return self.procs[name]
+        log = open(log_path, "wb")
         self._logs.append(log)
         proc = subprocess.Popen([sys.executable, "-m", module, *extra_args], env=env,
                                 stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                 start_new_session=True)
         self.procs[name] = proc
+        self.started[name] = "spawned"
         return proc
 
     def dead(self):

@@ -38,6 +38,7 @@ class RunRecord:
     baseline_flow: dict | None = None  # {segment id: mean flow} of the baseline anatomy
     mode: str = "processes"
     domain_id: int | None = None
+    node_start: dict = field(default_factory=dict)   # node → forked / spawned / remote / …
     heart_changes: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
 
@@ -100,7 +101,7 @@ def summary(rec: RunRecord) -> dict:
                           else [float(v) for v in rec.setpoints]},
         "timing_s": {k: float(v) for k, v in rec.timing.items()},
         "processes": rec.processes,
-        "run": {"mode": rec.mode, "domain_id": rec.domain_id},
+        "run": {"mode": rec.mode, "domain_id": rec.domain_id, "node_start": rec.node_start},
         "mass_residual": mass_residual(rec),
     }
     if rec.heart is not None:

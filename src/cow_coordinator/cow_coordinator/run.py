@@ -228,12 +228,23 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
         env["COWSIM_RUN_DIR"] = out_dir          # where the nodes may write checkpoints
         os.environ["COWSIM_RUN_DIR"] = out_dir   # (the nodes of --single-process, too)
         dds.join(did, discovery)
+        launcher = None
+        if not single_process:
+            # the node processes fork from this one, so they start before rclpy.init here
+            # (a child must not inherit a ROS context or DDS threads; launcher.fork_safe)
+            launcher = Launcher(env, os.path.join(out_dir, "logs"), fork=True)
+            try:
+                for n in nodes:
+                    if n not in remote:
+                        launcher.start(n, ("--out", mcap_path) if n == "recorder" else ())
+            except BaseException:
+                launcher.stop(grace_s=0.0)
+                raise
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
         from cow_coordinator.node import CoordinatorNode
 
-        launcher = None
         rclpy.init()
         executor = SingleThreadedExecutor()
         local_nodes = []
@@ -246,11 +257,6 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
                 local_nodes = _local_nodes([n for n in nodes if n not in remote], mcap_path)
                 for n in local_nodes:
                     executor.add_node(n)
-            else:
-                launcher = Launcher(env, os.path.join(out_dir, "logs"))
-                for n in nodes:
-                    if n not in remote:
-                        launcher.start(n, ("--out", mcap_path) if n == "recorder" else ())
             coord = CoordinatorNode([n for n in nodes], scen["timeouts"]["heartbeat_s"],
                                     scen["timeouts"]["startup_s"])
             executor.add_node(coord)
@@ -279,7 +285,8 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
             if machine.error:
                 raise RunFailed(machine.error)
             rec = _record(scen, plan, machine, coord, source, baseline_flows, single_process,
-                          did, nodes, time.monotonic() - t_start)
+                          did, nodes, time.monotonic() - t_start,
+                          launcher.started if launcher is not None else {})
             coord.flush_recorder(spin, machine)
             # the nodes are done: they exit while the outputs are written (the finally block
             # below collects their acknowledgements and exit codes)
@@ -363,7 +370,7 @@ def _local_nodes(nodes, mcap_path):
 
 
 def _record(scen, plan, machine, coord, source, baseline_flows, single_process, did, nodes,
-            total_s):
+            total_s, started):
     res = machine.scenario_result
     store = coord.store
     flow = store.get(T.SEGMENT_FLOW.name, res.cycle_rid)
@@ -402,6 +409,8 @@ def _record(scen, plan, machine, coord, source, baseline_flows, single_process, 
     procs = {"coordinator": os.getpid()}
     for n in nodes:
         procs[n] = coord.pids.get(n)
+    node_start = {n: "in-process" if single_process else started.get(n, "remote")
+                  for n in nodes}
     return RunRecord(
         scenario=scen, topology=topo, segment_flow=flow.values, node_pressure=press.values,
         period=flow.period, outlet_flow=state.values[:, 0], outlet_pressure=state.values[:, 1],
@@ -410,5 +419,6 @@ def _record(scen, plan, machine, coord, source, baseline_flows, single_process, 
         setpoint_source=source, heart=heart_block, inversion=inversion, timing=timing,
         processes=procs, baseline_flow=baseline_flows,
         mode="single-process" if single_process else "processes", domain_id=did,
+        node_start=node_start,
         heart_changes=res.heart_changes,
         warnings=list(coord.bad_inputs[:20]))
