@@ -184,7 +184,7 @@ def _inversion_system(net):
     return paths, system, t_enum
 
 
-def bench_inversion(members=500, rebuild_members=50, sizes=(100, 1000, 10000)):
+def bench_inversion(members=500, rebuild_members=50, sizes=(100, 1000, 10000), repeats=3):
     from cow_inversion.ensemble import EnsembleSpec, pool, run_ensemble
     from cow_inversion.solve import PathFlowProblem
     from cow_network.build import default_network_path
@@ -202,21 +202,28 @@ def bench_inversion(members=500, rebuild_members=50, sizes=(100, 1000, 10000)):
     out = {"default": {"paths": paths.n_paths, "enumeration_s": t_enum,
                        "build_and_first_solve_s": t_first, "residual_rel": res.residual_rel}}
     spec = EnsembleSpec(members)
-    _, t_dpp = run_ensemble(system, spec, workers=1)
-    _, t_rebuild = run_ensemble(system, EnsembleSpec(rebuild_members), rebuild="parametric")
-    _, t_const = run_ensemble(system, EnsembleSpec(rebuild_members), rebuild="constant")
+    run_ensemble(system, EnsembleSpec(4), workers=2)          # spawn the pool (warm)
+    times = {"dpp": [], "rebuild": [], "const": [], "par": []}
+    for _ in range(repeats):                 # interleaved, so a slow spell hits all of them
+        times["dpp"].append(run_ensemble(system, spec, workers=1)[1])
+        times["rebuild"].append(run_ensemble(system, EnsembleSpec(rebuild_members),
+                                             rebuild="parametric")[1])
+        times["const"].append(run_ensemble(system, EnsembleSpec(rebuild_members),
+                                           rebuild="constant")[1])
+        times["par"].append(run_ensemble(system, spec, workers=2)[1])
+    t_dpp, t_rebuild, t_const, t_par = (statistics.median(times[k]) for k in
+                                        ("dpp", "rebuild", "const", "par"))
     per_dpp, per_rebuild = t_dpp / members, t_rebuild / rebuild_members
     per_const = t_const / rebuild_members
-    run_ensemble(system, EnsembleSpec(4), workers=2)          # spawn the pool (warm)
-    _, t_par = run_ensemble(system, spec, workers=2)
-    out["ensemble"] = {"members": members, "serial_dpp_s": t_dpp,
+    out["ensemble"] = {"members": members, "repeats": repeats, "serial_dpp_s": t_dpp,
                        "per_member_dpp_ms": 1e3 * per_dpp,
                        "per_member_rebuild_ms": 1e3 * per_rebuild,
                        "rebuild_members_measured": rebuild_members,
                        "dpp_speedup_vs_rebuild": per_rebuild / per_dpp,
                        "per_member_rebuild_constant_ms": 1e3 * per_const,
                        "dpp_speedup_vs_rebuild_constant": per_const / per_dpp,
-                       "two_process_s": t_par, "two_process_speedup": t_dpp / t_par}
+                       "two_process_s": t_par, "two_process_speedup": t_dpp / t_par,
+                       "repeats_s": times}
     pool(2).shutdown()
     rows = []
     for n in sizes:
@@ -384,7 +391,8 @@ def write(results: dict, out_dir: str):
         lines.append(f"| inversion, default network: enumeration / build + first solve | "
                      f"{1e3 * d['enumeration_s']:.1f} ms / {1e3 * d['build_and_first_solve_s']:.0f}"
                      f" ms ({d['paths']} paths) | — |")
-        lines.append(f"| ensemble {e['members']} members: DPP re-solve vs rebuild "
+        lines.append(f"| ensemble {e['members']} members (median of {e.get('repeats', 1)}): "
+                     f"DPP re-solve vs rebuild "
                      f"({e['rebuild_members_measured']} rebuilt) | "
                      f"{e['per_member_dpp_ms']:.2f} vs {e['per_member_rebuild_ms']:.1f} ms per "
                      f"member → {e['dpp_speedup_vs_rebuild']:.1f}× | ≥ 5× |")
@@ -434,7 +442,8 @@ def run_all(out_dir, quick=False, only=None):
                                                          (10, 100, 1000, 10000, 40000))),
              ("boileau", bench_boileau),
              ("inversion", lambda: bench_inversion(100 if quick else 500, 10 if quick else 50,
-                                                   (100, 1000) if quick else (100, 1000, 10000))),
+                                                   (100, 1000) if quick else (100, 1000, 10000),
+                                                   1 if quick else 3)),
              ("system", lambda: bench_system(out_dir, 1 if quick else 3, ("baseline",) if quick
                                              else bench_system.__defaults__[1])),
              ("replay", lambda: bench_replay(out_dir, 2 if quick else 5))]
