@@ -13,6 +13,7 @@ import pytest
 
 from cowtest import COW, ROOT, cow, load_summary, record_figure
 from cow_bag.mcap_io import deserialize, read_messages
+from cow_interfaces.dds import ros_env
 
 pytestmark = [pytest.mark.ros]
 PHYSICS = ("vessels", "zarrinkoob", "communicating", "territories", "J", "cam_iterations",
@@ -54,6 +55,7 @@ FOREIGN = textwrap.dedent('''
     def command(text):
         return String(data=text)
 
+    print("ready", flush=True)
     end = time.time() + float(sys.argv[1])
     sent = 0
     while time.time() < end:
@@ -74,10 +76,14 @@ def test_foreign_bad_messages_are_rejected_and_the_run_completes(tmp_path):
     assert p.returncode == 0, p.stderr
     from domain_coordinator import domain_id
     with domain_id() as did:
-        env = dict(os.environ, ROS_DOMAIN_ID=str(did), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-                   COWSIM_WORKSPACE=os.path.join(ROOT, "ros2_ws"))
+        # the intruder joins the way any cowsim tool does (the run's discovery profile)
+        env = ros_env(did)
+        env["COWSIM_WORKSPACE"] = os.path.join(ROOT, "ros2_ws")
         intruder = subprocess.Popen([sys.executable, "-c", FOREIGN, "25"], env=env,
                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        # the run starts once the intruder publishes: a run takes a few seconds, and a fresh
+        # interpreter on a loaded machine can take as long to start
+        assert intruder.stdout.readline().strip() == "ready", intruder.stderr.read()
         out = str(tmp_path / "attacked")
         run = subprocess.run([COW, "run", "baseline", "--out", out, "--quiet", "--domain",
                               str(did)], env=env, capture_output=True, text=True, timeout=600)

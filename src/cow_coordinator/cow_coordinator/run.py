@@ -239,6 +239,7 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
                         launcher.start(n, ("--out", mcap_path) if n == "recorder" else ())
             except BaseException:
                 launcher.stop(grace_s=0.0)
+                registry.unregister(entry)
                 raise
         import rclpy
         from rclpy.executors import SingleThreadedExecutor

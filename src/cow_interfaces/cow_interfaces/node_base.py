@@ -269,6 +269,21 @@ class CowNode(Node):
         self.error = None
         self.publish_status("done", rid, info={"phase": phase, **info},
                             timing=time.perf_counter() - t0)
+        if phase == "configure":
+            self._revalidate_inputs()
+
+    def _revalidate_inputs(self):
+        """Inputs that arrived before the node was configured were checked only against the
+        contract (the node did not yet know, e.g., the run's samples or outlets); check them
+        again now, report and drop the ones that do not fit — otherwise a bad early message
+        would sit in the cache and its later copies be ignored as duplicates."""
+        for topic, cache in self._cache.items():
+            for rid in list(cache):
+                try:
+                    self.validate_input(topic, cache[rid])
+                except CowError as exc:
+                    del cache[rid]
+                    self.report_error(str(exc))
 
     def finish(self, info=None, error=None):
         """Acknowledge the deferred command (see DEFERRED)."""
