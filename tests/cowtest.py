@@ -30,7 +30,7 @@ def load_summary(out_dir):
 def node_name(pid):
     """The cowsim node a process runs — "heart", "network", … — or None: a forked node names
     itself cow_<node> (/proc/PID/comm), a spawned one runs `python -m cow_<pkg>.node`."""
-    from cow_coordinator.launcher import NODE_MODULES
+    from cow_coordinator.launcher import NODE_MODULES, process_name
 
     try:
         with open(f"/proc/{pid}/comm") as f:
@@ -40,7 +40,7 @@ def node_name(pid):
     except OSError:
         return None
     for name, module in NODE_MODULES.items():
-        if comm == f"cow_{name}"[:15] or ("-m".encode() in cmd and module.encode() in cmd):
+        if comm == process_name(name) or (b"-m" in cmd and module.encode() in cmd):
             return name
     return None
 
@@ -99,11 +99,8 @@ def children_of(pid):
     return out
 
 
-def node_pid(parent, module, timeout=60.0):
-    """PID of the child of ``parent`` running the node of ``module`` (waits for it)."""
-    from cow_coordinator.launcher import NODE_MODULES
-
-    name = next(n for n, m in NODE_MODULES.items() if m == module)
+def node_pid(parent, name, timeout=60.0):
+    """PID of the child of ``parent`` running node ``name`` (waits for it)."""
     deadline = time.time() + timeout
     while time.time() < deadline:
         for k in children_of(parent):

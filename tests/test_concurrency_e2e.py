@@ -30,8 +30,8 @@ def test_concurrent_runs_are_isolated_and_identical(tmp_path):
     # 8 runs x 6 processes on 2 cores (plus the other test worker) can starve a node for
     # longer than the default 3 s heartbeat timeout; the timeout is not physics
     scen = tmp_path / "baseline_loaded.yaml"
-    base = open(os.path.join(ROOT, "ros2_ws", "config", "scenarios", "baseline.yaml")).read()
-    scen.write_text(base + "timeouts: {heartbeat_s: 20}\n")
+    with open(os.path.join(ROOT, "ros2_ws", "config", "scenarios", "baseline.yaml")) as f:
+        scen.write_text(f.read() + "timeouts: {heartbeat_s: 20}\n")
     outs = [str(tmp_path / f"run{i}") for i in range(RUNS)]
     t0 = time.monotonic()
     procs = [subprocess.Popen([COW, "run", str(scen), "--out", o, "--quiet"], env=env,

@@ -13,7 +13,7 @@ import pytest
 
 from cowtest import COW, ROOT, alive, children_of, leaked_shm, node_pid, record_figure
 from cow_bag.mcap_io import bag_info
-from cow_coordinator.launcher import NODE_MODULES, dds_shm_files
+from cow_coordinator.launcher import dds_shm_files
 
 # the fault tests time detection (< 5 s); they never run beside the 8-run concurrency
 # test, which loads both cores (same group: one worker, one after the other)
@@ -34,7 +34,7 @@ def _fault(tmp_path, node, sig):
     proc = subprocess.Popen([COW, "run", LONG_RUN, "--out", out, "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
-        target = node_pid(proc.pid, NODE_MODULES[node])
+        target = node_pid(proc.pid, node)
         assert target is not None, f"{node} process never started"
         kids = children_of(proc.pid)
         # a random point once the coupling loop runs (seeded: the same points every time)

@@ -11,7 +11,6 @@ import pytest
 
 from cowtest import COW, ROOT, alive, cow, load_summary, node_pid, record_figure
 from cow_bag.mcap_io import bag_info
-from cow_coordinator.launcher import NODE_MODULES
 
 # one worker runs the module: its module-scoped runs are made once
 pytestmark = [pytest.mark.ros, pytest.mark.slow,
@@ -34,7 +33,7 @@ def test_killed_run_resumes_to_the_same_summary(tmp_path, uninterrupted, victim)
     env = dict(os.environ, COWSIM_WORKSPACE=os.path.join(ROOT, "ros2_ws"))
     proc = subprocess.Popen([COW, "run", SCENARIO, "--out", out], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env)
-    pid = proc.pid if victim == "coordinator" else node_pid(proc.pid, NODE_MODULES[victim])
+    pid = proc.pid if victim == "coordinator" else node_pid(proc.pid, victim)
     for line in proc.stderr:                          # into the second condition, iteration 4
         if re.search(r"scenario: outer 4 ", line):     # printed as iteration 4 starts
             break

@@ -111,9 +111,9 @@ def _scaling_fit(rows):
         r["cells_per_segment"] = r["cells"] / r["segments"]
         r["ns_per_cell_step"] = 1e9 * r["wall_s_per_simulated_s"] / r["cell_steps_per_simulated_s"]
     xw = np.log([r["cell_steps_per_simulated_s"] for r in rows])
+    big = slice(-3, None) if len(rows) >= 3 else slice(None)
     return {"rows": rows, "growth_exponent": float(np.polyfit(x, y, 1)[0]),
-            "growth_exponent_largest3": float(np.polyfit(x[-3:], y[-3:], 1)[0])
-            if len(rows) >= 3 else float(np.polyfit(x, y, 1)[0]),
+            "growth_exponent_largest3": float(np.polyfit(x[big], y[big], 1)[0]),
             "growth_exponent_vs_cell_steps": float(np.polyfit(xw, y, 1)[0])}
 
 

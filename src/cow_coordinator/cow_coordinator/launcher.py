@@ -26,7 +26,6 @@ import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 
 from cow_interfaces.dds import ros_env  # noqa: F401  (re-exported for the launchers)
@@ -35,11 +34,10 @@ from cow_interfaces.dds import ros_env  # noqa: F401  (re-exported for the launc
 #: (importing rclpy starts threads, and a process with threads must not fork); the child
 #: imports rclpy and the node module itself
 PRELOAD = {
-    "heart": ("numpy", "cow_heart.build"),
-    "network": ("numpy", "scipy.sparse.linalg", "cow_network.build", "cow_network.conversions",
-                "cow_network.oned"),
-    "cam": ("numpy", "cow_cam.autoregulation", "cow_cam.conversions", "cow_cam.territories"),
-    "inversion": ("numpy", "cow_inversion.model"),
+    "heart": ("cow_heart.build",),
+    "network": ("cow_network.build", "cow_network.conversions", "cow_network.oned"),
+    "cam": ("cow_cam.autoregulation", "cow_cam.conversions", "cow_cam.territories"),
+    "inversion": ("cow_inversion.model",),
     "recorder": ("cow_bag.mcap_io",),
 }
 
@@ -50,6 +48,11 @@ NODE_MODULES = {
     "inversion": "cow_inversion.node",
     "recorder": "cow_bag.recorder",
 }
+
+
+def process_name(node: str) -> str:
+    """What a forked node calls itself (/proc/PID/comm, at most 15 characters)."""
+    return f"cow_{node}"[:15]
 
 
 @contextlib.contextmanager
@@ -94,13 +97,11 @@ class ForkedProcess:
 
 
 def fork_safe() -> bool:
-    """This process may fork a node: one thread (a fork copies only the calling one, so locks
-    held by others would stay locked in the child) and no ROS context (rclpy.init must run in
-    the child)."""
-    if threading.active_count() != 1:
-        return False
+    """This process may fork a node: one thread, Python's or native (a fork copies only the
+    calling one, so locks held by others would stay locked in the child), and no ROS context
+    (rclpy.init must run in the child)."""
     try:
-        if len(os.listdir("/proc/self/task")) != 1:      # native threads too
+        if len(os.listdir("/proc/self/task")) != 1:
             return False
     except OSError:
         return False
@@ -126,7 +127,7 @@ def _node_child(name, module, args, env, log_path):
         os.environ.update(env)
         with contextlib.suppress(Exception):
             import ctypes
-            ctypes.CDLL(None).prctl(15, f"cow_{name}"[:15].encode())   # PR_SET_NAME
+            ctypes.CDLL(None).prctl(15, process_name(name).encode())   # PR_SET_NAME
         sys.argv = [module, *args]
         code = importlib.import_module(module).main(list(args))
     except SystemExit as exc:

@@ -60,7 +60,7 @@ class PathFlowProblem:
         m = system.W.shape[1]
         self.x = cp.Variable(m, nonneg=True)
         self._sqrt_r = np.sqrt(system.R_p / UL_PER_ML)    # mmHg·s/µL
-        self.problem = None
+        self.problem = None                                # (built per solve otherwise)
         if parametric:
             self.b = cp.Parameter(system.W.shape[0])
             self.delta = cp.Parameter(nonneg=True)
@@ -69,7 +69,6 @@ class PathFlowProblem:
                 self.x, system.W, self.b, self.delta, self.sigma, self._sqrt_r)))
             if not self.problem.is_dcp(dpp=True):
                 raise NumericalError("inversion: the problem is not DPP-compliant")
-        self.compilations = 0
 
     def solve(self, b=None, delta=1e-3, sigma=1e-3) -> InversionResult:
         import time

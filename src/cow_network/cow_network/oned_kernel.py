@@ -32,7 +32,7 @@ OK, BAD_AREA, BAD_BC = 0, 1, 2
 # No LLVM fast-math, not even FMA contraction: with it the machine code numba compiles afresh
 # and the code it loads from its cache round differently (last bits), so the first run after
 # a change would differ from later ones and from --single-process. No measurable speed cost
-# (benchmarks/results: 2.53x real time on one core with and without).
+# (measured side by side before the step was inlined: 2.53x real time on one core either way).
 FAST = False
 CHECK_EVERY = 16        # steps between wave-speed scans and NaN/area checks
 
