@@ -4,7 +4,8 @@ Member k solves Eq 15 with b' = b (1 + η_k ξ_k), ξ_k ~ U[−1, 1] per entry, 
 and δ_k, σ_k log-uniform in their ranges (default [0.01, 100]). All random numbers are drawn
 up front from one seeded generator, so the members are the same whether they are solved in
 this process or spread over a process pool — and each worker compiles the DPP problem once per
-system and re-solves it for its members. The pool is spawned once per process and reused. Per path: median, quartiles, Tukey whiskers (most extreme member
+system and re-solves it for its members with one persistent Clarabel solver (created at the
+nominal point, so a member's bits do not depend on the worker or on the members before it). The pool is spawned once per process and reused. Per path: median, quartiles, Tukey whiskers (most extreme member
 within 1.5 IQR of the box), mean μ_p, standard deviation σ_p, and the stability score
 score_p = 1/(1 + σ_p/μ_p) (0 for a path that never carries flow).
 """
@@ -58,7 +59,7 @@ def system_key(system, solver) -> str:
 def _problem(system, solver, key):
     """The worker's compiled problem for this system (compiled once per system)."""
     if _WORKER.get("key") != key:
-        _WORKER["problem"] = PathFlowProblem(system, solver)
+        _WORKER["problem"] = PathFlowProblem(system, solver, persistent=True)
         _WORKER["key"] = key
     return _WORKER["problem"]
 
@@ -87,8 +88,8 @@ def run_ensemble(system, spec: EnsembleSpec, solver="CLARABEL", workers=1, rebui
     """x of every member (members × paths) and the wall time.
 
     ``rebuild`` (the baselines of the DPP benchmark, serial): "parametric" builds the
-    Parameter problem anew for every member (compiled every time), "constant" builds it with
-    the member's data as constants (no DPP)."""
+    Parameter problem anew for every member (compiled every time, one fresh solver), "constant"
+    builds it with the member's data as constants (no DPP)."""
     factors, delta, sigma, _ = draw(spec, len(system.b))
     b = system.b[None, :] * factors
     key = system_key(system, solver)

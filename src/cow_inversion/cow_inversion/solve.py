@@ -5,11 +5,23 @@
 Scaling: the problem is posed in one consistent unit system, flows in µL/s (mm³/s) and
 resistances in mmHg·s/µL, so that δ and σ in the paper's range [0.01, 100] weigh the sparsity
 and pumping-cost terms against a data term of O(10³–10⁶) and the solver sees O(1)–O(10³)
-numbers. Results are returned in mL/s. With x ≥ 0, ‖x‖₁ = Σ x, so the problem is a QP.
+numbers. Results are returned in mL/s. With x ≥ 0, ‖x‖₁ = Σ x, so the problem is a QP; the
+pumping-cost term is written as Σ R_p x_p² on x itself, so the solver sees x and the residual
+W x − b as its only variables (the quadratic form keeps the compilation linear in the
+number of paths; an elementwise square of x compiled nine times slower at 3,400 paths).
 
 The problem is DPP-compliant in b, δ, σ (checked at construction): cvxpy compiles it once and
 each solve only assigns the Parameters. Solver choice: CLARABEL (interior point, like the
 paper's SDPT3) with OSQP and SCS as fall-backs; a failed solve reports the solver status.
+
+Persistent Clarabel solver (``persistent=True``, used by the ensemble): the solver object is
+kept between solves and each solve overwrites its data (Clarabel's data update: no new
+allocation, ordering or symbolic factorisation). The update keeps the Ruiz equilibration of the
+data the solver was created with, so that creation is always at the same nominal point — the
+system's own b with δ = σ = 1, the geometric centre of the ensemble's ranges — and a given (b,
+δ, σ) gives the same bits in any process and after any sequence of earlier solves. Clarabel's
+presolve (which would forbid data updates) is off: it only removes rows with infinite bounds,
+and Eq 15 has none.
 """
 from __future__ import annotations
 
@@ -34,22 +46,27 @@ class InversionResult:
     solve_s: float
 
 
-def eq15_objective(x, W, b, delta, sigma, sqrt_r):
-    """Eq 15: ½ ‖W x − b‖² + δ Σ x + σ Σ_p (√R_p x_p)² (x ≥ 0, so ‖x‖₁ = Σ x); b, δ, σ may
-    be cvxpy Parameters or constants. Units: x and b in µL/s, √R_p in √(mmHg·s/µL)."""
+def eq15_objective(x, W, b, delta, sigma, r_p):
+    """Eq 15: ½ ‖W x − b‖² + δ Σ x + σ Σ_p R_p x_p² (x ≥ 0, so ‖x‖₁ = Σ x); b, δ, σ may be
+    cvxpy Parameters or constants. Units: x and b in µL/s, R_p in mmHg·s/µL."""
     import cvxpy as cp
+    import scipy.sparse as sp
 
+    # diag(R_p) is PSD by construction (R_p ≥ 0): psd_wrap skips cvxpy's eigenvalue check
     return (0.5 * cp.sum_squares(W @ x - b) + delta * cp.sum(x)
-            + sigma * cp.sum_squares(cp.multiply(sqrt_r, x)))
+            + sigma * cp.quad_form(x, cp.psd_wrap(sp.diags(r_p))))
 
 
 class PathFlowProblem:
     """Eq 15 for one path system. ``parametric=True`` (the default): b, δ, σ are Parameters,
     compiled once and re-solved by assigning them. ``parametric=False``: a problem built with
     the data of one solve as constants (no DPP) — the baseline of the DPP benchmark, as a user
-    without Parameters would rebuild it for every ensemble member."""
+    without Parameters would rebuild it for every ensemble member. ``persistent`` (Clarabel
+    only, for many re-solves): keep the solver and update its data between solves (module
+    docstring); False = a new solver for every solve (no priming solve: the cheaper choice
+    for a single solve)."""
 
-    def __init__(self, system, solver="CLARABEL", parametric=True):
+    def __init__(self, system, solver="CLARABEL", parametric=True, persistent=False):
         if solver not in SOLVERS:
             raise ConfigError(f"inversion.solver must be one of {', '.join(SOLVERS)}")
         import cvxpy as cp   # imported on first use: ~0.7 s, paid by the node's warm-up
@@ -57,16 +74,18 @@ class PathFlowProblem:
         self.system = system
         self.solver = solver
         self.parametric = parametric
+        self.persistent = persistent and parametric and solver == "CLARABEL"
+        self._primed = False                     # the persistent solver exists (nominal point)
         m = system.W.shape[1]
         self.x = cp.Variable(m, nonneg=True)
-        self._sqrt_r = np.sqrt(system.R_p / UL_PER_ML)    # mmHg·s/µL
+        self._r_p = system.R_p / UL_PER_ML                 # mmHg·s/µL
         self.problem = None                                # (built per solve otherwise)
         if parametric:
             self.b = cp.Parameter(system.W.shape[0])
             self.delta = cp.Parameter(nonneg=True)
             self.sigma = cp.Parameter(nonneg=True)
             self.problem = cp.Problem(cp.Minimize(eq15_objective(
-                self.x, system.W, self.b, self.delta, self.sigma, self._sqrt_r)))
+                self.x, system.W, self.b, self.delta, self.sigma, self._r_p)))
             if not self.problem.is_dcp(dpp=True):
                 raise NumericalError("inversion: the problem is not DPP-compliant")
 
@@ -80,6 +99,8 @@ class PathFlowProblem:
             raise NumericalError(f"inversion: non-finite data b at row "
                                  f"{int(np.flatnonzero(~np.isfinite(b_ml))[0])} (NaN/inf flow)")
         t0 = time.perf_counter()
+        if self.persistent and not self._primed:
+            self._prime()
         if self.parametric:
             self.b.value = b_ml * UL_PER_ML
             self.delta.value = float(delta)
@@ -87,14 +108,12 @@ class PathFlowProblem:
         else:
             self.problem = cp.Problem(cp.Minimize(eq15_objective(
                 self.x, self.system.W, b_ml * UL_PER_ML, float(delta), float(sigma),
-                self._sqrt_r)))
+                self._r_p)))
         order = [self.solver] + [s for s in SOLVERS if s != self.solver]
         last = None
         for name in order:
             try:
-                # warm_start=False: a fresh solver state each time (the DPP compilation stays
-                # cached), so a member gives the same bits wherever it is solved
-                self.problem.solve(solver=name, warm_start=False)
+                self._solve_with(name)
             except (cp.error.SolverError, ValueError) as exc:
                 last = f"{name}: {exc}"
                 continue
@@ -109,6 +128,33 @@ class PathFlowProblem:
                                        time.perf_counter() - t0)
             last = f"{name}: status {status}"
         raise NumericalError(f"inversion: the QP could not be solved ({last})")
+
+    def _solve_with(self, name):
+        """One cvxpy solve. Clarabel: the persistent solver is updated (warm_start=True means
+        exactly that for Clarabel: no iterate is carried over). Any other solver (a fall-back)
+        replaces cvxpy's compiled program and its solver cache, so the next Clarabel solve
+        starts again from the nominal point. Other solvers get warm_start=False: a fresh state,
+        so a member gives the same bits wherever it is solved."""
+        persistent = self.persistent and name == "CLARABEL"
+        if not persistent:
+            self._primed = False
+        opts = {"presolve_enable": False} if name == "CLARABEL" else {}
+        self.problem.solve(solver=name, warm_start=persistent, **opts)
+
+    def _prime(self):
+        """Create the persistent Clarabel solver at the nominal point (b of the system,
+        δ = σ = 1), whose equilibration every later data update keeps."""
+        self.b.value = self.system.b * UL_PER_ML
+        self.delta.value = 1.0
+        self.sigma.value = 1.0
+        self.problem._solver_cache.clear()
+        import cvxpy as cp
+
+        try:
+            self._solve_with("CLARABEL")
+        except (cp.error.SolverError, ValueError):   # the member's own solve reports it
+            return
+        self._primed = True
 
 
 def warm_up():

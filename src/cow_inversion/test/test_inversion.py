@@ -84,6 +84,28 @@ def test_dpp_compiled_once_and_resolved():
     assert np.allclose(r2.x, 1.1 * r1.x, rtol=1e-3)
 
 
+def test_persistent_solver_is_updated_and_history_free():
+    # one Clarabel solver object serves every solve (data update), and a member's result does
+    # not depend on what was solved before it, nor on a fall-back solve in between
+    topo, q, q_out, _ = loop_network()
+    paths = enumerate_paths(topo, q)
+    system = build_system(paths, topo, q, np.linspace(1.0, 2.0, len(q)), q_out)
+    members = [(system.b * f, d, s) for f, d, s in ((1.05, 0.3, 2.0), (0.9, 20.0, 0.05),
+                                                     (1.1, 0.01, 60.0))]
+    prob = PathFlowProblem(system, persistent=True)
+    first = [prob.solve(*m).x for m in members]
+    solver = prob.problem._solver_cache["CLARABEL"]
+    again = [prob.solve(*m).x for m in reversed(members)][::-1]
+    assert prob.problem._solver_cache["CLARABEL"] is solver       # updated, not rebuilt
+    prob._solve_with("OSQP")                  # a fall-back solve replaces cvxpy's program
+    after = prob.solve(*members[1]).x
+    assert all(np.array_equal(a, b) for a, b in zip(first, again))
+    assert np.array_equal(after, first[1])
+    fresh = [PathFlowProblem(system).solve(*m).x for m in members]
+    for a, b in zip(first, fresh):            # the same optimum, within the solver tolerance
+        assert np.allclose(a, b, rtol=1e-5, atol=1e-7 * system.b.max())
+
+
 def test_constant_data_problem_solves_the_same_eq15():
     # the DPP benchmark's baseline: Eq 15 built with constants, not a different problem
     topo, q, q_out, _ = loop_network()
