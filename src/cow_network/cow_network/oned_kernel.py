@@ -38,64 +38,72 @@ CHECK_EVERY = 16        # steps between wave-speed scans and NaN/area checks
 
 
 @njit(cache=True, fastmath=FAST, inline="always", error_model="numpy")
-def _lw_interior(A, Q, lo, n, dt, r, law, a0, b, rho, kr, Qh, F, S):
-    """Two-step Lax–Wendroff update of the interior nodes lo+1 .. lo+n-2 (r = Δt/Δx).
+def _node_flux(law, cb, a, q):
+    """(1/A, F₂ = Q²/A + B(A), Q/A) at a node or half node; B = cb A² (law 0) or
+    cb A^{3/2} (law 1)."""
+    inv = 1.0 / a
+    return inv, q * q * inv + (cb * a * a if law == 0 else cb * a * math.sqrt(a)), q * inv
 
-    Half step:  U*_{i+½} = ½(U_i + U_{i+1}) − Δt/(2Δx) (F_{i+1} − F_i) + Δt/4 (S_i + S_{i+1})
-    Full step:  U_i ← U_i − Δt/Δx (F*_{i+½} − F*_{i−½}) + Δt/2 (S*_{i−½} + S*_{i+½})
-    with F = (Q, Q²/A + B), S = (0, −K_R Q/A). Pass 1 forms the node fluxes and the half-step
-    state, with its fluxes (F, S now at half nodes); pass 2 the full step."""
-    a = A[lo:lo + n]
-    q = Q[lo:lo + n]
+
+@njit(cache=True, fastmath=FAST, inline="always", error_model="numpy")
+def _lw_sweep(a, q, n, dt, r, law, a0, b, rho, kr):
+    """Two-step (Richtmyer) Lax–Wendroff update of the interior nodes 1 .. n-2 of one
+    segment's nodes a, q (views; r = Δt/Δx), in one sweep:
+
+        U*_{i+½} = ½(U_i + U_{i+1}) − Δt/(2Δx) (F_{i+1} − F_i) + Δt/4 (S_i + S_{i+1})
+        U_i ← U_i − Δt/Δx (F*_{i+½} − F*_{i−½}) + Δt/2 (S*_{i−½} + S*_{i+½})
+
+    with F = (Q, Q²/A + B), S = (0, −K_R Q/A). Node i is updated as soon as half node i+½ is
+    known (its old value is no longer needed), so the half-node values stay in registers.
+    Returns 1/A at t_n at nodes 0, 1, n-2, n-1 (the characteristic traces reuse them)."""
     hr = 0.5 * r
     qd = 0.25 * dt * kr
     fd = 0.5 * dt * kr
     cb = b / (2.0 * rho) if law == 0 else b / (3.0 * rho * a0)
     a1 = a[0]
     q1 = q[0]
-    inv = 1.0 / a1
-    f1 = q1 * q1 * inv + (cb * a1 * a1 if law == 0 else cb * a1 * math.sqrt(a1))
-    s1 = q1 * inv
+    i1, f1, s1 = _node_flux(law, cb, a1, q1)
+    i_first = i_second = i1
+    i_prev = i1
+    qm = fm = sm = 0.0                       # Q*, F*₂, Q*/A* at the previous half node
     for i in range(n - 1):
         a2 = a[i + 1]
         q2 = q[i + 1]
-        inv = 1.0 / a2
-        f2 = q2 * q2 * inv + (cb * a2 * a2 if law == 0 else cb * a2 * math.sqrt(a2))
-        s2 = q2 * inv
+        i2, f2, s2 = _node_flux(law, cb, a2, q2)
         ah = 0.5 * (a1 + a2) - hr * (q2 - q1)
         qh = 0.5 * (q1 + q2) - hr * (f2 - f1) - qd * (s1 + s2)
-        Qh[i] = qh
-        inv = 1.0 / ah
-        F[i] = qh * qh * inv + (cb * ah * ah if law == 0 else cb * ah * math.sqrt(ah))
-        S[i] = qh * inv
-        a1, q1, f1, s1 = a2, q2, f2, s2
-    for i in range(1, n - 1):
-        a[i] -= r * (Qh[i] - Qh[i - 1])
-        q[i] += -r * (F[i] - F[i - 1]) - fd * (S[i - 1] + S[i])
+        _, fh, sh = _node_flux(law, cb, ah, qh)
+        if i > 0:
+            a[i] = a1 - r * (qh - qm)
+            q[i] = q1 + (-r * (fh - fm) - fd * (sm + sh))
+        else:
+            i_second = i2
+        qm, fm, sm = qh, fh, sh
+        i_prev = i1
+        a1, q1, f1, s1, i1 = a2, q2, f2, s2, i2
+    return i_first, i_second, i_prev, i1
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _c_phi(law, a, a0, b, rho, kc, sq0):
-    """(c, Φ) at area a; for the paper's law with kc = √(β/ρ), sq0 = √A₀ precomputed, one
-    square root: c = kc √A, Φ = 2 kc (√A − √A₀)."""
+def _c_phi(law, a, sa, a0, b, rho, kc, sq0):
+    """(c, Φ) at area a with sa = √a; for the paper's law, with kc = √(β/ρ) and sq0 = √A₀,
+    no further square root: c = kc √A, Φ = 2 kc (√A − √A₀)."""
     if law == 0:
-        sa = math.sqrt(a)
         return kc * sa, 2.0 * kc * (sa - sq0)
     return wave_speed(law, a, a0, b, rho), phi(law, a, a0, b, rho)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _trace(A, Q, j0, j1, sign, dt, r, law, a0, b, rho, kr, kc, sq0):
-    """Outgoing invariant at an end node j0 (neighbour j1): W = u + sign·Φ traced back along
-    λ = u + sign·c to time t_n and interpolated linearly between j0 and j1 (sign = −1 at the
-    inlet: W₂ = u − Φ; +1 at the outlet: W₁ = u + Φ), plus the friction acting along the
+def _trace(a_e, q_e, i0, s0, a_n, q_n, i1, sign, dt, r, law, a0, b, rho, kr, kc, sq0):
+    """Outgoing invariant at an end node (area a_e, flow q_e, 1/A = i0, √A = s0; its
+    neighbour a_n, q_n, 1/A = i1, all at t_n): W = u + sign·Φ traced back along
+    λ = u + sign·c to time t_n and interpolated linearly between the two nodes (sign = −1 at
+    the inlet: W₂ = u − Φ; +1 at the outlet: W₁ = u + Φ), plus the friction acting along the
     characteristic, dW/dt = −K_R u/A. r = Δt/Δx."""
-    i0 = 1.0 / A[j0]
-    i1 = 1.0 / A[j1]
-    u0 = Q[j0] * i0
-    u1 = Q[j1] * i1
-    c0, f0 = _c_phi(law, A[j0], a0, b, rho, kc, sq0)
-    _, f1 = _c_phi(law, A[j1], a0, b, rho, kc, sq0)
+    u0 = q_e * i0
+    u1 = q_n * i1
+    c0, f0 = _c_phi(law, a_e, s0, a0, b, rho, kc, sq0)
+    _, f1 = _c_phi(law, a_n, math.sqrt(a_n), a0, b, rho, kc, sq0)
     th = min(max(abs(u0 + sign * c0) * r, 0.0), 1.0)
     w = (1.0 - th) * (u0 + sign * f0) + th * (u1 + sign * f1)
     g = (1.0 - th) * u0 * i0 + th * u1 * i1
@@ -174,52 +182,58 @@ def _max_speed(A, Q, lo, hi, law, a0, b, rho):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _step(s, A, Q, lo, hi, n, dt, left, right, dx, a0, b, p_ref, law, rho, kr, ltype, rtype,
-          wk, wk_state, sa, sb, Qh, F, S, check, traces, trow):
-    """One time step of segment s (interior + both ends) to boundary values ``left`` (pressure
-    or flow) and ``right`` (pressure) at t + Δt; returns a status code."""
-    kc = math.sqrt(b / rho)
-    sq0 = math.sqrt(a0)
-    r = dt / dx                              # Courant ratio Δt/Δx, s/m
-    w_in = _trace(A, Q, lo, lo + 1, -1.0, dt, r, law, a0, b, rho, kr, kc, sq0)
-    w_out = _trace(A, Q, hi, hi - 1, 1.0, dt, r, law, a0, b, rho, kr, kc, sq0)
-    traces[trow, 0] = w_in
-    traces[trow, 1] = w_out
-    _lw_interior(A, Q, lo, n, dt, r, law, a0, b, rho, kr, Qh, F, S)
-    if ltype == J_TYPE:                      # set later by the junction solve
-        pass
-    elif ltype == P_TYPE:                      # inlet pressure: A from the tube law
+def _step(a, q, n, dt, r, left, right, a0, b, p_ref, law, rho, kr, kc, sq0, ltype, rtype,
+          sa, sb, wk1, wk2, wkc, wkp, pc, sq_in, sq_out, check):
+    """One time step Δt of one segment (interior + both ends; a, q its node arrays, views;
+    r = Δt/Δx, s/m) to boundary values ``left`` (pressure or flow) and ``right`` (pressure) at
+    t + Δt. kc = √(β/ρ), sq0 = √A₀; sq_in, sq_out = √A at the end nodes at t; a Windkessel
+    outlet has R₁, R₂, C, P_out = wk1, wk2, wkc, wkp and compliance pressure pc.
+
+    Returns (status, W₂ at the inlet, W₁ at the outlet, √A at both ends and P_c at t + Δt);
+    a junction end (J_TYPE) is left to the junction solve. Only scalars and the two node
+    arrays go in and out: every array argument of an inlined function costs reference
+    counting on each step."""
+    h = n - 1
+    a1, q1, am, qm = a[1], q[1], a[h - 1], q[h - 1]      # the ends' neighbours at t_n
+    i0, i1, im, ih = _lw_sweep(a, q, n, dt, r, law, a0, b, rho, kr)   # (end nodes: still t_n)
+    w_in = _trace(a[0], q[0], i0, sq_in, a1, q1, i1, -1.0, dt, r, law, a0, b, rho, kr, kc, sq0)
+    w_out = _trace(a[h], q[h], ih, sq_out, am, qm, im, 1.0, dt, r, law, a0, b, rho, kr, kc,
+                   sq0)
+    code = OK
+    if ltype == P_TYPE:                      # inlet pressure: A from the tube law
         ab = area(law, left, a0, b, p_ref)
-        A[lo] = ab
-        Q[lo] = ab * (w_in + _c_phi(law, ab, a0, b, rho, kc, sq0)[1])
-    else:                                    # inlet flow: A from Q = A (W₂ + Φ(A))
-        ab = _solve_area(1, w_in, left, 0.0, 0.0, 0.0, law, a0, b, rho, p_ref, A[lo])
-        if ab <= 0.0:
-            return BAD_BC
-        A[lo] = ab
-        Q[lo] = left
-    if rtype == J_TYPE:
-        return OK
-    if rtype == P_TYPE:                      # outlet pressure, optionally behind a stenosis
-        if sa == 0.0 and sb == 0.0:
-            ab = area(law, right, a0, b, p_ref)
+        sq_in = math.sqrt(ab)
+        a[0] = ab
+        q[0] = ab * (w_in + _c_phi(law, ab, sq_in, a0, b, rho, kc, sq0)[1])
+    elif ltype == Q_TYPE:                    # inlet flow: A from Q = A (W₂ + Φ(A))
+        ab = _solve_area(1, w_in, left, 0.0, 0.0, 0.0, law, a0, b, rho, p_ref, a[0])
+        if ab > 0.0:
+            sq_in = math.sqrt(ab)
+            a[0] = ab
+            q[0] = left
         else:
-            ab = _solve_area(0, w_out, right, 0.0, sa, sb, law, a0, b, rho, p_ref, A[hi])
-        pc = 0.0
-    else:                                    # Windkessel R₁ to the compliance pressure P_c
-        pc = wk_state[s]
-        ab = _solve_area(2, w_out, pc, wk[s, 0], 0.0, 0.0, law, a0, b, rho, p_ref, A[hi])
-    if ab <= 0.0:
-        return BAD_BC
-    A[hi] = ab
-    Q[hi] = ab * (w_out - _c_phi(law, ab, a0, b, rho, kc, sq0)[1])
-    if rtype == WK_TYPE:                     # C dP_c/dt = Q − (P_c − P_out)/R₂
-        wk_state[s] = pc + dt * (Q[hi] - (pc - wk[s, 3]) / wk[s, 1]) / wk[s, 2]
-    if check:
-        for j in range(lo, hi + 1):
-            if not (A[j] > 0.0) or not math.isfinite(Q[j]):
-                return BAD_AREA
-    return OK
+            code = BAD_BC
+    if rtype != J_TYPE and code == OK:
+        if rtype == P_TYPE:                  # outlet pressure, optionally behind a stenosis
+            if sa == 0.0 and sb == 0.0:
+                ab = area(law, right, a0, b, p_ref)
+            else:
+                ab = _solve_area(0, w_out, right, 0.0, sa, sb, law, a0, b, rho, p_ref, a[h])
+        else:                                # Windkessel R₁ to the compliance pressure P_c
+            ab = _solve_area(2, w_out, pc, wk1, 0.0, 0.0, law, a0, b, rho, p_ref, a[h])
+        if ab > 0.0:
+            sq_out = math.sqrt(ab)
+            a[h] = ab
+            q[h] = ab * (w_out - _c_phi(law, ab, sq_out, a0, b, rho, kc, sq0)[1])
+            if rtype == WK_TYPE:             # C dP_c/dt = Q − (P_c − P_out)/R₂
+                pc = pc + dt * (q[h] - (pc - wkp) / wk2) / wkc
+        else:
+            code = BAD_BC
+    if check and code == OK:
+        for j in range(n):
+            if not (a[j] > 0.0) or not math.isfinite(q[j]):
+                code = BAD_AREA
+    return code, w_in, w_out, sq_in, sq_out, pc
 
 
 @njit(cache=True, error_model="numpy")
@@ -229,13 +243,18 @@ def _segment_cycle(s, A, Q, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl, t_period
     """Advance one independent segment over one period with its own CFL step, recording the
     samples t_k = k·T/nt and the cycle integrals (R_eff averaged over the samples, ∫Q_in dt,
     ∫Q_out dt). The wave speed is rescanned every CHECK_EVERY steps with a 5 % margin."""
-    Qh = np.empty(n - 1)
-    F = np.empty(n - 1)
-    S = np.empty(n - 1)
-    traces = np.empty((1, 2))
+    a = A[lo:lo + n]                           # the segment's nodes (views, sliced once)
+    q = Q[lo:lo + n]
+    sq_in, sq_out = math.sqrt(a[0]), math.sqrt(a[n - 1])
+    kc = math.sqrt(b / rho)
+    sq0 = math.sqrt(a0)
+    wk1, wk2, wkc, wkp = wk[s, 0], wk[s, 1], wk[s, 2], wk[s, 3]
+    pc = wk_state[s]
     hi = lo + n - 1
     mid = lo + (n - 1) // 2
     dts = t_period / nt
+    i_dts = nt / t_period
+    i_dx = 1.0 / dx
     eps = 1e-12 * t_period
     t, k, nstep = 0.0, 0, 0
     dt_cfl = 0.0
@@ -259,19 +278,20 @@ def _segment_cycle(s, A, Q, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl, t_period
             dt_cfl = 0.95 * cfl * dx / _max_speed(A, Q, lo, hi, law, a0, b, rho)
         t_next = k * dts if k < nt else t_period
         dt = min(dt_cfl, t_next - t)
-        q_in, q_out = Q[lo], Q[hi]
-        w = (t + dt) / dts - (k - 1)            # position in the current sample interval
-        code = _step(s, A, Q, lo, hi, n, dt, l0 + w * (l1 - l0), r0 + w * (r1 - r0), dx, a0, b,
-                     p_ref, law, rho, kr, ltype, rtype, wk, wk_state, sa, sb, Qh, F, S, check,
-                     traces, 0)
+        q_in, q_out = q[0], q[n - 1]
+        w = (t + dt) * i_dts - (k - 1)          # position in the current sample interval
+        code, _, _, sq_in, sq_out, pc = _step(
+            a, q, n, dt, dt * i_dx, l0 + w * (l1 - l0), r0 + w * (r1 - r0), a0, b, p_ref, law,
+            rho, kr, kc, sq0, ltype, rtype, sa, sb, wk1, wk2, wkc, wkp, pc, sq_in, sq_out, check)
         if code != OK:
             status[s] = code
             return
-        v_in += 0.5 * (q_in + Q[lo]) * dt
-        v_out += 0.5 * (q_out + Q[hi]) * dt
+        v_in += 0.5 * (q_in + q[0]) * dt
+        v_out += 0.5 * (q_out + q[n - 1]) * dt
         t += dt
         nstep += 1
     vin[s], vout[s] = v_in, v_out
+    wk_state[s] = pc
     for j in range(lo, hi + 1):
         if not (A[j] > 0.0) or not math.isfinite(Q[j]):
             status[s] = BAD_AREA
@@ -367,9 +387,7 @@ def run_coupled(A, Q, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl, t_period, nt,
     nmax = 0
     for s in range(ns):
         nmax = max(nmax, n[s])
-    Qh = np.empty(nmax - 1)
-    F = np.empty(nmax - 1)
-    S = np.empty(nmax - 1)
+
     traces = np.zeros((ns, 2))
     qold = np.zeros((ns, 2))
     dts = t_period / nt
@@ -404,10 +422,13 @@ def run_coupled(A, Q, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl, t_period, nt,
         for s in range(ns):
             h = lo[s] + n[s] - 1
             qold[s, 0], qold[s, 1] = Q[lo[s]], Q[h]
-            code = _step(s, A, Q, lo[s], h, n[s], dt, bnd[s, 0] + wpos * (bnd[s, 1] - bnd[s, 0]),
-                         bnd[s, 2] + wpos * (bnd[s, 3] - bnd[s, 2]), dx[s], a0[s], b[s],
-                         p_ref[s], law, rho, kr, ltype[s], rtype[s], wk, wk_state, sa[s], sb[s],
-                         Qh, F, S, check, traces, s)
+            code, traces[s, 0], traces[s, 1], _, _, wk_state[s] = _step(
+                A[lo[s]:h + 1], Q[lo[s]:h + 1], n[s], dt, dt / dx[s],
+                bnd[s, 0] + wpos * (bnd[s, 1] - bnd[s, 0]),
+                bnd[s, 2] + wpos * (bnd[s, 3] - bnd[s, 2]), a0[s], b[s], p_ref[s], law, rho, kr,
+                math.sqrt(b[s] / rho), math.sqrt(a0[s]), ltype[s], rtype[s], sa[s], sb[s],
+                wk[s, 0], wk[s, 1], wk[s, 2], wk[s, 3], wk_state[s], math.sqrt(A[lo[s]]),
+                math.sqrt(A[h]), check)       # (√A afresh: the junctions moved the ends)
             if code != OK:
                 status[s] = code
                 return

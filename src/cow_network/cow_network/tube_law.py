@@ -44,11 +44,12 @@ def pressure(law, a, a0, b, p_ref):
 @njit(cache=True, inline="always", error_model="numpy")
 def area(law, p, a0, b, p_ref):
     """Inverse tube law; clipped at a small positive area (a collapsed tube is a failure the
-    caller detects, not a NaN)."""
+    caller detects, not a NaN). Written with the compliance 1/β (law 0) and A₀/β (law 1),
+    which a compiled time loop computes once per segment instead of dividing every step."""
     if law == 0:
-        a = a0 + (p - p_ref) / b
+        a = a0 + (p - p_ref) * (1.0 / b)
     else:
-        s = math.sqrt(a0) + (p - p_ref) * a0 / b
+        s = math.sqrt(a0) + (p - p_ref) * (a0 / b)
         a = s * s if s > 0.0 else 0.0
     return a if a > 1e-6 * a0 else 1e-6 * a0
 
