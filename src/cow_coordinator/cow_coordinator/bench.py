@@ -184,7 +184,7 @@ def _inversion_system(net):
     return paths, system, t_enum
 
 
-def bench_inversion(members=500, rebuild_members=50, sizes=(100, 1000, 10000), repeats=3):
+def bench_inversion(members=500, rebuild_members=50, sizes=(100, 1000, 10000), repeats=5):
     from cow_inversion.ensemble import EnsembleSpec, pool, run_ensemble
     from cow_inversion.solve import PathFlowProblem
     from cow_network.build import default_network_path
@@ -204,26 +204,34 @@ def bench_inversion(members=500, rebuild_members=50, sizes=(100, 1000, 10000), r
     spec = EnsembleSpec(members)
     run_ensemble(system, EnsembleSpec(4), workers=2)          # spawn the pool (warm)
     times = {"dpp": [], "rebuild": [], "const": [], "par": []}
-    for _ in range(repeats):                 # interleaved, so a slow spell hits all of them
-        times["dpp"].append(run_ensemble(system, spec, workers=1)[1])
+    # interleaved, so a slow spell of this VM hits all of them; the serial DPP run sits between
+    # its two comparisons, and each speed-up is the median of the ratios within a repeat
+    for _ in range(repeats):
         times["rebuild"].append(run_ensemble(system, EnsembleSpec(rebuild_members),
-                                             rebuild="parametric")[1])
+                                             rebuild="parametric")[1] / rebuild_members)
+        times["dpp"].append(run_ensemble(system, spec, workers=1)[1] / members)
+        times["par"].append(run_ensemble(system, spec, workers=2)[1] / members)
         times["const"].append(run_ensemble(system, EnsembleSpec(rebuild_members),
-                                           rebuild="constant")[1])
-        times["par"].append(run_ensemble(system, spec, workers=2)[1])
-    t_dpp, t_rebuild, t_const, t_par = (statistics.median(times[k]) for k in
-                                        ("dpp", "rebuild", "const", "par"))
-    per_dpp, per_rebuild = t_dpp / members, t_rebuild / rebuild_members
-    per_const = t_const / rebuild_members
-    out["ensemble"] = {"members": members, "repeats": repeats, "serial_dpp_s": t_dpp,
+                                           rebuild="constant")[1] / rebuild_members)
+
+    def paired(num, den):
+        return statistics.median(x / y for x, y in zip(times[num], times[den]))
+
+    per_dpp, per_rebuild, per_const, per_par = (statistics.median(times[k]) for k in
+                                                ("dpp", "rebuild", "const", "par"))
+    out["ensemble"] = {"members": members, "repeats": repeats,
+                       "serial_dpp_s": per_dpp * members,
                        "per_member_dpp_ms": 1e3 * per_dpp,
                        "per_member_rebuild_ms": 1e3 * per_rebuild,
                        "rebuild_members_measured": rebuild_members,
-                       "dpp_speedup_vs_rebuild": per_rebuild / per_dpp,
+                       "dpp_speedup_vs_rebuild": paired("rebuild", "dpp"),
+                       "dpp_speedup_vs_rebuild_of_medians": per_rebuild / per_dpp,
                        "per_member_rebuild_constant_ms": 1e3 * per_const,
-                       "dpp_speedup_vs_rebuild_constant": per_const / per_dpp,
-                       "two_process_s": t_par, "two_process_speedup": t_dpp / t_par,
-                       "repeats_s": times}
+                       "dpp_speedup_vs_rebuild_constant": paired("const", "dpp"),
+                       "two_process_s": per_par * members,
+                       "two_process_speedup": paired("dpp", "par"),
+                       "two_process_speedup_of_medians": per_dpp / per_par,
+                       "repeats_s_per_member": times}
     pool(2).shutdown()
     rows = []
     for n in sizes:
@@ -391,9 +399,9 @@ def write(results: dict, out_dir: str):
         lines.append(f"| inversion, default network: enumeration / build + first solve | "
                      f"{1e3 * d['enumeration_s']:.1f} ms / {1e3 * d['build_and_first_solve_s']:.0f}"
                      f" ms ({d['paths']} paths) | — |")
-        lines.append(f"| ensemble {e['members']} members (median of {e.get('repeats', 1)}): "
-                     f"DPP re-solve vs rebuild "
-                     f"({e['rebuild_members_measured']} rebuilt) | "
+        lines.append(f"| ensemble {e['members']} members ({e.get('repeats', 1)} interleaved "
+                     f"repeats; speed-ups: median of the ratios within a repeat): DPP re-solve "
+                     f"vs rebuild ({e['rebuild_members_measured']} rebuilt) | "
                      f"{e['per_member_dpp_ms']:.2f} vs {e['per_member_rebuild_ms']:.1f} ms per "
                      f"member → {e['dpp_speedup_vs_rebuild']:.1f}× | ≥ 5× |")
         if "per_member_rebuild_constant_ms" in e:
@@ -401,7 +409,9 @@ def write(results: dict, out_dir: str):
                          f"member (no Parameters) | {e['per_member_dpp_ms']:.2f} vs "
                          f"{e['per_member_rebuild_constant_ms']:.1f} ms per member → "
                          f"{e['dpp_speedup_vs_rebuild_constant']:.1f}× | — |")
-        lines.append(f"| ensemble on 2 processes vs 1 | {e['two_process_speedup']:.2f}× "
+        lines.append(f"| ensemble on 2 processes vs 1 (ratio of the medians "
+                     f"{e.get('two_process_speedup_of_medians', 0):.2f}×) | "
+                     f"{e['two_process_speedup']:.2f}× "
                      f"({e['serial_dpp_s']:.2f} s → {e['two_process_s']:.2f} s) | ≥ 1.7× |")
         for r in i["scaling"]:
             lines.append(f"| inversion, {r['outlets']} outlets ({r['paths']} paths): enumeration /"
@@ -443,7 +453,7 @@ def run_all(out_dir, quick=False, only=None):
              ("boileau", bench_boileau),
              ("inversion", lambda: bench_inversion(100 if quick else 500, 10 if quick else 50,
                                                    (100, 1000) if quick else (100, 1000, 10000),
-                                                   1 if quick else 3)),
+                                                   1 if quick else 5)),
              ("system", lambda: bench_system(out_dir, 1 if quick else 3, ("baseline",) if quick
                                              else bench_system.__defaults__[1])),
              ("replay", lambda: bench_replay(out_dir, 2 if quick else 5))]

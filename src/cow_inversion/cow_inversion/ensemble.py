@@ -22,6 +22,7 @@ from cow_inversion.solve import PathFlowProblem
 
 _WORKER = {}
 _POOL = {}          # persistent worker pools by size (spawned once per process)
+CHUNKS_PER_WORKER = 4
 
 
 @dataclass
@@ -100,7 +101,10 @@ def run_ensemble(system, spec: EnsembleSpec, solver="CLARABEL", workers=1, rebui
     elif workers <= 1:
         xs = _solve_chunk((system, solver, key, b, delta, sigma))
     else:
-        chunks = np.array_split(np.arange(spec.members), workers)
+        # more chunks than workers: a worker that is slowed (a shared core) takes fewer; a
+        # member's bits do not depend on which worker solves it
+        chunks = [c for c in np.array_split(np.arange(spec.members), CHUNKS_PER_WORKER * workers)
+                  if len(c)]
         parts = list(pool(workers).map(
             _solve_chunk, [(system, solver, key, b[c], delta[c], sigma[c]) for c in chunks]))
         xs = np.vstack(parts)
