@@ -1,13 +1,14 @@
 """Robustness ensemble (Appendix B).
 
 Member k solves Eq 15 with b' = b (1 + η_k ξ_k), ξ_k ~ U[−1, 1] per entry, η_k ~ U[η_lo, η_hi],
-and δ_k, σ_k log-uniform in their ranges (default [0.01, 100]). All random numbers are drawn
-up front from one seeded generator, so the members are the same whether they are solved in
-this process or spread over a process pool — and each worker compiles the DPP problem once per
+and δ_k, σ_k log-uniform in their ranges (default [0.01, 100]). All random numbers are drawn up
+front from one seeded generator, so the members are the same whether they are solved in this
+process or spread over a process pool — and each worker compiles the DPP problem once per
 system and re-solves it for its members with one persistent Clarabel solver (created at the
-nominal point, so a member's bits do not depend on the worker or on the members before it). The pool is spawned once per process and reused. Per path: median, quartiles, Tukey whiskers (most extreme member
-within 1.5 IQR of the box), mean μ_p, standard deviation σ_p, and the stability score
-score_p = 1/(1 + σ_p/μ_p) (0 for a path that never carries flow).
+nominal point, so a member's bits do not depend on the worker or on the members before it). The
+pool is spawned once per process and reused. Per path: median, quartiles, Tukey whiskers (most
+extreme member within 1.5 IQR of the box), mean μ_p, standard deviation σ_p, and the stability
+score score_p = 1/(1 + σ_p/μ_p) (0 for a path that never carries flow).
 """
 from __future__ import annotations
 
