@@ -1,6 +1,7 @@
 """`cow run --resume DIR` (issue 7.2): a run killed in the middle of an outer iteration —
 a node, or the coordinator itself — continues from its last completed outer iteration and
 writes the summary.json of the uninterrupted run (all but timing, process ids and domain)."""
+import json
 import os
 import re
 import signal
@@ -17,6 +18,15 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow,
               pytest.mark.xdist_group("resume")]
 SCENARIO = os.path.join(ROOT, "tests", "data", "resume.yaml")
 RUN_SPECIFIC = ("timing_s", "processes", "run")
+
+
+def _tag(manifest):
+    """The tag of the run's last checkpoint ("c<condition>i<outer iteration>"), "" if none."""
+    try:
+        with open(manifest) as f:
+            return json.load(f)["tag"]
+    except (OSError, ValueError, KeyError):
+        return ""
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +47,13 @@ def test_killed_run_resumes_to_the_same_summary(tmp_path, uninterrupted, victim)
     for line in proc.stderr:                          # into the second condition, iteration 4
         if re.search(r"scenario: outer 4 ", line):     # printed as iteration 4 starts
             break
-    time.sleep(0.15)                                  # … and into it
+    # the line may be read late on a loaded machine (an outer iteration takes ~0.2 s): kill as
+    # soon as the checkpoint of iteration 3 or later of the second condition is on disk
+    manifest = os.path.join(out, "checkpoint", "manifest.json")
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not re.fullmatch(r"c1i([3-9]|1\d)",
+                                                             _tag(manifest)):
+        time.sleep(0.005)
     os.kill(pid, signal.SIGKILL)
     proc.communicate(timeout=60)
     assert proc.returncode != 0

@@ -1,4 +1,4 @@
-# Two conditions (the baseline anatomy for the CAM set-points, then a fetal-type PCA), eight
+# Two conditions (the baseline anatomy for the CAM set-points, then a fetal-type PCA), twelve
 # outer iterations each that cannot converge (unreachable 1D tolerance) on a coarse 1D grid:
 # long enough to be killed in the middle and resumed (tests/test_resume_e2e.py).
 description: resume test - interrupted and continued runs
@@ -14,6 +14,6 @@ oned:
   tolerance: 1.0e-15
   dx_max_mm: 5.0
 outer:
-  max_iterations: 8
+  max_iterations: 12
 inversion:
   enabled: true
