@@ -54,6 +54,7 @@ def test_killed_run_resumes_to_the_same_summary(tmp_path, uninterrupted, victim)
     while time.monotonic() < deadline and not re.fullmatch(r"c1i([3-9]|1\d)",
                                                              _tag(manifest)):
         time.sleep(0.005)
+    killed_after = _tag(manifest)
     os.kill(pid, signal.SIGKILL)
     proc.communicate(timeout=60)
     assert proc.returncode != 0
@@ -69,6 +70,7 @@ def test_killed_run_resumes_to_the_same_summary(tmp_path, uninterrupted, victim)
     assert bag_info(os.path.join(out, "run.mcap")).messages > 0         # and the second
     assert not os.path.exists(os.path.join(out, "checkpoint"))          # nothing to resume now
     record_figure(f"resume_{victim}", {"victim": victim, "identical_summary": True,
+                                       "killed_after_checkpoint": killed_after,
                                        "outer_iterations": resumed["outer_iterations"]})
 
 
