@@ -20,13 +20,16 @@ SCENARIO = os.path.join(ROOT, "tests", "data", "resume.yaml")
 RUN_SPECIFIC = ("timing_s", "processes", "run")
 
 
-def _tag(manifest):
-    """The tag of the run's last checkpoint ("c<condition>i<outer iteration>"), "" if none."""
+def _checkpoint(manifest):
+    """(condition, outer iteration) of the run's last checkpoint (its tag is
+    "c<condition>i<outer iteration>"); (-1, -1) before the first."""
     try:
         with open(manifest) as f:
-            return json.load(f)["tag"]
+            tag = json.load(f)["tag"]
     except (OSError, ValueError, KeyError):
-        return ""
+        return (-1, -1)
+    c, i = re.fullmatch(r"c(\d+)i(\d+)", tag).groups()
+    return int(c), int(i)
 
 
 @pytest.fixture(scope="module")
@@ -41,20 +44,17 @@ def uninterrupted(tmp_path_factory):
 def test_killed_run_resumes_to_the_same_summary(tmp_path, uninterrupted, victim):
     out = str(tmp_path / "run")
     env = dict(os.environ, COWSIM_WORKSPACE=os.path.join(ROOT, "ros2_ws"))
-    proc = subprocess.Popen([COW, "run", SCENARIO, "--out", out], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=env)
+    proc = subprocess.Popen([COW, "run", SCENARIO, "--out", out, "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     pid = proc.pid if victim == "coordinator" else node_pid(proc.pid, victim)
-    for line in proc.stderr:                          # into the second condition, iteration 4
-        if re.search(r"scenario: outer 4 ", line):     # printed as iteration 4 starts
-            break
-    # the line may be read late on a loaded machine (an outer iteration takes ~0.2 s): kill as
-    # soon as the checkpoint of iteration 3 or later of the second condition is on disk
+    # into the second condition, iteration 4: as soon as the checkpoint of its iteration 3 is
+    # on disk (an outer iteration takes ~0.2 s, so the kill must not wait on a progress line a
+    # loaded machine may deliver late)
     manifest = os.path.join(out, "checkpoint", "manifest.json")
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not re.fullmatch(r"c1i([3-9]|1\d)",
-                                                             _tag(manifest)):
+    while time.monotonic() < deadline and _checkpoint(manifest) < (1, 3):
         time.sleep(0.005)
-    killed_after = _tag(manifest)
+    killed_after = _checkpoint(manifest)
     os.kill(pid, signal.SIGKILL)
     proc.communicate(timeout=60)
     assert proc.returncode != 0
@@ -70,7 +70,7 @@ def test_killed_run_resumes_to_the_same_summary(tmp_path, uninterrupted, victim)
     assert bag_info(os.path.join(out, "run.mcap")).messages > 0         # and the second
     assert not os.path.exists(os.path.join(out, "checkpoint"))          # nothing to resume now
     record_figure(f"resume_{victim}", {"victim": victim, "identical_summary": True,
-                                       "killed_after_checkpoint": killed_after,
+                                       "killed_after_checkpoint": list(killed_after),
                                        "outer_iterations": resumed["outer_iterations"]})
 
 

@@ -38,11 +38,12 @@ def main():
         out.append(f"| {node} | {k['detected_s']:.3f} s | {k['exited_s']:.2f} s | "
                    f"{h['detected_s']:.2f} s | {h['exited_s']:.2f} s | `{k['message']}` |")
     rs = [os.path.basename(p)[7:-5] for p in sorted(glob.glob(os.path.join(D, "resume_*.json")))]
-    after = ", ".join(f"{r} after {load(f'resume_{r}').get('killed_after_checkpoint', '?')}"
-                      for r in rs)
-    out += ["", f"Resume: killed {after} (checkpoint tag c<condition>i<outer iteration>: in the "
-                f"outer iteration after it); every resumed summary.json equal to the "
-                f"uninterrupted one."]
+    after = []
+    for r in rs:
+        c, i = load(f"resume_{r}")["killed_after_checkpoint"]
+        after.append(f"{r} in outer iteration {i + 1} of condition {c + 1}")
+    out += ["", f"Resume: killed {', '.join(after)}, as soon as the checkpoint before it was on "
+                f"disk; every resumed summary.json equal to the uninterrupted one."]
     c = load("concurrency")
     out += ["", f"Concurrency: {c['runs']} runs of `baseline` started at once finished in "
                 f"{c['wall_s']:.0f} s on domains {sorted(c['domains'])}, each identical to a run "

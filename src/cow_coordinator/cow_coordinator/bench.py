@@ -104,7 +104,9 @@ def bench_oned_default(repeats=3):
 
 def _scaling_fit(rows):
     """Growth exponents of wall time per simulated second against cells (all sizes, the three
-    largest) and against cell-steps; ns per cell-step and cells per segment per row."""
+    largest) and against cell-steps; ns per cell-step and cells per segment per row; and the
+    least-squares split of a cell-step's cost, ns = per cell + (per segment step)/(cells per
+    segment)."""
     x = np.log([r["cells"] for r in rows])
     y = np.log([r["wall_s_per_simulated_s"] for r in rows])
     for r in rows:
@@ -112,9 +114,13 @@ def _scaling_fit(rows):
         r["ns_per_cell_step"] = 1e9 * r["wall_s_per_simulated_s"] / r["cell_steps_per_simulated_s"]
     xw = np.log([r["cell_steps_per_simulated_s"] for r in rows])
     big = slice(-3, None) if len(rows) >= 3 else slice(None)
+    per_segment, per_cell = np.polyfit([1.0 / r["cells_per_segment"] for r in rows],
+                                       [r["ns_per_cell_step"] for r in rows], 1)
     return {"rows": rows, "growth_exponent": float(np.polyfit(x, y, 1)[0]),
             "growth_exponent_largest3": float(np.polyfit(x[big], y[big], 1)[0]),
-            "growth_exponent_vs_cell_steps": float(np.polyfit(xw, y, 1)[0])}
+            "growth_exponent_vs_cell_steps": float(np.polyfit(xw, y, 1)[0]),
+            "ns_per_segment_step_fixed": float(per_segment),
+            "ns_per_cell_step_interior": float(per_cell)}
 
 
 def bench_oned_scaling(outlets=(10, 100, 1000, 10000, 40000), period=0.05, repeats=3):
@@ -381,7 +387,9 @@ def write(results: dict, out_dir: str):
         goal = "≤ 1.1" if key == "1_core" else "—"
         n = int(key.split("_")[0])
         lines.append(f"| 1D cost growth with cells, {n} core{'s' if n > 1 else ''} ({cells}; "
-                     f"ns per cell-step {ns}) | exponent {f['growth_exponent']:.3f} overall, "
+                     f"ns per cell-step {ns}; fit: {f['ns_per_cell_step_interior']:.1f} ns per "
+                     f"cell + {f['ns_per_segment_step_fixed']:.0f} ns per segment step) | "
+                     f"exponent {f['growth_exponent']:.3f} overall, "
                      f"{f['growth_exponent_largest3']:.3f} over the 3 largest, "
                      f"{f['growth_exponent_vs_cell_steps']:.3f} against cell-steps | {goal} |")
     b = results.get("boileau")
@@ -399,18 +407,17 @@ def write(results: dict, out_dir: str):
         lines.append(f"| inversion, default network: enumeration / build + first solve | "
                      f"{1e3 * d['enumeration_s']:.1f} ms / {1e3 * d['build_and_first_solve_s']:.0f}"
                      f" ms ({d['paths']} paths) | — |")
-        lines.append(f"| ensemble {e['members']} members ({e.get('repeats', 1)} interleaved "
+        lines.append(f"| ensemble {e['members']} members ({e['repeats']} interleaved "
                      f"repeats; speed-ups: median of the ratios within a repeat): DPP re-solve "
                      f"vs rebuild ({e['rebuild_members_measured']} rebuilt) | "
                      f"{e['per_member_dpp_ms']:.2f} vs {e['per_member_rebuild_ms']:.1f} ms per "
                      f"member → {e['dpp_speedup_vs_rebuild']:.1f}× | ≥ 5× |")
-        if "per_member_rebuild_constant_ms" in e:
-            lines.append(f"| ensemble: DPP re-solve vs a problem with constant data built per "
-                         f"member (no Parameters) | {e['per_member_dpp_ms']:.2f} vs "
-                         f"{e['per_member_rebuild_constant_ms']:.1f} ms per member → "
-                         f"{e['dpp_speedup_vs_rebuild_constant']:.1f}× | — |")
+        lines.append(f"| ensemble: DPP re-solve vs a problem with constant data built per "
+                     f"member (no Parameters) | {e['per_member_dpp_ms']:.2f} vs "
+                     f"{e['per_member_rebuild_constant_ms']:.1f} ms per member → "
+                     f"{e['dpp_speedup_vs_rebuild_constant']:.1f}× | — |")
         lines.append(f"| ensemble on 2 processes vs 1 (ratio of the medians "
-                     f"{e.get('two_process_speedup_of_medians', 0):.2f}×) | "
+                     f"{e['two_process_speedup_of_medians']:.2f}×) | "
                      f"{e['two_process_speedup']:.2f}× "
                      f"({e['serial_dpp_s']:.2f} s → {e['two_process_s']:.2f} s) | ≥ 1.7× |")
         for r in i["scaling"]:

@@ -143,15 +143,14 @@ class PathFlowProblem:
 
     def _prime(self):
         """Create the persistent Clarabel solver at the nominal point (b of the system,
-        δ = σ = 1), whose equilibration every later data update keeps."""
+        δ = σ = 1), whose equilibration every later data update keeps. cvxpy holds no Clarabel
+        solver at this point: none was made yet, or a fall-back solver replaced the compiled
+        program, which empties cvxpy's solver cache; so this solve creates a new one."""
         import cvxpy as cp
 
         self.b.value = self.system.b * UL_PER_ML
         self.delta.value = 1.0
         self.sigma.value = 1.0
-        # cvxpy keeps the solver object of a warm-started solve here (by solver name); with it
-        # empty, the next warm-started solve creates a new one from the current data
-        self.problem._solver_cache.clear()
         try:
             self._solve_with("CLARABEL")
         except (cp.error.SolverError, ValueError):   # the member's own solve reports it
