@@ -109,8 +109,7 @@ class OneDCoupling:
                 solver.set_state_from_pressure(solver.p_ref)
             else:
                 solver.set_reference_pressure(model.net.reference_pressure)
-                solver.A[:] = np.repeat(solver.a0, solver.n)
-                solver.Q[:] = 0.0
+                solver.reset_state()
         cyc = solver.run_cycle(period, nt, p, self.lrow, self.rrow)
         self.cycle += 1
         r_eff = np.full(len(model.resistance), np.nan)

@@ -3,9 +3,13 @@
 All segments live in one flat array of nodes with per-segment offsets; one compiled call
 advances every segment over a cardiac period (:mod:`cow_network.oned_kernel`).
 
-Time step. The scheme is explicit, so each segment's step obeys its own CFL limit
-Δt ≤ CFL·Δx/max(|u| + c), recomputed every step (local time stepping: segments are coupled only
-through the 0D nodal pressures, so each may march with its own Δt). The paper's Δt = 5·10⁻⁴ s
+Time step. The scheme is explicit, so a segment's step obeys its CFL limit
+Δt ≤ CFL·Δx/max(|u| + c). Segments are coupled only through the 0D nodal pressures, so they need
+not share a step (local time stepping): they march in groups of segments with similar limits
+(their reference steps Δx/c(A₀) within GROUP_SPREAD of each other, at most GROUP_CELLS cells),
+each group on the smallest limit of its members, rescanned every few steps. One group is one
+loop over its nodes per step, so the per-step overhead of a loop is shared by its segments
+(intracranial segments are short: ten cells is common). The paper's Δt = 5·10⁻⁴ s
 with Δx = 1 mm would be a Courant number of ~10 at the c ≈ 15–25 m/s of intracranial arteries,
 beyond the explicit limit; we keep the paper's Δx ≤ 1 mm and ≥ 10 cells per segment and let the
 CFL condition set Δt (~3·10⁻⁵ s at Δx = 1 mm). Boundary waveforms are sampled at the exchange
@@ -17,11 +21,37 @@ import math
 import time
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from cow_interfaces.errors import ConfigError, NumericalError
 from cow_network import oned_kernel as K
-from cow_network.tube_law import LAWS, area, beta
+from cow_network.tube_law import LAWS, PAPER, area, beta
+
+GROUP_CELLS = 256       # cells per marching group at most (several groups per core)
+GROUP_SPREAD = 1.10     # a group's reference steps are within 10 % of its smallest
+
+
+def cfl_groups(dt_ref, cells, max_cells=GROUP_CELLS, spread=GROUP_SPREAD):
+    """Marching groups: the segments sorted by reference step dt_ref; consecutive ones join a
+    group while their dt_ref is within ``spread`` of its smallest and it has at most
+    ``max_cells`` cells (a longer segment is a group alone). Returns (order, ptr): group g is
+    order[ptr[g]:ptr[g+1]], the groups sorted by cost (cells / step), the largest first."""
+    by_dt = np.argsort(dt_ref, kind="stable")
+    groups, cur, cur_cells = [], [], 0
+    for s in by_dt:
+        if cur and (dt_ref[s] > spread * dt_ref[cur[0]] or cur_cells + cells[s] > max_cells):
+            groups.append(cur)
+            cur, cur_cells = [], 0
+        cur.append(int(s))
+        cur_cells += int(cells[s])
+    if cur:
+        groups.append(cur)
+    cost = [sum(int(cells[s]) for s in g) / dt_ref[g[0]] for g in groups]
+    groups = [groups[i] for i in np.argsort(cost, kind="stable")[::-1]]
+    order = np.array([s for g in groups for s in g], np.int64)
+    ptr = np.cumsum([0] + [len(g) for g in groups]).astype(np.int64)
+    return order, ptr
 
 
 @dataclass
@@ -55,15 +85,29 @@ class OneDSolver:
         cells = np.maximum(int(min_cells), np.ceil(L / dx_max - 1e-9).astype(np.int64))
         self.dx = L / cells
         self.n = (cells + 1).astype(np.int64)
-        self.lo = np.concatenate([[0], np.cumsum(self.n)[:-1]]).astype(np.int64)
         self.a0 = math.pi * r ** 2
         self.b = beta(self.law, youngs_modulus, wall_thickness, self.a0)
+        # the marching groups, each one consecutive range of nodes (lo: first node of a segment)
+        c0 = np.sqrt(self.b * (self.a0 if self.law == PAPER else np.sqrt(self.a0) / (2.0 * self.a0))
+                     / self.rho)
+        self.order, self.group_ptr = cfl_groups(self.dx / c0, cells)
+        self.lo = np.empty(self.n_seg, np.int64)
+        self.lo[self.order] = np.concatenate([[0], np.cumsum(self.n[self.order])[:-1]])
+        # per node: 1/Δx and the flux coefficient cb of its segment (B = cb A² or cb A^{3/2})
+        cb = self.b / (2.0 * self.rho) if self.law == PAPER else self.b / (3.0 * self.rho * self.a0)
+        self.node_idx = np.empty(int(self.n.sum()))
+        self.node_cb = np.empty(int(self.n.sum()))
+        for s in range(self.n_seg):
+            self.node_idx[self.segment_slice(s)] = 1.0 / self.dx[s]
+            self.node_cb[self.segment_slice(s)] = cb[s]
         self.p_ref = np.zeros(self.n_seg)
         self.sa = np.zeros(self.n_seg)
         self.sb = np.zeros(self.n_seg)
         total = int(self.n.sum())
-        self.A = np.repeat(self.a0, self.n)
+        self.A = np.empty(total)
         self.Q = np.zeros(total)
+        self.inv = np.empty(total)                   # scratch: 1/A at t_n, per node
+        self.reset_state()
         self.wk = np.zeros((self.n_seg, 4))
         self.wk_state = np.zeros(self.n_seg)
         self.cycles = 0
@@ -78,6 +122,12 @@ class OneDSolver:
 
     def set_reference_pressure(self, p_ref):
         self.p_ref = np.asarray(p_ref, float) * np.ones(self.n_seg)
+
+    def reset_state(self):
+        """A = A₀, Q = 0 in every segment."""
+        for s in range(self.n_seg):
+            self.A[self.segment_slice(s)] = self.a0[s]
+        self.Q[:] = 0.0
 
     def set_state_from_pressure(self, p):
         """A(x) at pressure p (per segment), Q = 0."""
@@ -108,7 +158,8 @@ class OneDSolver:
         steps = np.zeros(ns, np.int64)
         status = np.zeros(ns, np.int64)
         t0 = time.perf_counter()
-        common = (self.A, self.Q, self.lo, self.n, self.dx, self.a0, self.b, self.p_ref,
+        nodes = (self.A, self.Q, self.inv, self.node_idx, self.node_cb)
+        common = (self.lo, self.n, self.dx, self.a0, self.b, self.p_ref,
                   self.law, self.rho, self.kr, self.cfl, float(period), int(nt), ltype,
                   np.asarray(lrow, np.int64), rtype, np.asarray(rrow, np.int64), ptab, qtab,
                   self.wk, self.wk_state, self.sa, self.sb)
@@ -117,9 +168,11 @@ class OneDSolver:
         if junctions:
             ends = [e for j in junctions for e in j]
             jptr = np.cumsum([0] + [len(j) for j in junctions]).astype(np.int64)
-            K.run_coupled(*common, jptr, np.asarray(ends, np.int64).reshape(-1, 2), *results)
+            K.run_coupled(*nodes, self.order, *common, jptr,
+                          np.asarray(ends, np.int64).reshape(-1, 2), *results)
         else:
-            K.run_independent(*common, *results)
+            with numba.parallel_chunksize(1):        # groups to threads as they come free
+                K.run_independent(*nodes, self.order, self.group_ptr, *common, *results)
         wall = time.perf_counter() - t0
         if np.any(status != K.OK):
             s = int(np.flatnonzero(status != K.OK)[0])

@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from cow_network.tube_law import area, dpda, phi, pressure, wave_speed
+from cow_network.tube_law import area_c, compliance, dpda, phi, pressure, wave_speed
 
 P_TYPE, Q_TYPE, WK_TYPE, J_TYPE = 0, 1, 2, 3
 OK, BAD_AREA, BAD_BC = 0, 1, 2
@@ -45,43 +45,43 @@ def _node_flux(law, cb, a, q):
     return inv, q * q * inv + (cb * a * a if law == 0 else cb * a * math.sqrt(a)), q * inv
 
 
-@njit(cache=True, fastmath=FAST, inline="always", error_model="numpy")
-def _lw_sweep(a, q, n, dt, r, law, a0, b, rho, kr):
-    """Two-step (Richtmyer) Lax–Wendroff update of the interior nodes 1 .. n-2 of one
-    segment's nodes a, q (views; r = Δt/Δx), in one sweep:
+@njit(cache=True, fastmath=FAST, error_model="numpy")
+def _lw_sweep(a, q, inv, idx, cbn, dt, kr, law):
+    """Two-step (Richtmyer) Lax–Wendroff update of the inner nodes 1 .. N-2 of node arrays
+    a, q holding consecutive segments (views; idx = 1/Δx of each node's segment, 1/m; cbn its
+    flux coefficient cb, B = cb A² (law 0) or cb A^{3/2} (law 1)), in one sweep:
 
         U*_{i+½} = ½(U_i + U_{i+1}) − Δt/(2Δx) (F_{i+1} − F_i) + Δt/4 (S_i + S_{i+1})
         U_i ← U_i − Δt/Δx (F*_{i+½} − F*_{i−½}) + Δt/2 (S*_{i−½} + S*_{i+½})
 
     with F = (Q, Q²/A + B), S = (0, −K_R Q/A). Node i is updated as soon as half node i+½ is
-    known (its old value is no longer needed), so the half-node values stay in registers.
-    Returns 1/A at t_n at nodes 0, 1, n-2, n-1 (the characteristic traces reuse them)."""
-    hr = 0.5 * r
+    known (its old value is no longer needed), so the half-node values stay in registers. The
+    "half node" between the last node of a segment and the first of the next is meaningless,
+    and so are the two end nodes it updates: the boundary conditions overwrite every end node
+    (their t_n values are saved before the sweep). inv ← 1/A at t_n at every node (the
+    characteristic traces use it). Indices start at 0 (views): no negative-index handling."""
     qd = 0.25 * dt * kr
     fd = 0.5 * dt * kr
-    cb = b / (2.0 * rho) if law == 0 else b / (3.0 * rho * a0)
     a1 = a[0]
     q1 = q[0]
-    i1, f1, s1 = _node_flux(law, cb, a1, q1)
-    i_first = i_second = i1
-    i_prev = i1
+    i1, f1, s1 = _node_flux(law, cbn[0], a1, q1)
+    inv[0] = i1
     qm = fm = sm = 0.0                       # Q*, F*₂, Q*/A* at the previous half node
-    for i in range(n - 1):
+    for i in range(a.shape[0] - 1):
+        r = dt * idx[i]
+        hr = 0.5 * r
         a2 = a[i + 1]
         q2 = q[i + 1]
-        i2, f2, s2 = _node_flux(law, cb, a2, q2)
+        i2, f2, s2 = _node_flux(law, cbn[i + 1], a2, q2)
+        inv[i + 1] = i2
         ah = 0.5 * (a1 + a2) - hr * (q2 - q1)
         qh = 0.5 * (q1 + q2) - hr * (f2 - f1) - qd * (s1 + s2)
-        _, fh, sh = _node_flux(law, cb, ah, qh)
+        _, fh, sh = _node_flux(law, cbn[i], ah, qh)
         if i > 0:
             a[i] = a1 - r * (qh - qm)
             q[i] = q1 + (-r * (fh - fm) - fd * (sm + sh))
-        else:
-            i_second = i2
         qm, fm, sm = qh, fh, sh
-        i_prev = i1
-        a1, q1, f1, s1, i1 = a2, q2, f2, s2, i2
-    return i_first, i_second, i_prev, i1
+        a1, q1, f1, s1 = a2, q2, f2, s2
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -182,121 +182,185 @@ def _max_speed(A, Q, lo, hi, law, a0, b, rho):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _step(a, q, n, dt, r, left, right, a0, b, p_ref, law, rho, kr, kc, sq0, ltype, rtype,
-          sa, sb, wk1, wk2, wkc, wkp, pc, sq_in, sq_out, check):
-    """One time step Δt of one segment (interior + both ends; a, q its node arrays, views;
-    r = Δt/Δx, s/m) to boundary values ``left`` (pressure or flow) and ``right`` (pressure) at
-    t + Δt. kc = √(β/ρ), sq0 = √A₀; sq_in, sq_out = √A at the end nodes at t; a Windkessel
-    outlet has R₁, R₂, C, P_out = wk1, wk2, wkc, wkp and compliance pressure pc.
+def _inlet(ltype, left, a_e, q_e, i_e, sq_e, a_n, q_n, i_n, dt, r, a0, b, p_ref, cmp, law, rho,
+           kr, kc, sq0):
+    """The inlet node at t + Δt from the end node (a_e, q_e, 1/A = i_e, √A = sq_e) and its
+    neighbour (a_n, q_n, 1/A = i_n) at t_n, r = Δt/Δx: W₂ traced along its characteristic, then
+    pressure ``left`` (A from the tube law) or flow ``left`` (A from Q = A (W₂ + Φ(A))).
+    cmp is the segment's compliance (tube_law.compliance). Returns (status, W₂, A, Q, √A); a
+    junction inlet keeps its t_n state for the junction solve."""
+    w = _trace(a_e, q_e, i_e, sq_e, a_n, q_n, i_n, -1.0, dt, r, law, a0, b, rho, kr, kc, sq0)
+    if ltype == P_TYPE:
+        ab = area_c(law, left, a0, cmp, p_ref)
+        sq = math.sqrt(ab)
+        return OK, w, ab, ab * (w + _c_phi(law, ab, sq, a0, b, rho, kc, sq0)[1]), sq
+    if ltype == Q_TYPE:
+        ab = _solve_area(1, w, left, 0.0, 0.0, 0.0, law, a0, b, rho, p_ref, a_e)
+        if ab > 0.0:
+            return OK, w, ab, left, math.sqrt(ab)
+        return BAD_BC, w, a_e, q_e, sq_e
+    return OK, w, a_e, q_e, sq_e
 
-    Returns (status, W₂ at the inlet, W₁ at the outlet, √A at both ends and P_c at t + Δt);
-    a junction end (J_TYPE) is left to the junction solve. Only scalars and the two node
-    arrays go in and out: every array argument of an inlined function costs reference
-    counting on each step."""
-    h = n - 1
-    a1, q1, am, qm = a[1], q[1], a[h - 1], q[h - 1]      # the ends' neighbours at t_n
-    i0, i1, im, ih = _lw_sweep(a, q, n, dt, r, law, a0, b, rho, kr)   # (end nodes: still t_n)
-    w_in = _trace(a[0], q[0], i0, sq_in, a1, q1, i1, -1.0, dt, r, law, a0, b, rho, kr, kc, sq0)
-    w_out = _trace(a[h], q[h], ih, sq_out, am, qm, im, 1.0, dt, r, law, a0, b, rho, kr, kc,
-                   sq0)
-    code = OK
-    if ltype == P_TYPE:                      # inlet pressure: A from the tube law
-        ab = area(law, left, a0, b, p_ref)
-        sq_in = math.sqrt(ab)
-        a[0] = ab
-        q[0] = ab * (w_in + _c_phi(law, ab, sq_in, a0, b, rho, kc, sq0)[1])
-    elif ltype == Q_TYPE:                    # inlet flow: A from Q = A (W₂ + Φ(A))
-        ab = _solve_area(1, w_in, left, 0.0, 0.0, 0.0, law, a0, b, rho, p_ref, a[0])
-        if ab > 0.0:
-            sq_in = math.sqrt(ab)
-            a[0] = ab
-            q[0] = left
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _outlet(rtype, right, a_e, q_e, i_e, sq_e, a_n, q_n, i_n, dt, r, a0, b, p_ref, cmp, law,
+            rho, kr, kc, sq0, sa, sb, wk1, wk2, wkc, wkp, pc):
+    """The outlet node at t + Δt (arguments as for :func:`_inlet`): W₁ traced, then pressure
+    ``right`` — behind the lumped stenosis ΔP = sa Q + sb |Q| Q if there is one — or a
+    Windkessel R₁ (wk1) to the compliance pressure pc, C dP_c/dt = Q − (P_c − P_out)/R₂ with
+    R₂, C, P_out = wk2, wkc, wkp. Returns (status, W₁, A, Q, √A, P_c at t + Δt); a junction
+    outlet keeps its t_n state."""
+    w = _trace(a_e, q_e, i_e, sq_e, a_n, q_n, i_n, 1.0, dt, r, law, a0, b, rho, kr, kc, sq0)
+    if rtype == J_TYPE:
+        return OK, w, a_e, q_e, sq_e, pc
+    if rtype == P_TYPE:
+        if sa == 0.0 and sb == 0.0:
+            ab = area_c(law, right, a0, cmp, p_ref)
         else:
-            code = BAD_BC
-    if rtype != J_TYPE and code == OK:
-        if rtype == P_TYPE:                  # outlet pressure, optionally behind a stenosis
-            if sa == 0.0 and sb == 0.0:
-                ab = area(law, right, a0, b, p_ref)
-            else:
-                ab = _solve_area(0, w_out, right, 0.0, sa, sb, law, a0, b, rho, p_ref, a[h])
-        else:                                # Windkessel R₁ to the compliance pressure P_c
-            ab = _solve_area(2, w_out, pc, wk1, 0.0, 0.0, law, a0, b, rho, p_ref, a[h])
-        if ab > 0.0:
-            sq_out = math.sqrt(ab)
-            a[h] = ab
-            q[h] = ab * (w_out - _c_phi(law, ab, sq_out, a0, b, rho, kc, sq0)[1])
-            if rtype == WK_TYPE:             # C dP_c/dt = Q − (P_c − P_out)/R₂
-                pc = pc + dt * (q[h] - (pc - wkp) / wk2) / wkc
-        else:
-            code = BAD_BC
-    if check and code == OK:
-        for j in range(n):
-            if not (a[j] > 0.0) or not math.isfinite(q[j]):
-                code = BAD_AREA
-    return code, w_in, w_out, sq_in, sq_out, pc
+            ab = _solve_area(0, w, right, 0.0, sa, sb, law, a0, b, rho, p_ref, a_e)
+    else:
+        ab = _solve_area(2, w, pc, wk1, 0.0, 0.0, law, a0, b, rho, p_ref, a_e)
+    if not ab > 0.0:
+        return BAD_BC, w, a_e, q_e, sq_e, pc
+    sq = math.sqrt(ab)
+    qb = ab * (w - _c_phi(law, ab, sq, a0, b, rho, kc, sq0)[1])
+    if rtype == WK_TYPE:
+        pc = pc + dt * (qb - (pc - wkp) / wk2) / wkc
+    return OK, w, ab, qb, sq, pc
 
 
 @njit(cache=True, error_model="numpy")
-def _segment_cycle(s, A, Q, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl, t_period, nt,
-                   ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa, sb,
-                   qin, qout, qmid, amid, rint, vin, vout, steps, status):
-    """Advance one independent segment over one period with its own CFL step, recording the
-    samples t_k = k·T/nt and the cycle integrals (R_eff averaged over the samples, ∫Q_in dt,
-    ∫Q_out dt). The wave speed is rescanned every CHECK_EVERY steps with a 5 % margin."""
-    a = A[lo:lo + n]                           # the segment's nodes (views, sliced once)
-    q = Q[lo:lo + n]
-    sq_in, sq_out = math.sqrt(a[0]), math.sqrt(a[n - 1])
-    kc = math.sqrt(b / rho)
-    sq0 = math.sqrt(a0)
-    wk1, wk2, wkc, wkp = wk[s, 0], wk[s, 1], wk[s, 2], wk[s, 3]
-    pc = wk_state[s]
-    hi = lo + n - 1
-    mid = lo + (n - 1) // 2
+def _march(segs, A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl, t_period, nt,
+           ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa, sb, jptr, jends,
+           qin, qout, qmid, amid, rint, vin, vout, steps, status):
+    """Advance the segments ``segs`` — consecutive in the node arrays — over one period on one
+    CFL step (the smallest of theirs, rescanned every CHECK_EVERY steps with a 5 % margin),
+    recording the samples t_k = k·T/nt and the cycle integrals (R_eff averaged over the
+    samples, ∫Q_in dt, ∫Q_out dt). A step: one Lax–Wendroff sweep over all their nodes, both
+    ends of every segment, then the junctions jptr/jends (if any) between them.
+
+    Per-segment data is copied into tables indexed by the segment's place j in the group, and
+    node indices are unsigned offsets into views of the group's nodes: no negative-index
+    handling on the hot path."""
+    m = segs.shape[0]
+    first = lo[segs[0]]
+    last = lo[segs[m - 1]] + n[segs[m - 1]] - 1
+    na, nq = A[first:last + 1], Q[first:last + 1]
+    ni, nx, nc = inv[first:last + 1], idx[first:last + 1], cbn[first:last + 1]
+    ix = np.empty((m, 5), np.uint64)    # inlet, its neighbour, outlet, its neighbour, middle
+    typ = np.empty((m, 2), np.int64)    # boundary types at inlet and outlet
+    g_a0, g_b, g_pr, g_cmp = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    g_kc, g_sq0, g_sa, g_sb = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    g_wk = np.empty((m, 4))             # R₁, R₂, C, P_out
+    e = np.empty((m, 8))            # t_n: A, Q at inlet, its neighbour, outlet, its neighbour
+    bnd = np.empty((m, 4))          # boundary values at t_k and t_k+1: l0, l1, r0, r1
+    sq = np.empty((m, 2))           # √A at both ends
+    pc = np.empty(m)                # Windkessel compliance pressures
+    vol = np.zeros((m, 2))          # ∫Q dt at both ends
+    traces = np.zeros((m, 2))       # outgoing invariants at both ends (the junction solve)
+    nj = jptr.shape[0] - 1
+    place = np.full(lo.shape[0] if nj > 0 else 0, -1, np.int64)     # segment → j
+    for j in range(m):
+        s = segs[j]
+        if nj > 0:
+            place[s] = j
+        l, h = lo[s] - first, lo[s] + n[s] - 1 - first
+        ix[j, 0], ix[j, 1], ix[j, 2], ix[j, 3], ix[j, 4] = l, l + 1, h, h - 1, l + (n[s] - 1) // 2
+        typ[j, 0], typ[j, 1] = ltype[s], rtype[s]
+        g_a0[j], g_b[j], g_pr[j], g_sa[j], g_sb[j] = a0[s], b[s], p_ref[s], sa[s], sb[s]
+        g_cmp[j] = compliance(law, a0[s], b[s])
+        g_kc[j], g_sq0[j] = math.sqrt(b[s] / rho), math.sqrt(a0[s])
+        for c in range(4):
+            g_wk[j, c] = wk[s, c]
+        sq[j, 0], sq[j, 1] = math.sqrt(na[l]), math.sqrt(na[h])
+        pc[j] = wk_state[s]
     dts = t_period / nt
     i_dts = nt / t_period
-    i_dx = 1.0 / dx
     eps = 1e-12 * t_period
     t, k, nstep = 0.0, 0, 0
     dt_cfl = 0.0
-    ltab = ptab if ltype == P_TYPE else qtab
-    l0 = l1 = r0 = r1 = 0.0
-    v_in, v_out = vin[s], vout[s]               # ∫Q dt at both ends, kept in registers
     while True:
         if k < nt and t >= k * dts - eps:
-            qin[s, k], qout[s, k], qmid[s, k], amid[s, k] = Q[lo], Q[hi], Q[mid], A[mid]
-            rint[s] += _r_eff(A, lo, n, dx, kr, rho) * dts
-            # boundary values are linear in t over the next sample interval [t_k, t_k+1]
             k1 = (k + 1) % nt
-            l0, l1 = ltab[lrow, k], ltab[lrow, k1]
-            r0, r1 = ptab[rrow, k], ptab[rrow, k1]
+            for j in range(m):
+                s = segs[j]
+                qin[s, k], qout[s, k] = nq[ix[j, 0]], nq[ix[j, 2]]
+                qmid[s, k], amid[s, k] = nq[ix[j, 4]], na[ix[j, 4]]
+                rint[s] += _r_eff(A, lo[s], n[s], dx[s], kr, rho) * dts
+                # boundary values are linear in t over the next sample interval [t_k, t_k+1]
+                ltab = ptab if typ[j, 0] == P_TYPE else qtab
+                bnd[j, 0], bnd[j, 1] = ltab[lrow[s], k], ltab[lrow[s], k1]
+                bnd[j, 2], bnd[j, 3] = ptab[rrow[s], k], ptab[rrow[s], k1]
             k += 1
             continue
         if t >= t_period - eps:
             break
         check = nstep % CHECK_EVERY == 0
         if check:
-            dt_cfl = 0.95 * cfl * dx / _max_speed(A, Q, lo, hi, law, a0, b, rho)
+            dt_cfl = 1e300
+            for j in range(m):
+                s = segs[j]
+                lam = _max_speed(A, Q, lo[s], lo[s] + n[s] - 1, law, a0[s], b[s], rho)
+                dt_cfl = min(dt_cfl, 0.95 * cfl * dx[s] / lam)
         t_next = k * dts if k < nt else t_period
         dt = min(dt_cfl, t_next - t)
-        q_in, q_out = q[0], q[n - 1]
         w = (t + dt) * i_dts - (k - 1)          # position in the current sample interval
-        code, _, _, sq_in, sq_out, pc = _step(
-            a, q, n, dt, dt * i_dx, l0 + w * (l1 - l0), r0 + w * (r1 - r0), a0, b, p_ref, law,
-            rho, kr, kc, sq0, ltype, rtype, sa, sb, wk1, wk2, wkc, wkp, pc, sq_in, sq_out, check)
-        if code != OK:
-            status[s] = code
-            return
-        v_in += 0.5 * (q_in + q[0]) * dt
-        v_out += 0.5 * (q_out + q[n - 1]) * dt
+        for j in range(m):
+            for c in range(4):
+                e[j, 2 * c], e[j, 2 * c + 1] = na[ix[j, c]], nq[ix[j, c]]
+        _lw_sweep(na, nq, ni, nx, nc, dt, kr, law)
+        for j in range(m):
+            l, l1, h, h1 = ix[j, 0], ix[j, 1], ix[j, 2], ix[j, 3]
+            r = dt * nx[l]
+            c1, traces[j, 0], na[l], nq[l], sq[j, 0] = _inlet(
+                typ[j, 0], bnd[j, 0] + w * (bnd[j, 1] - bnd[j, 0]), e[j, 0], e[j, 1], ni[l],
+                sq[j, 0], e[j, 2], e[j, 3], ni[l1], dt, r, g_a0[j], g_b[j], g_pr[j], g_cmp[j],
+                law, rho, kr, g_kc[j], g_sq0[j])
+            c2, traces[j, 1], na[h], nq[h], sq[j, 1], pc[j] = _outlet(
+                typ[j, 1], bnd[j, 2] + w * (bnd[j, 3] - bnd[j, 2]), e[j, 4], e[j, 5], ni[h],
+                sq[j, 1], e[j, 6], e[j, 7], ni[h1], dt, r, g_a0[j], g_b[j], g_pr[j], g_cmp[j],
+                law, rho, kr, g_kc[j], g_sq0[j], g_sa[j], g_sb[j], g_wk[j, 0], g_wk[j, 1],
+                g_wk[j, 2], g_wk[j, 3], pc[j])
+            if c1 != OK or c2 != OK:
+                status[segs[j]] = BAD_BC
+                return
+        for jn in range(nj):
+            js = jends[jptr[jn]:jptr[jn + 1]]
+            if _junction(A, Q, js, js.shape[0], traces, place, lo, n, a0, b, p_ref, law,
+                         rho) != OK:
+                status[js[0, 0]] = BAD_BC
+                return
+            for c in range(js.shape[0]):        # √A afresh where the junction moved the end
+                sg, end = js[c, 0], js[c, 1]
+                sq[place[sg], end] = math.sqrt(A[lo[sg] + (n[sg] - 1 if end == 1 else 0)])
+        for j in range(m):
+            vol[j, 0] += 0.5 * (e[j, 1] + nq[ix[j, 0]]) * dt
+            vol[j, 1] += 0.5 * (e[j, 5] + nq[ix[j, 2]]) * dt
+        if check:
+            for j in range(m):
+                s = segs[j]
+                if _bad_nodes(A, Q, lo[s], n[s]):
+                    status[s] = BAD_AREA
+                    return
         t += dt
         nstep += 1
-    vin[s], vout[s] = v_in, v_out
-    wk_state[s] = pc
-    for j in range(lo, hi + 1):
-        if not (A[j] > 0.0) or not math.isfinite(Q[j]):
+    for j in range(m):
+        s = segs[j]
+        vin[s] += vol[j, 0]
+        vout[s] += vol[j, 1]
+        wk_state[s] = pc[j]
+        steps[s] = nstep
+        if _bad_nodes(A, Q, lo[s], n[s]):
             status[s] = BAD_AREA
-            return
-    steps[s] = nstep
+
+
+@njit(cache=True, error_model="numpy")
+def _bad_nodes(A, Q, lo, n):
+    """Whether any node of a segment has a non-positive area or a non-finite flow."""
+    for j in range(lo, lo + n):
+        if not (A[j] > 0.0) or not math.isfinite(Q[j]):
+            return True
+    return False
 
 
 @njit(cache=True, fastmath=FAST, error_model="numpy")
@@ -311,22 +375,26 @@ def _r_eff(A, lo, n, dx, kr, rho):
 
 
 @njit(cache=True, parallel=True, nogil=True, error_model="numpy")
-def run_independent(A, Q, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl, t_period, nt,
-                    ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa, sb,
-                    qin, qout, qmid, amid, rint, vin, vout, steps, status):
-    """One period of every segment (independent ends), segments in parallel."""
-    for s in prange(lo.shape[0]):
-        _segment_cycle(s, A, Q, lo[s], n[s], dx[s], a0[s], b[s], p_ref[s], law, rho, kr, cfl,
-                       t_period, nt, ltype[s], lrow[s], rtype[s], rrow[s], ptab, qtab, wk,
-                       wk_state, sa[s], sb[s], qin, qout, qmid, amid, rint, vin, vout, steps,
-                       status)
+def run_independent(A, Q, inv, idx, cbn, order, cptr, lo, n, dx, a0, b, p_ref, law, rho, kr,
+                    cfl, t_period, nt, ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa,
+                    sb, qin, qout, qmid, amid, rint, vin, vout, steps, status):
+    """One period of every segment (independent ends): the groups order[cptr[g]:cptr[g+1]]
+    (segments consecutive in the node arrays, of similar CFL step) in parallel, each group on
+    its own step (local time stepping by group)."""
+    none = np.zeros(1, np.int64)
+    no_ends = np.zeros((0, 2), np.int64)
+    for g in prange(cptr.shape[0] - 1):
+        _march(order[cptr[g]:cptr[g + 1]], A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref, law,
+               rho, kr, cfl, t_period, nt, ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state,
+               sa, sb, none, no_ends, qin, qout, qmid, amid, rint, vin, vout, steps, status)
 
 
 @njit(cache=True, error_model="numpy")
-def _junction(A, Q, ends, m, traces, lo, n, a0, b, p_ref, law, rho):
+def _junction(A, Q, ends, m, traces, place, lo, n, a0, b, p_ref, law, rho):
     """Set the end nodes of the m segment ends meeting at a junction: mass conservation
     Σ σ_k Q_k = 0 and equal static pressure, each end closed by its outgoing invariant
-    (an outlet end: u = W₁ − Φ(A); an inlet end: u = W₂ + Φ(A)). Newton on the m areas."""
+    traces[place[segment], end] (an outlet end: u = W₁ − Φ(A); an inlet end: u = W₂ + Φ(A)).
+    Newton on the m areas."""
     idx = np.empty(m, np.int64)
     sig = np.empty(m)
     w = np.empty(m)
@@ -335,7 +403,7 @@ def _junction(A, Q, ends, m, traces, lo, n, a0, b, p_ref, law, rho):
         seg, end = ends[k, 0], ends[k, 1]
         idx[k] = lo[seg] + (n[seg] - 1 if end == 1 else 0)
         sig[k] = 1.0 if end == 1 else -1.0        # outlet end: its flow enters the junction
-        w[k] = traces[seg, end]
+        w[k] = traces[place[seg], end]
         x[k] = A[idx[k]]
     J = np.zeros((m, m))
     F = np.zeros(m)
@@ -379,70 +447,11 @@ def _junction(A, Q, ends, m, traces, lo, n, a0, b, p_ref, law, rho):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def run_coupled(A, Q, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl, t_period, nt,
-                ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa, sb, jptr, jends,
-                qin, qout, qmid, amid, rint, vin, vout, steps, status):
-    """One period of a 1D network with junctions, all segments on one global CFL step."""
-    ns = lo.shape[0]
-    nmax = 0
-    for s in range(ns):
-        nmax = max(nmax, n[s])
-
-    traces = np.zeros((ns, 2))
-    qold = np.zeros((ns, 2))
-    dts = t_period / nt
-    eps = 1e-12 * t_period
-    t, k, nstep = 0.0, 0, 0
-    dt_cfl = 0.0
-    bnd = np.zeros((ns, 4))                  # l0, l1, r0, r1 of the current sample interval
-    while True:
-        if k < nt and t >= k * dts - eps:
-            k1 = (k + 1) % nt
-            for s in range(ns):
-                h = lo[s] + n[s] - 1
-                qin[s, k], qout[s, k] = Q[lo[s]], Q[h]
-                qmid[s, k], amid[s, k] = Q[lo[s] + (n[s] - 1) // 2], A[lo[s] + (n[s] - 1) // 2]
-                rint[s] += _r_eff(A, lo[s], n[s], dx[s], kr, rho) * dts
-                ltab = ptab if ltype[s] == P_TYPE else qtab
-                bnd[s, 0], bnd[s, 1] = ltab[lrow[s], k], ltab[lrow[s], k1]
-                bnd[s, 2], bnd[s, 3] = ptab[rrow[s], k], ptab[rrow[s], k1]
-            k += 1
-            continue
-        if t >= t_period - eps:
-            break
-        check = nstep % CHECK_EVERY == 0
-        if check:
-            dt_cfl = 1e300
-            for s in range(ns):
-                lam = _max_speed(A, Q, lo[s], lo[s] + n[s] - 1, law, a0[s], b[s], rho)
-                dt_cfl = min(dt_cfl, 0.95 * cfl * dx[s] / lam)
-        t_next = k * dts if k < nt else t_period
-        dt = min(dt_cfl, t_next - t)
-        wpos = (t + dt) / dts - (k - 1)
-        for s in range(ns):
-            h = lo[s] + n[s] - 1
-            qold[s, 0], qold[s, 1] = Q[lo[s]], Q[h]
-            code, traces[s, 0], traces[s, 1], _, _, wk_state[s] = _step(
-                A[lo[s]:h + 1], Q[lo[s]:h + 1], n[s], dt, dt / dx[s],
-                bnd[s, 0] + wpos * (bnd[s, 1] - bnd[s, 0]),
-                bnd[s, 2] + wpos * (bnd[s, 3] - bnd[s, 2]), a0[s], b[s], p_ref[s], law, rho, kr,
-                math.sqrt(b[s] / rho), math.sqrt(a0[s]), ltype[s], rtype[s], sa[s], sb[s],
-                wk[s, 0], wk[s, 1], wk[s, 2], wk[s, 3], wk_state[s], math.sqrt(A[lo[s]]),
-                math.sqrt(A[h]), check)       # (√A afresh: the junctions moved the ends)
-            if code != OK:
-                status[s] = code
-                return
-        for j in range(jptr.shape[0] - 1):
-            m = jptr[j + 1] - jptr[j]
-            code = _junction(A, Q, jends[jptr[j]:jptr[j + 1]], m, traces, lo, n, a0, b, p_ref,
-                             law, rho)
-            if code != OK:
-                status[jends[jptr[j], 0]] = code
-                return
-        for s in range(ns):
-            vin[s] += 0.5 * (qold[s, 0] + Q[lo[s]]) * dt
-            vout[s] += 0.5 * (qold[s, 1] + Q[lo[s] + n[s] - 1]) * dt
-        t += dt
-        nstep += 1
-    for s in range(ns):
-        steps[s] = nstep
+def run_coupled(A, Q, inv, idx, cbn, order, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl,
+                t_period, nt, ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa, sb, jptr,
+                jends, qin, qout, qmid, amid, rint, vin, vout, steps, status):
+    """One period of a 1D network with junctions, all segments (``order``: the node-array
+    order) on one global CFL step."""
+    _march(order, A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl, t_period, nt,
+           ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa, sb, jptr, jends,
+           qin, qout, qmid, amid, rint, vin, vout, steps, status)

@@ -42,16 +42,29 @@ def pressure(law, a, a0, b, p_ref):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def area(law, p, a0, b, p_ref):
-    """Inverse tube law; clipped at a small positive area (a collapsed tube is a failure the
-    caller detects, not a NaN). Written with the compliance 1/β (law 0) and A₀/β (law 1),
-    which a compiled time loop computes once per segment instead of dividing every step."""
+def compliance(law, a0, b):
+    """The constant of the inverse tube law: 1/β in m²/Pa (law 0: A = A₀ + (P − P_ref)/β) or
+    A₀/β in m/Pa (law 1: √A = √A₀ + (P − P_ref) A₀/β)."""
+    return 1.0 / b if law == 0 else a0 / b
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def area_c(law, p, a0, cmp, p_ref):
+    """Inverse tube law with the compliance cmp = compliance(law, a0, β) given (a compiled
+    time loop computes it once per segment instead of dividing every step); clipped at a small
+    positive area (a collapsed tube is a failure the caller detects, not a NaN)."""
     if law == 0:
-        a = a0 + (p - p_ref) * (1.0 / b)
+        a = a0 + (p - p_ref) * cmp
     else:
-        s = math.sqrt(a0) + (p - p_ref) * (a0 / b)
+        s = math.sqrt(a0) + (p - p_ref) * cmp
         a = s * s if s > 0.0 else 0.0
     return a if a > 1e-6 * a0 else 1e-6 * a0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def area(law, p, a0, b, p_ref):
+    """Inverse tube law A(P)."""
+    return area_c(law, p, a0, compliance(law, a0, b), p_ref)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
