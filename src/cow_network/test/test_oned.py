@@ -134,3 +134,56 @@ def test_wave_speed_formula_matches_kernel():
             # Φ' = c / A
             dphi = (K.phi(code, a + h, a0, b, RHO) - K.phi(code, a - h, a0, b, RHO)) / (2 * h)
             assert dphi == pytest.approx(K.wave_speed(code, a, a0, b, RHO) / a, rel=1e-5)
+
+
+def test_cfl_groups_cover_each_segment_once_within_spread_and_size():
+    from cow_network.oned import cfl_groups
+    rng = np.random.default_rng(3)
+    dt_ref = 10.0 ** rng.uniform(-5.5, -4.5, 400)
+    cells = rng.integers(10, 120, 400)
+    cells[7] = 600                                   # longer than a group: alone
+    order, ptr = cfl_groups(dt_ref, cells, max_cells=256, spread=1.1)
+    assert sorted(order.tolist()) == list(range(400))
+    costs = []
+    for g in range(len(ptr) - 1):
+        seg = order[ptr[g]:ptr[g + 1]]
+        assert dt_ref[seg].max() <= 1.1 * dt_ref[seg].min()
+        assert cells[seg].sum() <= 256 or len(seg) == 1
+        costs.append(cells[seg].sum() / dt_ref[seg].min())
+    assert costs == sorted(costs, reverse=True)       # the costliest group goes first
+
+
+def _pulsed(lengths, radii, cycles=2):
+    m = len(lengths)
+    s = OneDSolver(lengths, radii, [1.6e6] * m, [0.25 * r for r in radii], RHO, MU, cfl=0.9)
+    nt, T = 40, 0.2
+    t = np.arange(nt) / nt
+    p = np.empty((2 * m, nt))
+    p[:m] = 12000.0 + 1500.0 * np.sin(2 * np.pi * t)[None, :] + 150.0
+    p[m:] = 12000.0 + 1500.0 * np.sin(2 * np.pi * t - 0.4)[None, :]
+    s.set_reference_pressure(12000.0)
+    s.set_state_from_pressure(12000.0)
+    for _ in range(cycles):
+        cyc = s.run_cycle(T, nt, p, np.arange(m), np.arange(m, 2 * m))
+    return s, cyc
+
+
+def test_grouped_segments_match_each_segment_marching_alone():
+    """Grouping is local time stepping by groups: a segment alone in its group gives the bits
+    of the same segment in a solver of its own; segments that share a group (a step up to 10 %
+    below their own limit) agree with their solo runs to the scheme's accuracy."""
+    # wall ∝ radius: about the same wave speed everywhere; Δx = L/10 below 10 mm sets the step
+    lengths = [0.030, 0.031, 0.032, 0.004, 0.006]
+    radii = [1.5e-3, 1.2e-3, 1.8e-3, 1.0e-3, 2.0e-3]
+    s, cyc = _pulsed(lengths, radii)
+    groups = [sorted(s.order[s.group_ptr[g]:s.group_ptr[g + 1]].tolist())
+              for g in range(len(s.group_ptr) - 1)]
+    assert [0, 1, 2] in groups and [3] in groups and [4] in groups
+    for k in range(len(lengths)):
+        _, alone = _pulsed([lengths[k]], [radii[k]])
+        if [k] in groups:
+            assert np.array_equal(cyc.q_mid[k], alone.q_mid[0])
+        else:
+            scale = np.abs(alone.q_mid[0]).max()
+            assert np.abs(cyc.q_mid[k] - alone.q_mid[0]).max() < 1e-3 * scale
+        assert cyc.v_in[k] == pytest.approx(alone.v_in[0], rel=1e-3)
