@@ -30,13 +30,23 @@ from cow_network.tube_law import LAWS, PAPER, area, beta
 
 GROUP_CELLS = 256       # cells per marching group at most (several groups per core)
 GROUP_SPREAD = 1.10     # a group's reference steps are within 10 % of its smallest
+LINE = 8                # float64 per 64-byte cache line
+SEGMENT_COST_CELLS = 10  # a segment's end-node updates cost about as much as ten cells
+
+
+def _line_aligned(n, value):
+    """A float64 array of n values starting on a cache-line boundary."""
+    buf = np.full(n + LINE, value)
+    off = (-buf.ctypes.data // 8) % LINE
+    return buf[off:off + n]
 
 
 def cfl_groups(dt_ref, cells, max_cells=GROUP_CELLS, spread=GROUP_SPREAD):
     """Marching groups: the segments sorted by reference step dt_ref; consecutive ones join a
     group while their dt_ref is within ``spread`` of its smallest and it has at most
     ``max_cells`` cells (a longer segment is a group alone). Returns (order, ptr): group g is
-    order[ptr[g]:ptr[g+1]], the groups sorted by cost (cells / step), the largest first."""
+    order[ptr[g]:ptr[g+1]], the groups sorted by cost per period (:func:`group_cost` / step),
+    the largest first; and those costs."""
     by_dt = np.argsort(dt_ref, kind="stable")
     groups, cur, cur_cells = [], [], 0
     for s in by_dt:
@@ -47,11 +57,32 @@ def cfl_groups(dt_ref, cells, max_cells=GROUP_CELLS, spread=GROUP_SPREAD):
         cur_cells += int(cells[s])
     if cur:
         groups.append(cur)
-    cost = [sum(int(cells[s]) for s in g) / dt_ref[g[0]] for g in groups]
-    groups = [groups[i] for i in np.argsort(cost, kind="stable")[::-1]]
+    cost = [group_cost(cells[g]) / dt_ref[g[0]] for g in groups]
+    by_cost = np.argsort(cost, kind="stable")[::-1]
+    groups = [groups[i] for i in by_cost]
     order = np.array([s for g in groups for s in g], np.int64)
     ptr = np.cumsum([0] + [len(g) for g in groups]).astype(np.int64)
-    return order, ptr
+    return order, ptr, np.asarray(cost)[by_cost]
+
+
+def group_cost(cells):
+    """Relative cost of one step of a group with these segments' cell counts: its cells plus
+    a fixed part per segment worth about ten cells (the end-node updates)."""
+    return float(np.sum(cells) + SEGMENT_COST_CELLS * len(cells))
+
+
+def share_out(costs, workers):
+    """Groups (costliest first) dealt to ``workers`` threads, each to the least loaded so far
+    (longest-processing-time rule). Returns (groups, ptr): worker k marches
+    groups[ptr[k]:ptr[k+1]]."""
+    load = np.zeros(workers)
+    mine = [[] for _ in range(workers)]
+    for g in np.argsort(costs, kind="stable")[::-1]:
+        k = int(np.argmin(load))
+        mine[k].append(int(g))
+        load[k] += costs[g]
+    ptr = np.cumsum([0] + [len(m) for m in mine]).astype(np.int64)
+    return np.array([g for m in mine for g in m], np.int64), ptr
 
 
 @dataclass
@@ -90,23 +121,28 @@ class OneDSolver:
         # the marching groups, each one consecutive range of nodes (lo: first node of a segment)
         c0 = np.sqrt(self.b * (self.a0 if self.law == PAPER else np.sqrt(self.a0) / (2.0 * self.a0))
                      / self.rho)
-        self.order, self.group_ptr = cfl_groups(self.dx / c0, cells)
+        self.order, self.group_ptr, self.group_cost = cfl_groups(self.dx / c0, cells)
         self.lo = np.empty(self.n_seg, np.int64)
-        self.lo[self.order] = np.concatenate([[0], np.cumsum(self.n[self.order])[:-1]])
-        # per node: 1/Δx and the flux coefficient cb of its segment (B = cb A² or cb A^{3/2})
+        total = 0
+        for g in range(len(self.group_ptr) - 1):
+            # each group starts on a cache line of its own: threads marching neighbouring
+            # groups do not write to one line (the gap nodes are never part of a segment)
+            total = -(-total // LINE) * LINE
+            for s in self.order[self.group_ptr[g]:self.group_ptr[g + 1]]:
+                self.lo[s] = total
+                total += int(self.n[s])
+        # per node: 1/Δx and the flux coefficient cb of its segment (B = cb A² or cb A^{3/2});
+        # gap nodes: r = 0, cb = 0, A = 1, Q = 0 (a junction network sweeps over them: they stay)
         cb = self.b / (2.0 * self.rho) if self.law == PAPER else self.b / (3.0 * self.rho * self.a0)
-        self.node_idx = np.empty(int(self.n.sum()))
-        self.node_cb = np.empty(int(self.n.sum()))
+        self.node_idx, self.node_cb = _line_aligned(total, 0.0), _line_aligned(total, 0.0)
+        self.A, self.Q = _line_aligned(total, 1.0), _line_aligned(total, 0.0)
+        self.inv = _line_aligned(total, 1.0)            # scratch: 1/A at t_n, per node
         for s in range(self.n_seg):
             self.node_idx[self.segment_slice(s)] = 1.0 / self.dx[s]
             self.node_cb[self.segment_slice(s)] = cb[s]
         self.p_ref = np.zeros(self.n_seg)
         self.sa = np.zeros(self.n_seg)
         self.sb = np.zeros(self.n_seg)
-        total = int(self.n.sum())
-        self.A = np.empty(total)
-        self.Q = np.zeros(total)
-        self.inv = np.empty(total)                   # scratch: 1/A at t_n, per node
         self.reset_state()
         self.wk = np.zeros((self.n_seg, 4))
         self.wk_state = np.zeros(self.n_seg)
@@ -127,7 +163,7 @@ class OneDSolver:
         """A = A₀, Q = 0 in every segment."""
         for s in range(self.n_seg):
             self.A[self.segment_slice(s)] = self.a0[s]
-        self.Q[:] = 0.0
+            self.Q[self.segment_slice(s)] = 0.0
 
     def set_state_from_pressure(self, p):
         """A(x) at pressure p (per segment), Q = 0."""
@@ -171,8 +207,8 @@ class OneDSolver:
             K.run_coupled(*nodes, self.order, *common, jptr,
                           np.asarray(ends, np.int64).reshape(-1, 2), *results)
         else:
-            with numba.parallel_chunksize(1):        # groups to threads as they come free
-                K.run_independent(*nodes, self.order, self.group_ptr, *common, *results)
+            mine, ptr = share_out(self.group_cost, numba.get_num_threads())
+            K.run_independent(*nodes, self.order, self.group_ptr, mine, ptr, *common, *results)
         wall = time.perf_counter() - t0
         if np.any(status != K.OK):
             s = int(np.flatnonzero(status != K.OK)[0])

@@ -375,18 +375,22 @@ def _r_eff(A, lo, n, dx, kr, rho):
 
 
 @njit(cache=True, parallel=True, nogil=True, error_model="numpy")
-def run_independent(A, Q, inv, idx, cbn, order, cptr, lo, n, dx, a0, b, p_ref, law, rho, kr,
-                    cfl, t_period, nt, ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa,
-                    sb, qin, qout, qmid, amid, rint, vin, vout, steps, status):
-    """One period of every segment (independent ends): the groups order[cptr[g]:cptr[g+1]]
-    (segments consecutive in the node arrays, of similar CFL step) in parallel, each group on
-    its own step (local time stepping by group)."""
+def run_independent(A, Q, inv, idx, cbn, order, cptr, mine, wptr, lo, n, dx, a0, b, p_ref, law,
+                    rho, kr, cfl, t_period, nt, ltype, lrow, rtype, rrow, ptab, qtab, wk,
+                    wk_state, sa, sb, qin, qout, qmid, amid, rint, vin, vout, steps, status):
+    """One period of every segment (independent ends) in groups order[cptr[g]:cptr[g+1]]
+    (segments consecutive in the node arrays, of similar CFL step), each on its own step (local
+    time stepping by group). Worker k (one per thread) marches the groups
+    mine[wptr[k]:wptr[k+1]]."""
     none = np.zeros(1, np.int64)
     no_ends = np.zeros((0, 2), np.int64)
-    for g in prange(cptr.shape[0] - 1):
-        _march(order[cptr[g]:cptr[g + 1]], A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref, law,
-               rho, kr, cfl, t_period, nt, ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state,
-               sa, sb, none, no_ends, qin, qout, qmid, amid, rint, vin, vout, steps, status)
+    for k in prange(wptr.shape[0] - 1):
+        for q in range(wptr[k], wptr[k + 1]):
+            g = mine[q]
+            _march(order[cptr[g]:cptr[g + 1]], A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref,
+                   law, rho, kr, cfl, t_period, nt, ltype, lrow, rtype, rrow, ptab, qtab, wk,
+                   wk_state, sa, sb, none, no_ends, qin, qout, qmid, amid, rint, vin, vout,
+                   steps, status)
 
 
 @njit(cache=True, error_model="numpy")

@@ -142,15 +142,15 @@ def test_cfl_groups_cover_each_segment_once_within_spread_and_size():
     dt_ref = 10.0 ** rng.uniform(-5.5, -4.5, 400)
     cells = rng.integers(10, 120, 400)
     cells[7] = 600                                   # longer than a group: alone
-    order, ptr = cfl_groups(dt_ref, cells, max_cells=256, spread=1.1)
+    order, ptr, cost = cfl_groups(dt_ref, cells, max_cells=256, spread=1.1)
     assert sorted(order.tolist()) == list(range(400))
     costs = []
     for g in range(len(ptr) - 1):
         seg = order[ptr[g]:ptr[g + 1]]
         assert dt_ref[seg].max() <= 1.1 * dt_ref[seg].min()
         assert cells[seg].sum() <= 256 or len(seg) == 1
-        costs.append(cells[seg].sum() / dt_ref[seg].min())
-    assert costs == sorted(costs, reverse=True)       # the costliest group goes first
+        costs.append((cells[seg].sum() + 10 * len(seg)) / dt_ref[seg].min())
+    assert np.allclose(cost, costs) and costs == sorted(costs, reverse=True)
 
 
 def _pulsed(lengths, radii, cycles=2):
