@@ -26,7 +26,7 @@ import numpy as np
 
 from cow_interfaces.errors import ConfigError, NumericalError
 from cow_network import oned_kernel as K
-from cow_network.tube_law import LAWS, PAPER, area, beta
+from cow_network.tube_law import LAWS, PAPER, area, beta, wave_speed
 
 GROUP_CELLS = 256       # cells per marching group at most (several groups per core)
 GROUP_SPREAD = 1.10     # a group's reference steps are within 10 % of its smallest
@@ -44,9 +44,9 @@ def _line_aligned(n, value):
 def cfl_groups(dt_ref, cells, max_cells=GROUP_CELLS, spread=GROUP_SPREAD):
     """Marching groups: the segments sorted by reference step dt_ref; consecutive ones join a
     group while their dt_ref is within ``spread`` of its smallest and it has at most
-    ``max_cells`` cells (a longer segment is a group alone). Returns (order, ptr): group g is
-    order[ptr[g]:ptr[g+1]], the groups sorted by cost per period (:func:`group_cost` / step),
-    the largest first; and those costs."""
+    ``max_cells`` cells (a longer segment is a group alone). Returns (order, ptr, cost): group
+    g is order[ptr[g]:ptr[g+1]], the groups sorted by their cost per period cost[g]
+    (:func:`group_cost` / step), the largest first."""
     by_dt = np.argsort(dt_ref, kind="stable")
     groups, cur, cur_cells = [], [], 0
     for s in by_dt:
@@ -119,8 +119,7 @@ class OneDSolver:
         self.a0 = math.pi * r ** 2
         self.b = beta(self.law, youngs_modulus, wall_thickness, self.a0)
         # the marching groups, each one consecutive range of nodes (lo: first node of a segment)
-        c0 = np.sqrt(self.b * (self.a0 if self.law == PAPER else np.sqrt(self.a0) / (2.0 * self.a0))
-                     / self.rho)
+        c0 = np.array([wave_speed(self.law, a, a, b, self.rho) for a, b in zip(self.a0, self.b)])
         self.order, self.group_ptr, self.group_cost = cfl_groups(self.dx / c0, cells)
         self.lo = np.empty(self.n_seg, np.int64)
         total = 0

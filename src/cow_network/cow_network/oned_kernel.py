@@ -5,7 +5,7 @@ U = (A, Q), F = (Q, Q²/A + B(A)), S = (0, −K_R Q/A), K_R = 8πμ/ρ — secon
 time, conservative in the interior. The N+1 nodes of a segment are x_i = i·Δx; the end nodes
 come from the boundary conditions, each closed by the outgoing Riemann invariant (W₂ = u − Φ at
 the inlet, W₁ = u + Φ at the outlet) traced back along its characteristic to time t_n and
-interpolated between the two end nodes.
+interpolated between the end node and its neighbour.
 
 Boundary types (per segment end):
   0 pressure P(t) from a periodic table (the 0D nodal pressure: the multiscale coupling)
@@ -14,9 +14,12 @@ Boundary types (per segment end):
   3 junction (solved with the other segment ends meeting at the node: Σ Q = 0, equal pressure)
 A segment may carry a lumped stenosis ΔP = a Q + b |Q| Q (Eq 11 excess) at its distal end.
 
-Two drivers: ``run_independent`` advances segments whose both ends are of types 0–2 over one
-period, each with its own CFL time step (local time stepping; segments in parallel), and
-``run_coupled`` advances a network with junctions with one global step.
+One time loop, ``_march``, advances a group of segments that are consecutive in the node
+arrays over one period on the group's CFL step: per step one Lax–Wendroff sweep over all the
+group's nodes, then both end nodes of every segment, then the group's junctions. Two drivers:
+``run_independent`` marches groups of segments whose both ends are of types 0–2, each group on
+its own step (local time stepping by group; groups in parallel), and ``run_coupled`` marches a
+network with junctions as one group.
 """
 from __future__ import annotations
 
