@@ -123,35 +123,53 @@ def _scaling_fit(rows):
             "ns_per_cell_step_interior": float(per_cell)}
 
 
-def bench_oned_scaling(outlets=(10, 100, 1000, 10000, 40000), period=0.05, repeats=3):
+def bench_oned_scaling(outlets=(10, 100, 1000, 10000, 40000), period=0.05, repeats=5,
+                       min_wall=0.5):
     """Cost per simulated second vs cells on generated networks (segments ≥ 10 mm), on one
     core (the algorithm's scaling: the goal is judged here) and on all cores (small networks
-    leave the second core partly idle, which flattens that curve)."""
+    leave the second core partly idle, which flattens that curve). The repeats are interleaved
+    over the sizes (a slow spell of the machine hits every size, not one), median per size;
+    each repeat of a size runs whole cycles for at least ``min_wall`` seconds (a small network's
+    cycle takes milliseconds: one cycle alone after a large network's would time its cold
+    start)."""
+    import math
+
     import numba
 
     from cow_network.generate import generate_network
 
-    out = {"simulated_window_s": period}
+    out = {"simulated_window_s": period, "repeats": repeats}
+    setups = []
+    for n in outlets:
+        model, pressure, coupling = _coupled_setup(generate_network(n, 1, min_length_mm=10.0),
+                                                   period)
+        setups.append((n, model, pressure, coupling))
     for threads in sorted({1, numba.config.NUMBA_NUM_THREADS}):
         numba.set_num_threads(threads)
-        rows = []
-        for n in outlets:
-            net = generate_network(n, 1, min_length_mm=10.0)
-            model, pressure, coupling = _coupled_setup(net, period)
-            coupling.run_cycle(model, pressure, period)
-            results = [coupling.run_cycle(model, pressure, period) for _ in range(repeats)]
-            rows.append({"outlets": n, "cells": coupling.solver.total_cells,
-                         "segments": coupling.solver.n_seg,
-                         "wall_s_per_simulated_s":
-                             statistics.median(r.wall_s for r in results) / period,
-                         "cell_steps_per_simulated_s": results[-1].cell_steps / period})
+        cycles = {}
+        for n, model, pressure, coupling in setups:          # warm (compile, transient)
+            w = coupling.run_cycle(model, pressure, period).wall_s
+            cycles[n] = max(1, math.ceil(min_wall / max(w, 1e-6)))
+        walls = {n: [] for n in outlets}
+        cell_steps = {}
+        for _ in range(repeats):
+            for n, model, pressure, coupling in setups:
+                runs = [coupling.run_cycle(model, pressure, period) for _ in range(cycles[n])]
+                walls[n].append(sum(r.wall_s for r in runs) / len(runs))
+                cell_steps[n] = runs[-1].cell_steps
+        rows = [{"outlets": n, "cells": coupling.solver.total_cells,
+                 "segments": coupling.solver.n_seg,
+                 "wall_s_per_simulated_s": statistics.median(walls[n]) / period,
+                 "repeats_wall_s": walls[n], "cycles_per_repeat": cycles[n],
+                 "cell_steps_per_simulated_s": cell_steps[n] / period}
+                for n, _, _, coupling in setups]
         out[f"{threads}_core"] = _scaling_fit(rows)
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     out["note"] = ("generated networks with tree segments >= 10 mm (Δx = 1 mm); the time "
                    "steps per cell stay about constant, the cost per cell-step grows as the "
                    "mean cells per segment falls toward the 10-cell minimum: each segment's "
-                   "two boundary nodes (characteristic trace + tube-law inversion) cost a "
-                   "fixed amount per step")
+                   "two end nodes (characteristic trace + tube-law inversion) cost a fixed "
+                   "amount per step, the sweep over a group's nodes a fixed amount per cell")
     return out
 
 

@@ -261,6 +261,11 @@ def _march(segs, A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl
     pc = np.empty(m)                # Windkessel compliance pressures
     vol = np.zeros((m, 2))          # ∫Q dt at both ends
     traces = np.zeros((m, 2))       # outgoing invariants at both ends (the junction solve)
+    # the group's boundary waveforms and its samples, in the group's order: the network-wide
+    # tables are far larger than the caches, the group touches them once per cycle
+    tab = np.empty((m, 2, nt))      # inlet, outlet boundary values at the samples
+    smp = np.empty((m, 4, nt))      # Q inlet, Q outlet, Q and A middle at the samples
+    g_rint = np.zeros(m)            # Σ R_eff dt over the samples
     nj = jptr.shape[0] - 1
     place = np.full(lo.shape[0] if nj > 0 else 0, -1, np.int64)     # segment → j
     for j in range(m):
@@ -277,6 +282,9 @@ def _march(segs, A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl
             g_wk[j, c] = wk[s, c]
         sq[j, 0], sq[j, 1] = math.sqrt(na[l]), math.sqrt(na[h])
         pc[j] = wk_state[s]
+        ltab = ptab if ltype[s] == P_TYPE else qtab
+        for c in range(nt):
+            tab[j, 0, c], tab[j, 1, c] = ltab[lrow[s], c], ptab[rrow[s], c]
     dts = t_period / nt
     i_dts = nt / t_period
     eps = 1e-12 * t_period
@@ -287,13 +295,12 @@ def _march(segs, A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl
             k1 = (k + 1) % nt
             for j in range(m):
                 s = segs[j]
-                qin[s, k], qout[s, k] = nq[ix[j, 0]], nq[ix[j, 2]]
-                qmid[s, k], amid[s, k] = nq[ix[j, 4]], na[ix[j, 4]]
-                rint[s] += _r_eff(A, lo[s], n[s], dx[s], kr, rho) * dts
+                smp[j, 0, k], smp[j, 1, k] = nq[ix[j, 0]], nq[ix[j, 2]]
+                smp[j, 2, k], smp[j, 3, k] = nq[ix[j, 4]], na[ix[j, 4]]
+                g_rint[j] += _r_eff(A, lo[s], n[s], dx[s], kr, rho) * dts
                 # boundary values are linear in t over the next sample interval [t_k, t_k+1]
-                ltab = ptab if typ[j, 0] == P_TYPE else qtab
-                bnd[j, 0], bnd[j, 1] = ltab[lrow[s], k], ltab[lrow[s], k1]
-                bnd[j, 2], bnd[j, 3] = ptab[rrow[s], k], ptab[rrow[s], k1]
+                bnd[j, 0], bnd[j, 1] = tab[j, 0, k], tab[j, 0, k1]
+                bnd[j, 2], bnd[j, 3] = tab[j, 1, k], tab[j, 1, k1]
             k += 1
             continue
         if t >= t_period - eps:
@@ -351,8 +358,12 @@ def _march(segs, A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl
         s = segs[j]
         vin[s] += vol[j, 0]
         vout[s] += vol[j, 1]
+        rint[s] += g_rint[j]
         wk_state[s] = pc[j]
         steps[s] = nstep
+        for c in range(nt):
+            qin[s, c], qout[s, c], qmid[s, c], amid[s, c] = (smp[j, 0, c], smp[j, 1, c],
+                                                             smp[j, 2, c], smp[j, 3, c])
         if _bad_nodes(A, Q, lo[s], n[s]):
             status[s] = BAD_AREA
 
