@@ -106,9 +106,15 @@ def _scaling_fit(rows):
     """Growth exponents of wall time per simulated second against cells (all sizes, the three
     largest) and against cell-steps; ns per cell-step and cells per segment per row; and the
     least-squares split of a cell-step's cost, ns = per cell + (per segment step)/(cells per
-    segment)."""
+    segment). With the repeats recorded, also the exponent of the fastest repeat of each size
+    (on a shared VM a slow spell only adds time: the fastest repeat is the cost of the code)."""
     x = np.log([r["cells"] for r in rows])
     y = np.log([r["wall_s_per_simulated_s"] for r in rows])
+    fastest = {}
+    if all("repeats_wall_s" in r for r in rows):
+        yf = np.log([r["wall_s_per_simulated_s"] * min(r["repeats_wall_s"])
+                     / statistics.median(r["repeats_wall_s"]) for r in rows])
+        fastest = {"growth_exponent_fastest_repeat": float(np.polyfit(x, yf, 1)[0])}
     for r in rows:
         r["cells_per_segment"] = r["cells"] / r["segments"]
         r["ns_per_cell_step"] = 1e9 * r["wall_s_per_simulated_s"] / r["cell_steps_per_simulated_s"]
@@ -120,7 +126,7 @@ def _scaling_fit(rows):
             "growth_exponent_largest3": float(np.polyfit(x[big], y[big], 1)[0]),
             "growth_exponent_vs_cell_steps": float(np.polyfit(xw, y, 1)[0]),
             "ns_per_segment_step_fixed": float(per_segment),
-            "ns_per_cell_step_interior": float(per_cell)}
+            "ns_per_cell_step_interior": float(per_cell), **fastest}
 
 
 def bench_oned_scaling(outlets=(10, 100, 1000, 10000, 40000), period=0.05, repeats=5,
@@ -404,10 +410,12 @@ def write(results: dict, out_dir: str):
         ns = ", ".join(f"{r['ns_per_cell_step']:.1f}" for r in f["rows"])
         goal = "≤ 1.1" if key == "1_core" else "—"
         n = int(key.split("_")[0])
+        fastest = (f" ({f['growth_exponent_fastest_repeat']:.3f} from the fastest repeat of "
+                   "each size)" if "growth_exponent_fastest_repeat" in f else "")
         lines.append(f"| 1D cost growth with cells, {n} core{'s' if n > 1 else ''} ({cells}; "
                      f"ns per cell-step {ns}; fit: {f['ns_per_cell_step_interior']:.1f} ns per "
                      f"cell + {f['ns_per_segment_step_fixed']:.0f} ns per segment step) | "
-                     f"exponent {f['growth_exponent']:.3f} overall, "
+                     f"exponent {f['growth_exponent']:.3f} overall{fastest}, "
                      f"{f['growth_exponent_largest3']:.3f} over the 3 largest, "
                      f"{f['growth_exponent_vs_cell_steps']:.3f} against cell-steps | {goal} |")
     b = results.get("boileau")
