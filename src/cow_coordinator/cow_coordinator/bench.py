@@ -383,10 +383,18 @@ def write(results: dict, out_dir: str):
     for key, val in results.items():
         with open(os.path.join(out_dir, f"{key}.json"), "w") as f:
             json.dump(val, f, indent=2)
+    m = results["machine"]
+    here = (m.get("cpu", "?"), m["date"])
+    earlier = {}                   # sections kept from an earlier `--only` run, by its machine
+    for key, val in results.items():
+        stamp = val.get("measured") if key != "machine" else None
+        if stamp and (stamp["cpu"], stamp["date"]) != here:
+            earlier.setdefault((stamp["cpu"], stamp["date"]), []).append(key)
     lines = ["# Benchmark results", "",
-             f"Measured by `cow bench` on {results['machine'].get('cpu', '?')} "
-             f"({results['machine']['cores']} cores), {results['machine']['date']}; medians of "
-             f"repeated runs. Raw numbers: the JSON files beside this one.", "",
+             f"Measured by `cow bench` on {here[0]} ({m['cores']} cores), {here[1]}"
+             + "".join(f"; {', '.join(keys)} on {cpu}, {date}"
+                       for (cpu, date), keys in earlier.items())
+             + "; medians of repeated runs. Raw numbers: the JSON files beside this one.", "",
              "| what | value | goal |", "|---|---|---|"]
     h = results.get("heart")
     if h:
@@ -501,6 +509,8 @@ def run_all(out_dir, quick=False, only=None):
         sys.stderr.write(f"[bench] {name} …\n")
         sys.stderr.flush()
         results[name] = fn()
+        results[name]["measured"] = {"cpu": results["machine"].get("cpu", "?"),
+                                     "date": results["machine"]["date"]}
         sys.stderr.write(f"[bench] {name} done in {time.perf_counter() - t0:.1f} s\n")
     return results, write(results, out_dir)
 

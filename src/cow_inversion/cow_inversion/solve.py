@@ -15,13 +15,13 @@ each solve only assigns the Parameters. Solver choice: CLARABEL (interior point,
 paper's SDPT3) with OSQP and SCS as fall-backs; a failed solve reports the solver status.
 
 Persistent Clarabel solver (``persistent=True``, used by the ensemble): the solver object is
-kept between solves and each solve overwrites its data (Clarabel's data update: no new
-allocation, ordering or symbolic factorisation). The update keeps the Ruiz equilibration of the
-data the solver was created with, so that creation is always at the same nominal point — the
-system's own b with δ = σ = 1, the geometric centre of the ensemble's ranges — and a given (b,
-δ, σ) gives the same bits in any process and after any sequence of earlier solves. Clarabel's
-presolve (which would forbid data updates) is off: it only removes rows with infinite bounds,
-and Eq 15 has none.
+kept between solves and each solve writes only the data that change into it (resolve.py:
+Clarabel's data update, fed by cvxpy's compiled parameter maps; no new allocation, ordering or
+symbolic factorisation). The update keeps the Ruiz equilibration of the data the solver was
+created with, so that creation is always at the same nominal point — the system's own b with
+δ = σ = 1, the geometric centre of the ensemble's ranges — and a given (b, δ, σ) gives the same
+bits in any process and after any sequence of earlier solves. Clarabel's presolve (which would
+forbid data updates) is off: it only removes rows with infinite bounds, and Eq 15 has none.
 """
 from __future__ import annotations
 
@@ -33,6 +33,7 @@ from cow_interfaces.errors import ConfigError, NumericalError
 
 UL_PER_ML = 1000.0
 SOLVERS = ("CLARABEL", "OSQP", "SCS")
+CLARABEL_OPTS = {"presolve_enable": False}     # presolve forbids the persistent data update
 
 
 @dataclass
@@ -75,9 +76,9 @@ class PathFlowProblem:
         self.solver = solver
         self.parametric = parametric
         self.persistent = persistent and parametric and solver == "CLARABEL"
-        self._primed = False                     # the persistent solver exists (nominal point)
+        self._direct = None                      # the persistent solver (resolve.py), once made
         m = system.W.shape[1]
-        self.x = cp.Variable(m, nonneg=True)
+        self.x = cp.Variable(m)       # x ≥ 0 as a constraint: cvxpy keeps x itself in its program
         self._r_p = system.R_p / UL_PER_ML                 # mmHg·s/µL
         self.problem = None                                # (built per solve otherwise)
         if parametric:
@@ -85,7 +86,7 @@ class PathFlowProblem:
             self.delta = cp.Parameter(nonneg=True)
             self.sigma = cp.Parameter(nonneg=True)
             self.problem = cp.Problem(cp.Minimize(eq15_objective(
-                self.x, system.W, self.b, self.delta, self.sigma, self._r_p)))
+                self.x, system.W, self.b, self.delta, self.sigma, self._r_p)), [self.x >= 0])
             if not self.problem.is_dcp(dpp=True):
                 raise NumericalError("inversion: the problem is not DPP-compliant")
 
@@ -99,63 +100,59 @@ class PathFlowProblem:
             raise NumericalError(f"inversion: non-finite data b at row "
                                  f"{int(np.flatnonzero(~np.isfinite(b_ml))[0])} (NaN/inf flow)")
         t0 = time.perf_counter()
-        if self.persistent and not self._primed:
+        if self.persistent and self._direct is None:
             self._prime()
-        if self.parametric:
-            self.b.value = b_ml * UL_PER_ML
-            self.delta.value = float(delta)
-            self.sigma.value = float(sigma)
-        else:
+        values = (b_ml * UL_PER_ML, float(delta), float(sigma))
+        if not self.parametric:
             self.problem = cp.Problem(cp.Minimize(eq15_objective(
                 self.x, self.system.W, b_ml * UL_PER_ML, float(delta), float(sigma),
-                self._r_p)))
+                self._r_p)), [self.x >= 0])
         order = [self.solver] + [s for s in SOLVERS if s != self.solver]
         last = None
         for name in order:
             try:
-                self._solve_with(name)
+                x_ul, status, value = self._solve_with(name, values)
             except (cp.error.SolverError, ValueError) as exc:
                 last = f"{name}: {exc}"
                 continue
-            status = self.problem.status
-            if status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and self.x.value is not None:
-                x = np.maximum(np.asarray(self.x.value, float), 0.0) / UL_PER_ML
+            if status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and x_ul is not None:
+                x = np.maximum(np.asarray(x_ul, float), 0.0) / UL_PER_ML
                 w = self.system.W
                 res = np.linalg.norm(w @ x - b_ml) / max(np.linalg.norm(b_ml), 1e-300)
                 tol = 1e-6 * max(x.max(), 1e-12)
-                return InversionResult(x, status, name, float(self.problem.value),
-                                       float(res), int(np.sum(x > tol)),
-                                       time.perf_counter() - t0)
+                return InversionResult(x, status, name, float(value), float(res),
+                                       int(np.sum(x > tol)), time.perf_counter() - t0)
             last = f"{name}: status {status}"
         raise NumericalError(f"inversion: the QP could not be solved ({last})")
 
-    def _solve_with(self, name):
-        """One cvxpy solve. Clarabel: the persistent solver is updated (warm_start=True means
-        exactly that for Clarabel: no iterate is carried over). Any other solver (a fall-back)
-        replaces cvxpy's compiled program and its solver cache, so the next Clarabel solve
-        starts again from the nominal point. Other solvers get warm_start=False: a fresh state,
-        so a member gives the same bits wherever it is solved."""
-        persistent = self.persistent and name == "CLARABEL"
-        if not persistent:
-            self._primed = False
-        opts = {"presolve_enable": False} if name == "CLARABEL" else {}
-        self.problem.solve(solver=name, warm_start=persistent, **opts)
+    def _solve_with(self, name, values):
+        """One solve at ``values`` = (b in µL/s, δ, σ): (x in µL/s or None, cvxpy status,
+        objective). Clarabel with a persistent solver: its data update (resolve.py), the
+        Parameters untouched. Otherwise cvxpy's solve with a fresh solver state
+        (warm_start=False), so a member gives the same bits wherever it is solved; a fall-back
+        solve leaves the persistent solver as it is."""
+        if self._direct is not None and name == "CLARABEL":
+            return self._direct.solve(values)
+        if self.parametric:                  # (cvxpy validates a value on assignment: ~0.3 ms)
+            self.b.value, self.delta.value, self.sigma.value = values
+        opts = CLARABEL_OPTS if name == "CLARABEL" else {}
+        self.problem.solve(solver=name, warm_start=False, **opts)
+        return self.x.value, self.problem.status, self.problem.value
 
     def _prime(self):
         """Create the persistent Clarabel solver at the nominal point (b of the system,
-        δ = σ = 1), whose equilibration every later data update keeps. cvxpy holds no Clarabel
-        solver at this point: none was made yet, or a fall-back solver replaced the compiled
-        program, which empties cvxpy's solver cache; so this solve creates a new one."""
-        import cvxpy as cp
+        δ = σ = 1), whose equilibration every later data update keeps. If it cannot be made,
+        solves go through cvxpy with a fresh solver (the member's own solve reports a failure)."""
+        from cow_inversion.resolve import DirectResolve
 
         self.b.value = self.system.b * UL_PER_ML
         self.delta.value = 1.0
         self.sigma.value = 1.0
         try:
-            self._solve_with("CLARABEL")
-        except (cp.error.SolverError, ValueError):   # the member's own solve reports it
-            return
-        self._primed = True
+            self._direct = DirectResolve(self.problem, (self.b, self.delta, self.sigma),
+                                         self.x, CLARABEL_OPTS)
+        except ValueError:
+            self.persistent = False
 
 
 def warm_up():

@@ -94,16 +94,42 @@ def test_persistent_solver_is_updated_and_history_free():
                                                      (1.1, 0.01, 60.0))]
     prob = PathFlowProblem(system, persistent=True)
     first = [prob.solve(*m).x for m in members]
-    solver = prob.problem._solver_cache["CLARABEL"]
+    solver = prob._direct.solver
     again = [prob.solve(*m).x for m in reversed(members)][::-1]
-    assert prob.problem._solver_cache["CLARABEL"] is solver       # updated, not rebuilt
-    prob._solve_with("OSQP")                  # a fall-back solve replaces cvxpy's program
+    assert prob._direct.solver is solver                          # updated, not rebuilt
+    assert prob.solve(*members[0]).solver == "CLARABEL"
+    prob._solve_with("OSQP", (members[2][0] * 1e3, *members[2][1:]))     # a fall-back solve
     after = prob.solve(*members[1]).x
     assert all(np.array_equal(a, b) for a, b in zip(first, again))
     assert np.array_equal(after, first[1])
     fresh = [PathFlowProblem(system).solve(*m).x for m in members]
     for a, b in zip(first, fresh):            # the same optimum, within the solver tolerance
         assert np.allclose(a, b, rtol=1e-5, atol=1e-7 * system.b.max())
+
+
+def test_direct_resolve_data_are_cvxpys_at_any_parameter_point():
+    # the persistent solver's data come from cvxpy's compiled maps: at a point other than the
+    # nominal one they equal, entry by entry, what cvxpy itself would hand Clarabel
+    import cvxpy as cp
+    import scipy.sparse as sp
+
+    topo, q, q_out, _ = loop_network()
+    paths = enumerate_paths(topo, q)
+    system = build_system(paths, topo, q, np.linspace(1.0, 2.0, len(q)), q_out)
+    prob = PathFlowProblem(system, persistent=True)
+    prob.solve()
+    values = (system.b * np.linspace(0.9, 1.1, len(system.b)) * 1e3, 3.7, 0.02)
+    mine = prob._direct.data(values)
+    prob.b.value, prob.delta.value, prob.sigma.value = values
+    data, _, _ = prob.problem.get_problem_data(cp.CLARABEL, solver_opts={"presolve_enable": False})
+    assert np.array_equal(mine["P"], sp.triu(data["P"]).tocsc().data)
+    assert np.array_equal(mine["q"], data["c"]) and np.array_equal(mine["b"], data["b"])
+    assert np.array_equal(mine["A"], data["A"].data)
+    res = prob.solve(values[0] / 1e3, *values[1:])
+    prob.problem.solve(solver="CLARABEL", presolve_enable=False)
+    assert res.status == prob.problem.status == "optimal"
+    assert res.objective == pytest.approx(prob.problem.value, rel=1e-9)
+    assert np.allclose(res.x * 1e3, prob.x.value, rtol=1e-6, atol=1e-9 * system.b.max())
 
 
 def test_constant_data_problem_solves_the_same_eq15():
