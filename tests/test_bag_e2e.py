@@ -88,7 +88,8 @@ def _record_a_replay(mcap, did, out, rate):
     time.sleep(2.0)
     p = cow("bag", "play", mcap, "--domain", str(did), "--rate", rate)
     assert p.returncode == 0, p.stderr
-    time.sleep(1.0)
+    # Ctrl-C as soon as the player is done: every message is acknowledged by the recorder's
+    # readers by then, and the recorder takes what they hold before it closes the file
     rec.send_signal(signal.SIGINT)
     rec.communicate(timeout=30)
     return p.stdout, {t: c.count for t, c in bag_info(out).channels.items()}

@@ -79,8 +79,10 @@ def export_csv(path, topic, out_csv):
 
 
 # ---------------------------------------------------------------------------- ROS helpers
-def _rclpy_session(domain):
-    """(rclpy, executor, reserved-domain context) on ``domain`` or a freshly reserved one."""
+def _rclpy_session(domain, own_sigint=False):
+    """(rclpy, executor, reserved-domain context) on ``domain`` or a freshly reserved one.
+    ``own_sigint``: rclpy installs no signal handler, so Ctrl-C is a KeyboardInterrupt that
+    leaves the context valid (the recorder drains its readers after it)."""
     import contextlib
 
     from cow_coordinator.launcher import reserved_domain
@@ -92,7 +94,8 @@ def _rclpy_session(domain):
             dds.join(did)
             import rclpy
             from rclpy.executors import SingleThreadedExecutor
-            rclpy.init()
+            from rclpy.signals import SignalHandlerOptions
+            rclpy.init(signal_handler_options=SignalHandlerOptions.NO if own_sigint else None)
             ex = SingleThreadedExecutor()
             try:
                 yield rclpy, ex, did
@@ -119,16 +122,41 @@ def _spin_until(rclpy, ex, duration):
         pass
 
 
+#: on stop, the recorder keeps taking what its readers already hold until none has come for
+#: DRAIN_QUIET_S (at most DRAIN_LIMIT_S): a burst is acknowledged by DDS before the executor
+#: has taken it, more so on a loaded machine
+DRAIN_QUIET_S = 0.3
+DRAIN_LIMIT_S = 10.0
+
+
+def _drain(rclpy, ex, count):
+    """Spin ``ex`` while ``count()`` still grows (see DRAIN_QUIET_S); a second Ctrl-C stops."""
+    end = time.monotonic() + DRAIN_LIMIT_S
+    last, quiet_from = count(), time.monotonic()
+    try:
+        while rclpy.ok() and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.02)
+            now, n = time.monotonic(), count()
+            if n != last:
+                last, quiet_from = n, now
+            elif now - quiet_from >= DRAIN_QUIET_S:
+                break
+    except KeyboardInterrupt:
+        pass
+
+
 def record(out_path, domain, duration=None, stream=sys.stderr):
-    """Record every /cow topic of a domain until Ctrl-C or ``duration`` seconds."""
+    """Record every /cow topic of a domain until Ctrl-C or ``duration`` seconds, then take what
+    the readers already received before closing the file."""
     from cow_bag.recorder import RecorderNode
 
-    with _rclpy_session(_run_domain(domain)) as (rclpy, ex, did):
+    with _rclpy_session(_run_domain(domain), own_sigint=True) as (rclpy, ex, did):
         node = RecorderNode(out_path)
         ex.add_node(node)
         stream.write(f"recording domain {did} to {out_path} (Ctrl-C to stop)\n")
         try:
             _spin_until(rclpy, ex, duration)
+            _drain(rclpy, ex, lambda: sum(node.writer.counts.values()))
         finally:
             node.close()
             counts = dict(node.writer.counts)
