@@ -77,6 +77,7 @@ class PathFlowProblem:
         self.parametric = parametric
         self.persistent = persistent and parametric and solver == "CLARABEL"
         self._direct = None                      # the persistent solver (resolve.py), once made
+        self.not_persistent_because = None
         m = system.W.shape[1]
         self.x = cp.Variable(m)       # x ≥ 0 as a constraint: cvxpy keeps x itself in its program
         self._r_p = system.R_p / UL_PER_ML                 # mmHg·s/µL
@@ -142,7 +143,8 @@ class PathFlowProblem:
     def _prime(self):
         """Create the persistent Clarabel solver at the nominal point (b of the system,
         δ = σ = 1), whose equilibration every later data update keeps. If it cannot be made,
-        solves go through cvxpy with a fresh solver (the member's own solve reports a failure)."""
+        solves go through cvxpy with a fresh solver (the member's own solve reports a failure),
+        and ``not_persistent_because`` says why."""
         from cow_inversion.resolve import DirectResolve
 
         self.b.value = self.system.b * UL_PER_ML
@@ -151,8 +153,10 @@ class PathFlowProblem:
         try:
             self._direct = DirectResolve(self.problem, (self.b, self.delta, self.sigma),
                                          self.x, CLARABEL_OPTS)
-        except ValueError:
+        except (ValueError, KeyError, AttributeError, NumericalError) as exc:
+            # e.g. another cvxpy whose compiled program differs: the same Eq 15 through cvxpy
             self.persistent = False
+            self.not_persistent_because = str(exc) or type(exc).__name__
 
 
 def warm_up():

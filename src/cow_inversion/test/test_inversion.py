@@ -95,6 +95,7 @@ def test_persistent_solver_is_updated_and_history_free():
     prob = PathFlowProblem(system, persistent=True)
     first = [prob.solve(*m).x for m in members]
     solver = prob._direct.solver
+    assert prob.not_persistent_because is None
     again = [prob.solve(*m).x for m in reversed(members)][::-1]
     assert prob._direct.solver is solver                          # updated, not rebuilt
     assert prob.solve(*members[0]).solver == "CLARABEL"
