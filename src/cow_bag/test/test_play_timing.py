@@ -22,12 +22,12 @@ def test_a_gap_between_readings_is_a_stall_and_publishing_is_not():
 
 def test_wait_until_is_on_time_without_stalls():
     c = StallClock()
-    errs = []
-    for k in range(20):
+    timing = PlayTiming()
+    for k in range(40):
         due = time.monotonic() + 0.004
         c.wait_until(due)
-        errs.append(c.now() - due)
-    errs = np.array(errs)
+        timing.add(c.now(), due, c.last_stall_end)
+    errs = np.array(timing.error)
     assert np.all(errs >= 0)
     # a late wake-up beyond the stall threshold is a detected stall; below it (a preemption
     # of 1-2 ms on a loaded machine is not told apart) it stays within the threshold
@@ -35,7 +35,9 @@ def test_wait_until_is_on_time_without_stalls():
         assert errs.max() < STALL_S
     else:
         assert np.sum(errs > STALL_S) <= len(c.stalls)
-    assert np.median(errs) < 2e-4                      # typically on time to a few µs
+    # the clock's own lateness, counted as the player counts it (from the end of a stall: on
+    # a loaded machine half of the waits can end in one), typically a few µs
+    assert np.median(timing.own) < 2e-4
 
 
 def test_own_error_counts_from_the_end_of_the_last_stall():
