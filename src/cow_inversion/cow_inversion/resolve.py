@@ -65,8 +65,9 @@ class DirectResolve:
         self._b = t_a[a_ptr[n]:a_ptr[n + 1]]                   # the offset column: solver b
         self._b_rows = a_rows[a_ptr[n]:a_ptr[n + 1]]
         self._m = a_shape[0]
-        self._a_varies = self._a.nnz > self._a[:, [const]].nnz
-        self._p_varies = self._p.nnz > self._p[:, [const]].nnz
+        # a part without a parameter column is evaluated once, here, not at every solve
+        self._a_fixed = None if self._a.nnz > self._a[:, [const]].nnz else self._a @ self._theta
+        self._p_fixed = None if self._p.nnz > self._p[:, [const]].nnz else self._p @ self._theta
 
         mine = self.data([p.value for p in params])
         p_data = sp.triu(data["P"]).tocsc()
@@ -80,7 +81,7 @@ class DirectResolve:
         for name, (a, c) in checks.items():
             if a.shape != c.shape or not np.array_equal(a, c):
                 raise NumericalError(f"inversion: the compiled Eq 15 data ({name}) differ from "
-                                     "cvxpy's at the nominal point; use persistent=False")
+                                     "cvxpy's at the nominal point")
         settings = CLARABEL.parse_solver_opts(False, opts)
         self.solver = clarabel.DefaultSolver(p_data, data["c"], data["A"], data["b"],
                                              dims_to_solver_cones(data["dims"]), settings)
@@ -93,15 +94,16 @@ class DirectResolve:
         q = self._q @ self._theta
         b = np.zeros(self._m)
         b[self._b_rows] = self._b @ self._theta
-        return {"P": self._p @ self._theta, "q": q[:-1], "A": self._a @ self._theta, "b": b,
-                "offset": float(q[-1])}
+        p = self._p @ self._theta if self._p_fixed is None else self._p_fixed
+        a = self._a @ self._theta if self._a_fixed is None else self._a_fixed
+        return {"P": p, "q": q[:-1], "A": a, "b": b, "offset": float(q[-1])}
 
     def solve(self, values):
         """Re-solve at the parameter ``values``: (x, cvxpy status, objective value). Only the
         data that depend on a parameter are written into the solver."""
         d = self.data(values)
-        self.solver.update(q=d["q"], b=d["b"], **({"P": d["P"]} if self._p_varies else {}),
-                           **({"A": d["A"]} if self._a_varies else {}))
+        self.solver.update(q=d["q"], b=d["b"], **({"P": d["P"]} if self._p_fixed is None else {}),
+                           **({"A": d["A"]} if self._a_fixed is None else {}))
         sol = self.solver.solve()
         status = self._status.get(str(sol.status), "solver_error")
         return np.asarray(sol.x)[self._x], status, float(sol.obj_val) + d["offset"]
