@@ -29,14 +29,20 @@ class Store:
 
     def __init__(self, limit=32):
         self._d = defaultdict(OrderedDict)
+        # per topic, the run's own messages: one per request id the coordinator issued (the
+        # recorder must hold at least these; a foreign publisher's are not the run's, and its
+        # writer's history need not keep them for the recorder)
         self.counts = defaultdict(int)
+        self._counted = set()
         self.limit = limit
         self.pinned = set()
 
-    def put(self, topic, rid, value):
+    def put(self, topic, rid, value, own=True):
         d = self._d[topic]
         d[rid] = value
-        self.counts[topic] += 1
+        if own and (topic, rid) not in self._counted:
+            self._counted.add((topic, rid))
+            self.counts[topic] += 1
         if len(d) > self.limit:
             for old in list(d):
                 if len(d) <= self.limit:
@@ -62,6 +68,7 @@ class CoordinatorNode(Node):
         self.startup_s = startup_s
         self.log = log
         self.store = Store()
+        self._issued = set()                # request ids this coordinator sent
         self.status = {}                    # node -> last status body
         self.last_seen = {}
         self.pids = {}
@@ -115,7 +122,7 @@ class CoordinatorNode(Node):
         except CowError as exc:
             self.bad_inputs.append(str(exc))
             return
-        self.store.put(topic, dec.request_id, dec)
+        self.store.put(topic, dec.request_id, dec, dec.request_id in self._issued)
 
     def _on_json(self, topic, msg):
         try:
@@ -123,11 +130,13 @@ class CoordinatorNode(Node):
         except CowError as exc:
             self.bad_inputs.append(str(exc))
             return
-        self.store.put(topic, body.get("request_id"), body)
+        rid = body.get("request_id")
+        self.store.put(topic, rid, body, rid in self._issued)
 
     # ---- sending -----------------------------------------------------------------------
     def send(self, request):
         self._cmd_pub.publish(jsonmsg.to_msg(COMMAND.name, request.command(), request.request_id))
+        self._issued.add(request.request_id)
         self.commands_sent += 1
 
     def publish_status(self, machine, progress=None, error=None):
