@@ -47,6 +47,7 @@ class CowNode(Node):
         self.cow_name = name
         self.state = "ready"
         self.error = None
+        self._error_times = {}            # bad-input error text → last published
         self.last_request = None
         self.seq = 0
         self.shutdown_requested = False
@@ -143,9 +144,19 @@ class CowNode(Node):
         except Exception:  # noqa: BLE001 — a heartbeat must never end the node
             pass
 
+    #: an error that answers no request (a bad input) is published at most once per this
+    #: many seconds per text: a flood of bad messages must not crowd the status topic, whose
+    #: keep-last history also carries the node's answers to the coordinator
+    REPEAT_ERROR_S = 1.0
+
     def report_error(self, message, request_id=None):
-        self.get_logger().error(message)
         self.error = message
+        if request_id is None:
+            now = time.monotonic()
+            if now - self._error_times.get(message, -1e9) < self.REPEAT_ERROR_S:
+                return
+            self._error_times[message] = now
+        self.get_logger().error(message)
         self.publish_status("error", request_id, message)
 
     # ---- inputs ----------------------------------------------------------------------
