@@ -16,6 +16,8 @@ from cow_bag.mcap_io import deserialize, read_messages
 pytestmark = [pytest.mark.ros, pytest.mark.slow,
               pytest.mark.xdist_group("faults_and_load")]
 RUNS = int(os.environ.get("COWSIM_CONCURRENT_RUNS", "8"))
+# the load is the test: no other end-to-end module runs beside it (tests/conftest.py)
+MACHINE_EXCLUSIVE = True
 PHYSICS = ("vessels", "zarrinkoob", "communicating", "territories", "J", "cam_iterations",
            "total_cerebral_flow_ml_s", "cam_setpoints", "converged", "outer_iterations",
            "attribution")

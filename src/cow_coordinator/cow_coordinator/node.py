@@ -232,7 +232,7 @@ class CoordinatorNode(Node):
                 self.timing[f"{req.target}.{req.phase}"] += compute
                 self.transport_s += max(wall - compute, 0.0)
                 return ack.get("info") or {}
-            self._check_alive(machine, now)
+            self._check_alive(machine, spin)
             if now > deadline:
                 raise RunFailed(f"phase {machine.phase.value}: {req.target} node did not answer "
                                 f"'{req.phase}' (request {req.request_id}) within "
@@ -241,12 +241,25 @@ class CoordinatorNode(Node):
                 nudged = now
                 self._nudge(req)
 
-    def _check_alive(self, machine, now):
-        for n in self.nodes:
-            seen = self.last_seen.get(n)
-            if seen is not None and now - seen > self.heartbeat_s:
-                raise RunFailed(f"phase {machine.phase.value}: {n} node stopped responding "
-                                f"(no heartbeat for {now - seen:.1f} s)")
+    #: how long the coordinator reads what has already arrived before it names a node whose
+    #: heartbeat looks stale: a coordinator descheduled for a while must not blame a node for
+    #: heartbeats that wait in its own queue
+    DRAIN_S = 0.25
+
+    def _stale(self, now):
+        return [n for n in self.nodes
+                if self.last_seen.get(n) is not None and now - self.last_seen[n] > self.heartbeat_s]
+
+    def _check_alive(self, machine, spin):
+        if not self._stale(time.monotonic()):
+            return
+        end = time.monotonic() + self.DRAIN_S
+        while time.monotonic() < end and self._stale(time.monotonic()):
+            spin(0.0)
+        now = time.monotonic()
+        for n in self._stale(now):
+            raise RunFailed(f"phase {machine.phase.value}: {n} node stopped responding "
+                            f"(no heartbeat for {now - self.last_seen[n]:.1f} s)")
 
     def _nudge(self, req):
         """A target waiting for an input that was lost: ask its producer to send it again."""
