@@ -81,11 +81,12 @@ def export_csv(path, topic, out_csv):
 # ---------------------------------------------------------------------------- ROS helpers
 def _rclpy_session(domain, own_sigint=False):
     """(rclpy, executor, reserved-domain context) on ``domain`` or a freshly reserved one.
-    ``own_sigint``: rclpy installs no signal handler, so Ctrl-C is a KeyboardInterrupt that
-    leaves the context valid (the recorder drains its readers after it)."""
+    ``own_sigint``: rclpy installs no signal handler; Ctrl-C and SIGTERM set a flag that
+    _spin_until takes between two executor waits (launcher.stop_signals), so the context stays
+    valid after it (the recorder drains its readers) and no exception lands inside rclpy."""
     import contextlib
 
-    from cow_coordinator.launcher import reserved_domain
+    from cow_coordinator.launcher import reserved_domain, stop_signals
     from cow_interfaces import dds
 
     @contextlib.contextmanager
@@ -95,6 +96,8 @@ def _rclpy_session(domain, own_sigint=False):
             import rclpy
             from rclpy.executors import SingleThreadedExecutor
             from rclpy.signals import SignalHandlerOptions
+            if own_sigint:
+                stop_signals()
             rclpy.init(signal_handler_options=SignalHandlerOptions.NO if own_sigint else None)
             ex = SingleThreadedExecutor()
             try:
@@ -114,10 +117,13 @@ def _run_domain(domain):
 
 def _spin_until(rclpy, ex, duration):
     """Spin ``ex`` until Ctrl-C, rclpy shutdown or ``duration`` seconds (None: no limit)."""
+    from cow_coordinator.launcher import check_stop
+
     end = None if duration is None else time.monotonic() + duration
     try:
         while rclpy.ok() and (end is None or time.monotonic() < end):
             ex.spin_once(timeout_sec=0.05)
+            check_stop()
     except KeyboardInterrupt:
         pass
 

@@ -276,8 +276,31 @@ def shm_in_use(exclude=()) -> set:
     return used
 
 
+class _Stop:
+    """SIGINT/SIGTERM received by this process (``count``) and taken by check_stop (``taken``)."""
+    count = 0
+    taken = 0
+
+
 def stop_signals():
-    """Turn SIGTERM into KeyboardInterrupt so every exit path runs the same cleanup."""
-    def _raise(signum, frame):
-        raise KeyboardInterrupt(f"signal {signum}")
-    signal.signal(signal.SIGTERM, _raise)
+    """Ctrl-C and SIGTERM ask the command to stop, at a safe point: the first one sets a flag
+    that the command's spin loops turn into KeyboardInterrupt between two executor waits
+    (check_stop), so every exit path runs the same cleanup with a valid ROS context. An
+    exception raised asynchronously inside rclpy's executor — or rclpy's own SIGINT handler
+    shutting the context down under a spinning loop — left a recorder hung at exit and ended a
+    run with ExternalShutdownException (commands that call this start rclpy with
+    SignalHandlerOptions.NO). A second signal raises KeyboardInterrupt at once."""
+    def _handle(signum, frame):
+        _Stop.count += 1
+        if _Stop.count > _Stop.taken + 1:
+            _Stop.taken = _Stop.count
+            raise KeyboardInterrupt(f"signal {signum}")
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _handle)
+
+
+def check_stop():
+    """Raise KeyboardInterrupt if a stop signal came since the last check (see stop_signals)."""
+    if _Stop.count > _Stop.taken:
+        _Stop.taken = _Stop.count
+        raise KeyboardInterrupt("stop signal")

@@ -215,7 +215,7 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
         if os.path.exists(p):
             os.remove(p)
     from cow_coordinator.launcher import Launcher, clean_shared_memory, reserved_domain, ros_env
-    from cow_coordinator.launcher import stop_signals
+    from cow_coordinator.launcher import check_stop, stop_signals
 
     stop_signals()
     t_start = time.monotonic()
@@ -243,10 +243,11 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
                 raise
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
 
         from cow_coordinator.node import CoordinatorNode
 
-        rclpy.init()
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)    # stop_signals instead
         executor = SingleThreadedExecutor()
         local_nodes = []
         code, error, summ = 0, None, None
@@ -268,6 +269,7 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
 
             def spin(t):
                 executor.spin_once(timeout_sec=t)
+                check_stop()
                 if launcher is not None:
                     dead = launcher.dead()
                     if dead:
