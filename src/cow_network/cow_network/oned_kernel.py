@@ -16,7 +16,9 @@ A segment may carry a lumped stenosis ΔP = a Q + b |Q| Q (Eq 11 excess) at its 
 
 One time loop, ``_march``, advances a group of segments that are consecutive in the node
 arrays over one period on the group's CFL step: per step one Lax–Wendroff sweep over all the
-group's nodes, then both end nodes of every segment, then the group's junctions. Two drivers:
+group's nodes, then both end nodes of every segment (for a group whose ends are all 0D
+pressures, the multiscale coupling, in one loop compiled to SIMD instructions:
+``_pressure_ends``), then the group's junctions. Two drivers:
 ``run_independent`` marches groups of segments whose both ends are of types 0–2, each group on
 its own step (local time stepping by group; groups in parallel), and ``run_coupled`` marches a
 network with junctions as one group.
@@ -232,6 +234,39 @@ def _outlet(rtype, right, a_e, q_e, i_e, sq_e, a_n, q_n, i_n, dt, r, a0, b, p_re
     return OK, w, ab, qb, sq, pc
 
 
+@njit(cache=True, fastmath=FAST, inline="always", error_model="numpy")
+def _pressure_loop(m, e, bnd, w, dt, g_idx, sq, a0, b, p_ref, cmp, kc, sq0, law, rho, kr, ends):
+    """Both end nodes at t + Δt of m segments whose ends are all 0D pressures without a
+    stenosis: :func:`_inlet` and :func:`_outlet` for that case, 1/A at t_n being 1/e as the
+    sweep computes it (arrays: one row per quantity, as in :func:`_march`)."""
+    for j in range(m):
+        r = dt * g_idx[j]
+        _, _, al, ql, sl = _inlet(
+            P_TYPE, bnd[0, j] + w * (bnd[1, j] - bnd[0, j]), e[0, j], e[1, j], 1.0 / e[0, j],
+            sq[0, j], e[2, j], e[3, j], 1.0 / e[2, j], dt, r, a0[j], b[j], p_ref[j], cmp[j],
+            law, rho, kr, kc[j], sq0[j])
+        _, _, ah, qh, sh, _ = _outlet(
+            P_TYPE, bnd[2, j] + w * (bnd[3, j] - bnd[2, j]), e[4, j], e[5, j], 1.0 / e[4, j],
+            sq[1, j], e[6, j], e[7, j], 1.0 / e[6, j], dt, r, a0[j], b[j], p_ref[j], cmp[j],
+            law, rho, kr, kc[j], sq0[j], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        ends[0, j], ends[1, j], ends[2, j], ends[3, j] = al, ql, ah, qh
+        sq[0, j], sq[1, j] = sl, sh
+
+
+@njit(cache=True, fastmath=FAST, error_model="numpy")
+def _pressure_ends(m, e, bnd, w, dt, g_idx, sq, a0, b, p_ref, cmp, kc, sq0, law, rho, kr,
+                   ends):
+    """:func:`_pressure_loop` on a group's segments: ends ← A, Q at the inlet and at the
+    outlet, sq ← their √A. With the tube law a constant of the loop (one copy per law) and no
+    branch on the boundary type or status, the loop compiles to SIMD instructions; the numbers
+    are those of the general path bit for bit (no reassociation: only the instructions
+    differ)."""
+    if law == 0:
+        _pressure_loop(m, e, bnd, w, dt, g_idx, sq, a0, b, p_ref, cmp, kc, sq0, 0, rho, kr, ends)
+    else:
+        _pressure_loop(m, e, bnd, w, dt, g_idx, sq, a0, b, p_ref, cmp, kc, sq0, 1, rho, kr, ends)
+
+
 @njit(cache=True, error_model="numpy")
 def _march(segs, A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl, t_period, nt,
            ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa, sb, jptr, jends,
@@ -255,11 +290,15 @@ def _march(segs, A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl
     g_a0, g_b, g_pr, g_cmp = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
     g_kc, g_sq0, g_sa, g_sb = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
     g_wk = np.empty((m, 4))             # R₁, R₂, C, P_out
-    e = np.empty((m, 8))            # t_n: A, Q at inlet, its neighbour, outlet, its neighbour
-    bnd = np.empty((m, 4))          # boundary values at t_k and t_k+1: l0, l1, r0, r1
-    sq = np.empty((m, 2))           # √A at both ends
+    # per-segment state of the ends, one row per quantity (unit stride over the segments: the
+    # loop of the pressure ends, _pressure_ends, is vectorised)
+    e = np.empty((8, m))            # t_n: A, Q at inlet, its neighbour, outlet, its neighbour
+    bnd = np.empty((4, m))          # boundary values at t_k and t_k+1: l0, l1, r0, r1
+    sq = np.empty((2, m))           # √A at both ends
+    ends = np.empty((4, m))         # t_n+1: A, Q at inlet, outlet (_pressure_ends)
+    g_idx = np.empty(m)             # 1/Δx
     pc = np.empty(m)                # Windkessel compliance pressures
-    vol = np.zeros((m, 2))          # ∫Q dt at both ends
+    vol = np.zeros((2, m))          # ∫Q dt at both ends
     traces = np.zeros((m, 2))       # outgoing invariants at both ends (the junction solve)
     # the group's boundary waveforms and its samples, in the group's order: the network-wide
     # tables are far larger than the caches, the group touches them once per cycle
@@ -268,6 +307,7 @@ def _march(segs, A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl
     g_rint = np.zeros(m)            # Σ R_eff dt over the samples
     nj = jptr.shape[0] - 1
     place = np.full(lo.shape[0] if nj > 0 else 0, -1, np.int64)     # segment → j
+    pressure_ends = nj == 0         # every end a 0D pressure, no stenosis: _pressure_ends
     for j in range(m):
         s = segs[j]
         if nj > 0:
@@ -275,12 +315,15 @@ def _march(segs, A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl
         l, h = lo[s] - first, lo[s] + n[s] - 1 - first
         ix[j, 0], ix[j, 1], ix[j, 2], ix[j, 3], ix[j, 4] = l, l + 1, h, h - 1, l + (n[s] - 1) // 2
         typ[j, 0], typ[j, 1] = ltype[s], rtype[s]
+        if ltype[s] != P_TYPE or rtype[s] != P_TYPE or sa[s] != 0.0 or sb[s] != 0.0:
+            pressure_ends = False
+        g_idx[j] = nx[l]
         g_a0[j], g_b[j], g_pr[j], g_sa[j], g_sb[j] = a0[s], b[s], p_ref[s], sa[s], sb[s]
         g_cmp[j] = compliance(law, a0[s], b[s])
         g_kc[j], g_sq0[j] = math.sqrt(b[s] / rho), math.sqrt(a0[s])
         for c in range(4):
             g_wk[j, c] = wk[s, c]
-        sq[j, 0], sq[j, 1] = math.sqrt(na[l]), math.sqrt(na[h])
+        sq[0, j], sq[1, j] = math.sqrt(na[l]), math.sqrt(na[h])
         pc[j] = wk_state[s]
         ltab = ptab if ltype[s] == P_TYPE else qtab
         for c in range(nt):
@@ -299,8 +342,8 @@ def _march(segs, A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl
                 smp[j, 2, k], smp[j, 3, k] = nq[ix[j, 4]], na[ix[j, 4]]
                 g_rint[j] += _r_eff(A, lo[s], n[s], dx[s], kr, rho) * dts
                 # boundary values are linear in t over the next sample interval [t_k, t_k+1]
-                bnd[j, 0], bnd[j, 1] = tab[j, 0, k], tab[j, 0, k1]
-                bnd[j, 2], bnd[j, 3] = tab[j, 1, k], tab[j, 1, k1]
+                bnd[0, j], bnd[1, j] = tab[j, 0, k], tab[j, 0, k1]
+                bnd[2, j], bnd[3, j] = tab[j, 1, k], tab[j, 1, k1]
             k += 1
             continue
         if t >= t_period - eps:
@@ -317,35 +360,44 @@ def _march(segs, A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl
         w = (t + dt) * i_dts - (k - 1)          # position in the current sample interval
         for j in range(m):
             for c in range(4):
-                e[j, 2 * c], e[j, 2 * c + 1] = na[ix[j, c]], nq[ix[j, c]]
+                e[2 * c, j], e[2 * c + 1, j] = na[ix[j, c]], nq[ix[j, c]]
         _lw_sweep(na, nq, ni, nx, nc, dt, kr, law)
-        for j in range(m):
-            l, l1, h, h1 = ix[j, 0], ix[j, 1], ix[j, 2], ix[j, 3]
-            r = dt * nx[l]
-            c1, traces[j, 0], na[l], nq[l], sq[j, 0] = _inlet(
-                typ[j, 0], bnd[j, 0] + w * (bnd[j, 1] - bnd[j, 0]), e[j, 0], e[j, 1], ni[l],
-                sq[j, 0], e[j, 2], e[j, 3], ni[l1], dt, r, g_a0[j], g_b[j], g_pr[j], g_cmp[j],
-                law, rho, kr, g_kc[j], g_sq0[j])
-            c2, traces[j, 1], na[h], nq[h], sq[j, 1], pc[j] = _outlet(
-                typ[j, 1], bnd[j, 2] + w * (bnd[j, 3] - bnd[j, 2]), e[j, 4], e[j, 5], ni[h],
-                sq[j, 1], e[j, 6], e[j, 7], ni[h1], dt, r, g_a0[j], g_b[j], g_pr[j], g_cmp[j],
-                law, rho, kr, g_kc[j], g_sq0[j], g_sa[j], g_sb[j], g_wk[j, 0], g_wk[j, 1],
-                g_wk[j, 2], g_wk[j, 3], pc[j])
-            if c1 != OK or c2 != OK:
-                status[segs[j]] = BAD_BC
-                return
-        for jn in range(nj):
-            js = jends[jptr[jn]:jptr[jn + 1]]
-            if _junction(A, Q, js, js.shape[0], traces, place, lo, n, a0, b, p_ref, law,
-                         rho) != OK:
-                status[js[0, 0]] = BAD_BC
-                return
-            for c in range(js.shape[0]):        # √A afresh where the junction moved the end
-                sg, end = js[c, 0], js[c, 1]
-                sq[place[sg], end] = math.sqrt(A[lo[sg] + (n[sg] - 1 if end == 1 else 0)])
-        for j in range(m):
-            vol[j, 0] += 0.5 * (e[j, 1] + nq[ix[j, 0]]) * dt
-            vol[j, 1] += 0.5 * (e[j, 5] + nq[ix[j, 2]]) * dt
+        if pressure_ends:
+            _pressure_ends(m, e, bnd, w, dt, g_idx, sq, g_a0, g_b, g_pr, g_cmp, g_kc, g_sq0,
+                           law, rho, kr, ends)
+            for j in range(m):
+                l, h = ix[j, 0], ix[j, 2]
+                na[l], nq[l], na[h], nq[h] = ends[0, j], ends[1, j], ends[2, j], ends[3, j]
+                vol[0, j] += 0.5 * (e[1, j] + ends[1, j]) * dt
+                vol[1, j] += 0.5 * (e[5, j] + ends[3, j]) * dt
+        else:
+            for j in range(m):
+                l, l1, h, h1 = ix[j, 0], ix[j, 1], ix[j, 2], ix[j, 3]
+                r = dt * g_idx[j]
+                c1, traces[j, 0], na[l], nq[l], sq[0, j] = _inlet(
+                    typ[j, 0], bnd[0, j] + w * (bnd[1, j] - bnd[0, j]), e[0, j], e[1, j],
+                    ni[l], sq[0, j], e[2, j], e[3, j], ni[l1], dt, r, g_a0[j], g_b[j], g_pr[j],
+                    g_cmp[j], law, rho, kr, g_kc[j], g_sq0[j])
+                c2, traces[j, 1], na[h], nq[h], sq[1, j], pc[j] = _outlet(
+                    typ[j, 1], bnd[2, j] + w * (bnd[3, j] - bnd[2, j]), e[4, j], e[5, j],
+                    ni[h], sq[1, j], e[6, j], e[7, j], ni[h1], dt, r, g_a0[j], g_b[j], g_pr[j],
+                    g_cmp[j], law, rho, kr, g_kc[j], g_sq0[j], g_sa[j], g_sb[j], g_wk[j, 0],
+                    g_wk[j, 1], g_wk[j, 2], g_wk[j, 3], pc[j])
+                if c1 != OK or c2 != OK:
+                    status[segs[j]] = BAD_BC
+                    return
+            for jn in range(nj):
+                js = jends[jptr[jn]:jptr[jn + 1]]
+                if _junction(A, Q, js, js.shape[0], traces, place, lo, n, a0, b, p_ref, law,
+                             rho) != OK:
+                    status[js[0, 0]] = BAD_BC
+                    return
+                for c in range(js.shape[0]):        # √A afresh where the junction moved it
+                    sg, end = js[c, 0], js[c, 1]
+                    sq[end, place[sg]] = math.sqrt(A[lo[sg] + (n[sg] - 1 if end == 1 else 0)])
+            for j in range(m):
+                vol[0, j] += 0.5 * (e[1, j] + nq[ix[j, 0]]) * dt
+                vol[1, j] += 0.5 * (e[5, j] + nq[ix[j, 2]]) * dt
         if check:
             for j in range(m):
                 s = segs[j]
@@ -356,8 +408,8 @@ def _march(segs, A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl
         nstep += 1
     for j in range(m):
         s = segs[j]
-        vin[s] += vol[j, 0]
-        vout[s] += vol[j, 1]
+        vin[s] += vol[0, j]
+        vout[s] += vol[1, j]
         rint[s] += g_rint[j]
         wk_state[s] = pc[j]
         steps[s] = nstep
