@@ -27,22 +27,25 @@ class Store:
     Bounded, so a long run does not grow: per topic the last ``limit`` messages are kept, plus
     those of the request ids the machine pins (the final state of each finished condition)."""
 
+    @property
+    def counts(self):
+        """Topic → number of the run's own messages received (distinct request ids)."""
+        return {t: len(rids) for t, rids in self._own.items()}
+
     def __init__(self, limit=32):
         self._d = defaultdict(OrderedDict)
         # per topic, the run's own messages: one per request id the coordinator issued (the
         # recorder must hold at least these; a foreign publisher's are not the run's, and its
         # writer's history need not keep them for the recorder)
-        self.counts = defaultdict(int)
-        self._counted = set()
+        self._own = defaultdict(set)
         self.limit = limit
         self.pinned = set()
 
     def put(self, topic, rid, value, own=True):
         d = self._d[topic]
         d[rid] = value
-        if own and (topic, rid) not in self._counted:
-            self._counted.add((topic, rid))
-            self.counts[topic] += 1
+        if own:
+            self._own[topic].add(rid)
         if len(d) > self.limit:
             for old in list(d):
                 if len(d) <= self.limit:
@@ -246,9 +249,11 @@ class CoordinatorNode(Node):
     #: heartbeats that wait in its own queue
     DRAIN_S = 0.25
 
-    def _stale(self, now):
+    def _stale(self, now, unseen=False):
+        """Nodes whose last heartbeat is older than the heartbeat timeout (``unseen``: also
+        those never heard from)."""
         return [n for n in self.nodes
-                if self.last_seen.get(n) is not None and now - self.last_seen[n] > self.heartbeat_s]
+                if now - self.last_seen.get(n, -1e18 if unseen else now) > self.heartbeat_s]
 
     def _check_alive(self, machine, spin):
         if not self._stale(time.monotonic()):
@@ -283,9 +288,7 @@ class CoordinatorNode(Node):
 
     def unresponsive(self):
         """Nodes whose last heartbeat is older than the heartbeat timeout (or never came)."""
-        now = time.monotonic()
-        return {n for n in self.nodes
-                if now - self.last_seen.get(n, -1e9) > self.heartbeat_s}
+        return set(self._stale(time.monotonic(), unseen=True))
 
     def shutdown_nodes(self, spin, timeout_s=5.0, request_id=None, exclude=()):
         """Ask every node to stop; waits for the acknowledgements of all but ``exclude`` (dead
@@ -304,7 +307,7 @@ class CoordinatorNode(Node):
         return done
 
     def flush_recorder(self, spin, machine, timeout_s=10.0):
-        counts = {t: n for t, n in self.store.counts.items()}
+        counts = self.store.counts
         counts[COMMAND.name] = self.commands_sent
         req = machine._req(Phase.FINALIZE, "recorder", "flush",
                            params={"counts": counts, "timeout_s": timeout_s})[0]
