@@ -10,7 +10,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    package_data={package_name: ["data/*"]},
+    package_data={package_name: ["data/*", "data/boileau2015/*", "data/boileau2015/*/*"]},
     include_package_data=True,
     install_requires=["setuptools", "numpy", "scipy", "pyyaml", "numba"],
     zip_safe=False,

@@ -180,21 +180,21 @@ def bench_oned_scaling(outlets=(10, 100, 1000, 10000, 40000), period=0.05, repea
 
 
 def bench_boileau():
-    from cow_network.openbf import run_case
+    """The two vendored Boileau 2015 cases run to their periodic state (estimated distance
+    < 10⁻⁶); timed warm: the kernels are loaded (compiled on a first install) by an untimed
+    run of each case first."""
+    from cow_network.openbf import case_path, run_case
 
-    ref = os.path.join(os.path.dirname(__file__), "..", "..", "..", "..", "shared", "ref",
-                       "boileau2015")
     out = {}
     for case in ("cca", "ibif"):
-        path = os.path.join(ref, case, f"{case}.yaml")
-        if not os.path.exists(path):
-            out[case] = {"skipped": f"{path} not present"}
-            continue
+        path = case_path(case)
+        run_case(path, max_cycles=2)                  # load the compiled kernels, untimed
         t0 = time.perf_counter()
         res = run_case(path)
         out[case] = {"cycles_to_periodic": res.cycles, "periodic_change": res.periodic_change,
-                     "mass_error": res.mass_error, "wall_s": time.perf_counter() - t0,
-                     "midpoint": res.table()}
+                     "periodic_error": res.periodic_error, "mass_error": res.mass_error,
+                     "junction_balance": res.junction_balance,
+                     "wall_s": time.perf_counter() - t0, "midpoint": res.table()}
     return out
 
 
@@ -431,10 +431,14 @@ def write(results: dict, out_dir: str):
         for case, v in b.items():
             if "midpoint" in v:
                 m = v["midpoint"][0]
+                jb = (f", junction balance {v['junction_balance']:.1e}"
+                      if len(v["midpoint"]) > 1 else "")
                 lines.append(f"| Boileau {case}: {m['segment']} midpoint P mean/peak, Q mean/peak "
-                             f"| {m['P_mean_mmHg']:.1f}/{m['P_max_mmHg']:.1f} mmHg, "
-                             f"{m['Q_mean_ml_s']:.2f}/{m['Q_max_ml_s']:.2f} mL/s, periodic in "
-                             f"{v['cycles_to_periodic']} cycles | — |")
+                             f"| {m['P_mean_mmHg']:.2f}/{m['P_max_mmHg']:.2f} mmHg, "
+                             f"{m['Q_mean_ml_s']:.3f}/{m['Q_max_ml_s']:.2f} mL/s; periodic to "
+                             f"{v['periodic_error']:.0e} in {v['cycles_to_periodic']} cycles, "
+                             f"{1e3 * v['wall_s']:.0f} ms warm; segment mass defect "
+                             f"{v['mass_error']:.1e}{jb} | — |")
     i = results.get("inversion")
     if i:
         d, e = i["default"], i["ensemble"]

@@ -76,7 +76,7 @@ class OneDCoupling:
 
     #: the 1D solver's state that carries from one coupled cycle to the next
     SOLVER_STATE = ("A", "Q", "p_ref", "wk", "wk_state", "sa", "sb", "cycles")
-    PREVIOUS = ("q_in", "q_out", "q_mid", "a_mid", "r_eff", "v_in", "v_out", "steps")
+    PREVIOUS = ("q_in", "q_out", "q_mid", "a_mid", "r_eff", "v_in", "v_mid", "v_out", "steps")
 
     def state(self) -> dict:
         prev = self.previous

@@ -92,7 +92,8 @@ class OneDCycle:
     q_mid: np.ndarray       # (segments, nt) at the middle node
     a_mid: np.ndarray       # (segments, nt) m²
     r_eff: np.ndarray       # (segments,) cycle mean of ∫ 8πμ/A² dx, Pa·s/m³
-    v_in: np.ndarray        # (segments,) ∫ Q_in dt over the cycle, m³
+    v_in: np.ndarray        # (segments,) ∫ Q_in dt over the cycle (every step), m³
+    v_mid: np.ndarray       # (segments,) ∫ Q dt at the middle node
     v_out: np.ndarray       # (segments,) ∫ Q_out dt
     steps: np.ndarray       # (segments,) time steps taken
     cell_steps: int
@@ -189,7 +190,7 @@ class OneDSolver:
         ptab = np.ascontiguousarray(ptab, dtype=float)
         qtab = np.zeros((1, nt)) if qtab is None else np.ascontiguousarray(qtab, dtype=float)
         out = {k: np.zeros((ns, nt)) for k in ("qin", "qout", "qmid", "amid")}
-        rint, vin, vout = np.zeros(ns), np.zeros(ns), np.zeros(ns)
+        rint, vin, vmid, vout = np.zeros(ns), np.zeros(ns), np.zeros(ns), np.zeros(ns)
         steps = np.zeros(ns, np.int64)
         status = np.zeros(ns, np.int64)
         t0 = time.perf_counter()
@@ -198,7 +199,7 @@ class OneDSolver:
                   self.law, self.rho, self.kr, self.cfl, float(period), int(nt), ltype,
                   np.asarray(lrow, np.int64), rtype, np.asarray(rrow, np.int64), ptab, qtab,
                   self.wk, self.wk_state, self.sa, self.sb)
-        results = (out["qin"], out["qout"], out["qmid"], out["amid"], rint, vin, vout, steps,
+        results = (out["qin"], out["qout"], out["qmid"], out["amid"], rint, vin, vmid, vout, steps,
                    status)
         if junctions:
             ends = [e for j in junctions for e in j]
@@ -217,7 +218,7 @@ class OneDSolver:
                                  f"{self.cycles + 1}")
         self.cycles += 1
         return OneDCycle(out["qin"], out["qout"], out["qmid"], out["amid"], rint / period,
-                         vin, vout, steps, int(np.sum(steps * (self.n - 1))), wall)
+                         vin, vmid, vout, steps, int(np.sum(steps * (self.n - 1))), wall)
 
 
 def warm_up():

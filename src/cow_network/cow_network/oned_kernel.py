@@ -270,11 +270,13 @@ def _pressure_ends(m, e, bnd, w, dt, g_idx, sq, a0, b, p_ref, cmp, kc, sq0, law,
 @njit(cache=True, error_model="numpy")
 def _march(segs, A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl, t_period, nt,
            ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa, sb, jptr, jends,
-           qin, qout, qmid, amid, rint, vin, vout, steps, status):
+           qin, qout, qmid, amid, rint, vin, vmid, vout, steps, status):
     """Advance the segments ``segs`` — consecutive in the node arrays — over one period on one
     CFL step (the smallest of theirs, rescanned every CHECK_EVERY steps with a 5 % margin),
     recording the samples t_k = k·T/nt and the cycle integrals (R_eff averaged over the
-    samples, ∫Q_in dt, ∫Q_out dt). A step: one Lax–Wendroff sweep over all their nodes, both
+    samples; ∫Q dt at the inlet, the middle node and the outlet over every step — the cycle-mean
+    flows: a mean of the nt samples aliases the scheme's high-frequency content, 10⁻⁴ of a
+    steep systolic waveform at 1000 samples per cycle). A step: one Lax–Wendroff sweep over all their nodes, both
     ends of every segment, then the junctions jptr/jends (if any) between them.
 
     Per-segment data is copied into tables indexed by the segment's place j in the group, and
@@ -298,7 +300,8 @@ def _march(segs, A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl
     ends = np.empty((4, m))         # t_n+1: A, Q at inlet, outlet (_pressure_ends)
     g_idx = np.empty(m)             # 1/Δx
     pc = np.empty(m)                # Windkessel compliance pressures
-    vol = np.zeros((2, m))          # ∫Q dt at both ends
+    vol = np.zeros((3, m))          # ∫Q dt at the inlet, the outlet and the middle node
+    q_mid0 = np.empty(m)            # Q of the middle node at t_n
     traces = np.zeros((m, 2))       # outgoing invariants at both ends (the junction solve)
     # the group's boundary waveforms and its samples, in the group's order: the network-wide
     # tables are far larger than the caches, the group touches them once per cycle
@@ -361,6 +364,7 @@ def _march(segs, A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl
         for j in range(m):
             for c in range(4):
                 e[2 * c, j], e[2 * c + 1, j] = na[ix[j, c]], nq[ix[j, c]]
+            q_mid0[j] = nq[ix[j, 4]]
         _lw_sweep(na, nq, ni, nx, nc, dt, kr, law)
         if pressure_ends:
             _pressure_ends(m, e, bnd, w, dt, g_idx, sq, g_a0, g_b, g_pr, g_cmp, g_kc, g_sq0,
@@ -398,6 +402,8 @@ def _march(segs, A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl
             for j in range(m):
                 vol[0, j] += 0.5 * (e[1, j] + nq[ix[j, 0]]) * dt
                 vol[1, j] += 0.5 * (e[5, j] + nq[ix[j, 2]]) * dt
+        for j in range(m):
+            vol[2, j] += 0.5 * (q_mid0[j] + nq[ix[j, 4]]) * dt
         if check:
             for j in range(m):
                 s = segs[j]
@@ -410,6 +416,7 @@ def _march(segs, A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl
         s = segs[j]
         vin[s] += vol[0, j]
         vout[s] += vol[1, j]
+        vmid[s] += vol[2, j]
         rint[s] += g_rint[j]
         wk_state[s] = pc[j]
         steps[s] = nstep
@@ -443,7 +450,7 @@ def _r_eff(A, lo, n, dx, kr, rho):
 @njit(cache=True, parallel=True, nogil=True, error_model="numpy")
 def run_independent(A, Q, inv, idx, cbn, order, cptr, mine, wptr, lo, n, dx, a0, b, p_ref, law,
                     rho, kr, cfl, t_period, nt, ltype, lrow, rtype, rrow, ptab, qtab, wk,
-                    wk_state, sa, sb, qin, qout, qmid, amid, rint, vin, vout, steps, status):
+                    wk_state, sa, sb, qin, qout, qmid, amid, rint, vin, vmid, vout, steps, status):
     """One period of every segment (independent ends) in groups order[cptr[g]:cptr[g+1]]
     (segments consecutive in the node arrays, of similar CFL step), each on its own step (local
     time stepping by group). Worker k (one per thread) marches the groups
@@ -455,7 +462,7 @@ def run_independent(A, Q, inv, idx, cbn, order, cptr, mine, wptr, lo, n, dx, a0,
             g = mine[q]
             _march(order[cptr[g]:cptr[g + 1]], A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref,
                    law, rho, kr, cfl, t_period, nt, ltype, lrow, rtype, rrow, ptab, qtab, wk,
-                   wk_state, sa, sb, none, no_ends, qin, qout, qmid, amid, rint, vin, vout,
+                   wk_state, sa, sb, none, no_ends, qin, qout, qmid, amid, rint, vin, vmid, vout,
                    steps, status)
 
 
@@ -519,9 +526,9 @@ def _junction(A, Q, ends, m, traces, place, lo, n, a0, b, p_ref, law, rho):
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_coupled(A, Q, inv, idx, cbn, order, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl,
                 t_period, nt, ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa, sb, jptr,
-                jends, qin, qout, qmid, amid, rint, vin, vout, steps, status):
+                jends, qin, qout, qmid, amid, rint, vin, vmid, vout, steps, status):
     """One period of a 1D network with junctions, all segments (``order``: the node-array
     order) on one global CFL step."""
     _march(order, A, Q, inv, idx, cbn, lo, n, dx, a0, b, p_ref, law, rho, kr, cfl, t_period, nt,
            ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa, sb, jptr, jends,
-           qin, qout, qmid, amid, rint, vin, vout, steps, status)
+           qin, qout, qmid, amid, rint, vin, vmid, vout, steps, status)

@@ -1,11 +1,17 @@
-"""Stand-alone 1D benchmark cases in openBF's YAML format (Boileau et al. 2015 inputs,
-shared/ref/boileau2015): inflow table at the root, three-element Windkessels at the outlets,
-junctions coupled through their characteristics. Used to check the 1D solver on published
-inputs (benchmarks/oned_boileau.py, tests).
+"""Stand-alone 1D benchmark cases in openBF's YAML format (Boileau et al. 2015 inputs, vendored
+as package data in ``cow_network/data/boileau2015``, Apache-2.0, NOTICE there): inflow table at
+the root, three-element Windkessels at the outlets, junctions coupled through their
+characteristics. Used to check the 1D solver on published inputs (``cow bench``, tests).
 
-Differences from openBF, stated: the √A tube law β = 4√π E h/3 (openBF's form), and the paper's
+Differences from openBF, stated: the √A tube law β = 4√π E h/3 (openBF's form); the paper's
 Poiseuille friction 8πμ/ρ for every case (openBF uses 2(γ+2)πμ/ρ with the case's velocity
-profile γ); reference (zero-transmural) pressure 0, outflow pressure 0.
+profile γ); a momentum-flux (Coriolis) coefficient α = 1, i.e. the convective flux Q²/A of a
+flat profile (a solver that takes α from the profile, 4/3 for Poiseuille, must set it to 1 to
+compare); reference (zero-transmural) pressure 0, outflow pressure 0.
+
+Cycle-mean flows are the volume flux ∫Q dt / T at a segment's middle node, integrated over every
+time step; a mean of the nt recorded samples aliases the scheme's high-frequency content
+(10⁻⁴ of the aortic bifurcation's steep systolic waveform at 1000 samples per cycle).
 """
 from __future__ import annotations
 
@@ -24,12 +30,15 @@ from cow_network.oned import OneDSolver
 class BenchmarkResult:
     name: str
     cycles: int
-    periodic_change: float
+    periodic_change: float             # relative change of the midpoint pressures, last cycle
+    periodic_error: float              # estimated relative distance from the periodic state
     period: float
     segments: list
     mid_pressure_mmhg: np.ndarray      # (segments, nt)
-    mid_flow_ml_s: np.ndarray          # (segments, nt)
-    mass_error: float
+    mid_flow_ml_s: np.ndarray          # (segments, nt) samples
+    mean_flow_ml_s: np.ndarray         # (segments,) ∫Q dt / T at the middle node, every step
+    mass_error: float                  # max over segments |∫Q_in − ∫Q_out| / ∫Q_in (last cycle)
+    junction_balance: float            # max over junctions |Σ ±∫Q_end| / ∫Q of the largest end
     wall_s: float
 
     def table(self):
@@ -38,8 +47,34 @@ class BenchmarkResult:
             p, q = self.mid_pressure_mmhg[i], self.mid_flow_ml_s[i]
             rows.append({"segment": name, "P_mean_mmHg": float(p.mean()),
                          "P_max_mmHg": float(p.max()), "P_min_mmHg": float(p.min()),
-                         "Q_mean_ml_s": float(q.mean()), "Q_max_ml_s": float(q.max())})
+                         "Q_mean_ml_s": float(self.mean_flow_ml_s[i]),
+                         "Q_max_ml_s": float(q.max())})
         return rows
+
+
+def periodic_distance(changes) -> float:
+    """Estimated distance from the periodic state after the last cycle, from the cycle-to-cycle
+    changes d_n of a geometrically converging sequence (ratio ρ = d_n/d_{n−1} < 1): the
+    remaining change Σ_{k>n} d_k = d_n ρ/(1 − ρ). Infinite while no ratio below 1 is known."""
+    if len(changes) < 2 or not changes[-2] > 0:
+        return np.inf
+    rho = changes[-1] / changes[-2]
+    return changes[-1] * rho / (1.0 - rho) if 0.0 <= rho < 1.0 else np.inf
+
+
+#: the vendored cases (cow_network/data/boileau2015/<case>/<case>.yaml)
+CASES = ("cca", "ibif")
+
+
+def case_path(name: str) -> str:
+    """Path of a vendored Boileau 2015 case by name ('cca': common carotid, 'ibif': aortic
+    bifurcation)."""
+    from importlib import resources
+
+    if name not in CASES:
+        raise ConfigError(f"benchmark case {name!r}: not one of {', '.join(CASES)}")
+    return str(resources.files("cow_network").joinpath("data", "boileau2015", name,
+                                                       f"{name}.yaml"))
 
 
 def load_case(path: str):
@@ -61,7 +96,10 @@ def load_case(path: str):
     return doc, t, q, period
 
 
-def run_case(path: str, nt=1000, dx_max=1e-3, max_cycles=40, tol=1e-3, law="sqrt"):
+def run_case(path: str, nt=1000, dx_max=1e-3, max_cycles=200, tol=1e-6, law="sqrt"):
+    """Run a case to its periodic state: until the estimated relative distance of the midpoint
+    pressures from it (:func:`periodic_distance`) is below ``tol`` (10⁻⁶: 10⁻⁴ mmHg at
+    100 mmHg), at most ``max_cycles`` cycles."""
     doc, t_in, q_in, period = load_case(path)
     rho = float(doc["blood"]["rho"])
     mu = float(doc["blood"]["mu"])
@@ -105,7 +143,8 @@ def run_case(path: str, nt=1000, dx_max=1e-3, max_cycles=40, tol=1e-3, law="sqrt
     ptab = np.zeros((1, nt))
     p0 = solver.wk_state[rtype == K.WK_TYPE].mean()
     solver.set_state_from_pressure(p0)
-    prev, change, wall = None, np.inf, 0.0
+    prev, changes, wall = None, [], 0.0
+    error = np.inf
     for cycle in range(1, max_cycles + 1):
         cyc = solver.run_cycle(period, nt, ptab, np.zeros(ns), np.zeros(ns), ltype, rtype, qtab,
                                junctions)
@@ -113,10 +152,16 @@ def run_case(path: str, nt=1000, dx_max=1e-3, max_cycles=40, tol=1e-3, law="sqrt
         a0 = solver.a0[:, None]
         p = solver.b[:, None] * (np.sqrt(cyc.a_mid) - np.sqrt(a0)) / a0 / MMHG_PA
         if prev is not None:
-            change = float(np.max(np.abs(p - prev)) / np.max(np.abs(prev)))
-            if change < tol:
+            changes.append(float(np.max(np.abs(p - prev)) / np.max(np.abs(prev))))
+            error = periodic_distance(changes)
+            if error < tol:
                 break
         prev = p
     mass = float(np.max(np.abs(cyc.v_in - cyc.v_out) / np.abs(cyc.v_in)))
-    return BenchmarkResult(os.path.splitext(os.path.basename(path))[0], cycle, change, period,
-                           names, p, cyc.q_mid * 1e6, mass, wall)
+    balance = 0.0
+    for ends in junctions:
+        vol = [cyc.v_out[sg] if end == 1 else -cyc.v_in[sg] for sg, end in ends]
+        balance = max(balance, abs(sum(vol)) / max(abs(v) for v in vol))
+    return BenchmarkResult(os.path.splitext(os.path.basename(path))[0], cycle,
+                           changes[-1] if changes else np.inf, error, period, names, p,
+                           cyc.q_mid * 1e6, cyc.v_mid / period * 1e6, mass, balance, wall)

@@ -1,6 +1,5 @@
 """1D solver (Eq 8): analytic and numerical checks."""
 import math
-import os
 
 import numpy as np
 import pytest
@@ -10,8 +9,6 @@ from cow_network.oned import OneDSolver
 from cow_network.tube_law import LAWS, beta
 
 RHO, MU = 1050.0, 0.0045
-REF = os.path.join(os.path.dirname(__file__), "..", "..", "..", "..", "shared", "ref",
-                   "boileau2015")
 
 
 def tube(L, r, E=1.6e6, h_ratio=0.25, law="paper", dx=1e-3, mu=MU, min_cells=10):
@@ -100,27 +97,40 @@ def test_negative_area_is_reported():
         s.run_cycle(0.1, 10, np.full((1, 10), 10000.0), [0], [0])
 
 
+def test_periodic_distance_of_a_geometric_sequence():
+    from cow_network.openbf import periodic_distance
+    d = [0.5 ** k for k in range(1, 8)]             # remaining Σ_{k>7} 0.5^k = 0.5^7
+    assert periodic_distance(d) == pytest.approx(0.5 ** 7, rel=1e-12)
+    assert periodic_distance(d[:1]) == math.inf
+    assert periodic_distance([1.0, 2.0]) == math.inf     # not converging
+
+
 def test_boileau_common_carotid_periodic():
-    from cow_network.openbf import run_case
-    res = run_case(os.path.join(REF, "cca", "cca.yaml"))
+    from cow_network.openbf import case_path, run_case
+    res = run_case(case_path("cca"))
     row = res.table()[0]
-    assert res.periodic_change < 1e-3 and res.cycles < 20
+    assert res.periodic_error < 1e-6 and res.cycles < 30
     assert 60 < row["P_min_mmHg"] < row["P_mean_mmHg"] < row["P_max_mmHg"] < 160
     assert 80 < row["P_mean_mmHg"] < 120
-    assert res.mass_error < 1e-3
+    assert res.mass_error < 1e-5
 
 
-def test_boileau_aortic_bifurcation_periodic():
-    from cow_network.openbf import run_case
-    res = run_case(os.path.join(REF, "ibif", "ibif.yaml"))
+def test_boileau_aortic_bifurcation_periodic_and_mass_conserving():
+    """Periodic to 10⁻⁶; the junction conserves the end-node flows to round-off; the cycle-mean
+    volume fluxes of the daughters add up to the parent's within 10⁻⁶ (what is left is each
+    segment's own ∫Q_in − ∫Q_out: the characteristic treatment of its ends, ~5·10⁻⁶ at 1 mm)."""
+    from cow_network.openbf import case_path, run_case
+    res = run_case(case_path("ibif"))
     rows = {r["segment"]: r for r in res.table()}
-    assert res.periodic_change < 1e-3
+    assert res.periodic_error < 1e-6
     for r in rows.values():
         assert 50 < r["P_min_mmHg"] < r["P_mean_mmHg"] < r["P_max_mmHg"] < 180
+    assert res.junction_balance < 1e-12
+    assert res.mass_error < 1e-5
     # symmetric daughters share the parent's mean flow
-    assert rows["d1"]["Q_mean_ml_s"] == pytest.approx(rows["d2"]["Q_mean_ml_s"], rel=1e-6)
+    assert rows["d1"]["Q_mean_ml_s"] == pytest.approx(rows["d2"]["Q_mean_ml_s"], rel=1e-9)
     assert rows["d1"]["Q_mean_ml_s"] + rows["d2"]["Q_mean_ml_s"] == pytest.approx(
-        rows["parent"]["Q_mean_ml_s"], rel=2e-3)
+        rows["parent"]["Q_mean_ml_s"], rel=1e-6)
 
 
 def test_wave_speed_formula_matches_kernel():
