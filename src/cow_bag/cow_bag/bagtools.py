@@ -13,12 +13,8 @@ import numpy as np
 from cow_bag.mcap_io import bag_info, deserialize, read_messages
 from cow_interfaces import arrays, jsonmsg
 from cow_interfaces.errors import ConfigError, CowError
-from cow_interfaces.topics import ALL_TOPICS, ARRAY_TOPICS
+from cow_interfaces.topics import ARRAY_TOPICS, topic_spec
 
-NODE_CLASSES = {"heart": ("cow_heart.node", "HeartNode"),
-                "network": ("cow_network.node", "NetworkNode"),
-                "cam": ("cow_cam.node", "CamNode"),
-                "inversion": ("cow_inversion.node", "InversionNode")}
 
 
 # ---------------------------------------------------------------------------- info / export
@@ -311,7 +307,7 @@ def play(path, domain=None, rate=1.0, topics=None, remaps=None, loop=False, matc
         for t, typ, _, _ in msgs:
             if t not in pubs:
                 name = remap.get(t, t)
-                prof = qos.profile(t, depth=qos.RECORDER_DEPTH) if t in ALL_TOPICS else \
+                prof = qos.profile(t, depth=qos.RECORDER_DEPTH) if topic_spec(t) is not None else \
                     qos.RECORDER_DEPTH
                 pubs[t] = node.create_publisher(message_class(typ), name, prof)
         stream.write(f"playing {len(msgs)} messages of {path} on ROS domain {did}"

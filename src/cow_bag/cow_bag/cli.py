@@ -49,7 +49,8 @@ def add_node(p):
     ls = sub.add_parser("list", help="the run's nodes")
     _domain_arg(ls)
     r = sub.add_parser("run", help="run one node of a run on this host (several hosts)")
-    r.add_argument("name", choices=("heart", "network", "cam", "inversion"))
+    from cow_interfaces.registry import MODEL_NODES
+    r.add_argument("name", choices=MODEL_NODES)
     r.add_argument("--domain", type=domain_id, required=True)
     r.add_argument("--discovery", choices=("localhost", "subnet"), default="localhost")
 
@@ -61,9 +62,10 @@ def node(args):
     import os
     import subprocess
 
-    from cow_coordinator.launcher import NODE_MODULES, ros_env
+    from cow_interfaces.dds import ros_env
+    from cow_interfaces.registry import spec
     env = ros_env(args.domain, args.discovery)
-    return subprocess.call([sys.executable, "-m", NODE_MODULES[args.name]], env=env)
+    return subprocess.call([sys.executable, "-m", spec(args.name).module], env=env)
 
 
 def add_status(p):

@@ -15,7 +15,8 @@ from cow_interfaces import arrays, jsonmsg
 from cow_interfaces import dds
 from cow_interfaces.errors import ConfigError, CowError
 from cow_interfaces.runs import resolve_domain
-from cow_interfaces.topics import ALL_TOPICS, ARRAY_TOPICS, NAMESPACE, STATUS
+from cow_interfaces.registry import status_topics
+from cow_interfaces.topics import ARRAY_TOPICS, NAMESPACE, STATUS, topic_spec
 
 
 @contextlib.contextmanager
@@ -74,8 +75,6 @@ def node_list(domain=None, wait=1.0, settle=1.0, wait_max=10.0, out=sys.stdout):
     loaded machine). Discovery goes on until every node with a heartbeat publisher is in the
     graph and the list has not changed for ``settle`` s (at least ``wait``, at most
     ``wait_max`` s)."""
-    from cow_interfaces.topics import NODE_STATUS
-
     with session(domain) as (node, spin, did):
         t0 = time.monotonic()
         names, since = [], t0
@@ -84,7 +83,7 @@ def node_list(domain=None, wait=1.0, settle=1.0, wait_max=10.0, out=sys.stdout):
             now = time.monotonic()
             graph = {n for n, _ in node.get_node_names_and_namespaces()
                      if n.startswith("cow_") and not n.startswith("cow_monitor_")}
-            beating = {f"cow_{n}" for n, spec in NODE_STATUS.items()
+            beating = {f"cow_{n}" for n, spec in status_topics().items()
                        if node.count_publishers(spec.name) > 0}
             cur = sorted(graph | beating)
             if cur != names:
@@ -102,7 +101,7 @@ def node_list(domain=None, wait=1.0, settle=1.0, wait_max=10.0, out=sys.stdout):
 def _msg_class(topic, topics):
     from cow_bag.mcap_io import message_class
 
-    spec = ALL_TOPICS.get(topic)
+    spec = topic_spec(topic)
     if spec is not None:
         return message_class(spec.msg_type)
     if topic in topics:
@@ -114,7 +113,7 @@ def _msg_class(topic, topics):
 def _qos(topic):
     from cow_interfaces import qos
 
-    return qos.recorder_profile(topic) if topic in ALL_TOPICS else 10
+    return qos.recorder_profile(topic) if topic_spec(topic) is not None else 10
 
 
 def format_message(topic, msg, field=None, full=False) -> str:
@@ -148,7 +147,7 @@ def format_message(topic, msg, field=None, full=False) -> str:
                     f"max {flat.max():.6g}; first {np.array2string(flat[:6], precision=5)}")
         return head + "\n" + body
     try:
-        body = jsonmsg.from_msg(topic, msg) if topic in ALL_TOPICS else json.loads(msg.data)
+        body = jsonmsg.from_msg(topic, msg) if topic_spec(topic) is not None else json.loads(msg.data)
     except (CowError, ValueError):
         return msg.data
     if field is not None:
@@ -211,13 +210,11 @@ def topic_hz(topic, domain=None, window=5.0, wait=1.0, out=sys.stdout):
 def status(domain=None, timeout=10.0, out=sys.stdout):
     from std_msgs.msg import String
 
-    from cow_interfaces.topics import NODE_STATUS
-
     with session(domain) as (node, spin, did):
         latest, nodes = {}, {}
         node.create_subscription(String, STATUS.name,
                                  lambda m: latest.update(coord=m), _qos(STATUS.name))
-        for name, spec in NODE_STATUS.items():
+        for name, spec in status_topics().items():
             node.create_subscription(String, spec.name,
                                      lambda m, n=name: nodes.__setitem__(n, m), _qos(spec.name))
         end = time.monotonic() + timeout
@@ -235,7 +232,7 @@ def status(domain=None, timeout=10.0, out=sys.stdout):
                       f"{' · error ' + s['error'] if s.get('error') else ''}\n")
         for name in sorted(nodes):
             try:
-                b = jsonmsg.from_msg(NODE_STATUS[name].name, nodes[name])
+                b = jsonmsg.from_msg(status_topics()[name].name, nodes[name])
             except CowError:
                 continue
             out.write(f"  {name:10} {b['state']:8} pid {b.get('pid')} · last request "

@@ -21,7 +21,8 @@ import numpy as np
 from cow_bag.mcap_io import deserialize, read_messages
 from cow_interfaces import arrays, jsonmsg
 from cow_interfaces.errors import ConfigError, CowError
-from cow_interfaces.topics import ALL_TOPICS, ARRAY_TOPICS, COMMAND, NODE_STATUS
+from cow_interfaces import registry
+from cow_interfaces.topics import ARRAY_TOPICS, COMMAND, node_status_topic, topic_spec
 
 IGNORED_KEYS = {"version", "request_id", "wall_s", "timing_s", "uptime_s", "pid", "seq"}
 
@@ -31,16 +32,12 @@ class Mismatch(CowError):
 
 
 def node_io(name):
-    import importlib
-
-    from cow_bag.bagtools import NODE_CLASSES
-
-    if name not in NODE_CLASSES:
+    """(inputs, outputs) of a model node, from the registry."""
+    if name not in registry.MODEL_NODES:
         raise ConfigError(f"--node {name!r}: not a model node (use one of "
-                          f"{', '.join(NODE_CLASSES)})")
-    mod, cls = NODE_CLASSES[name]
-    k = getattr(importlib.import_module(mod), cls)
-    return tuple(k.inputs), tuple(k.outputs)
+                          f"{', '.join(registry.MODEL_NODES)})")
+    sp = registry.spec(name)
+    return tuple(sp.inputs), tuple(sp.outputs)
 
 
 def _override(cmd, overrides):
@@ -136,7 +133,7 @@ def retest(path, node_name, rtol=1e-9, atol=1e-12, overrides=None, timeout=120.0
             recorded_out.setdefault(rid, {})[topic] = msg
     if not cmds:
         raise ConfigError(f"{path}: the recording has no commands for node {node_name!r}")
-    status_topic = NODE_STATUS[node_name].name
+    status_topic = node_status_topic(node_name)
     with _rclpy_session(None) as (rclpy, ex, did):
         log_dir = os.path.join(os.path.dirname(os.path.abspath(path)), f"retest-{node_name}")
         launcher = Launcher(ros_env(did), log_dir)
@@ -145,13 +142,13 @@ def retest(path, node_name, rtol=1e-9, atol=1e-12, overrides=None, timeout=120.0
             harness = rclpy.create_node(f"cow_retest_{os.getpid()}")
             ex.add_node(harness)
             pubs = {t: harness.create_publisher(
-                message_class(ALL_TOPICS[t].msg_type), t, qos.profile(t, depth=qos.RECORDER_DEPTH)
-                if not ALL_TOPICS[t].transient_local else qos.profile(t)) for t in inputs}
+                message_class(topic_spec(t).msg_type), t, qos.profile(t, depth=qos.RECORDER_DEPTH)
+                if not topic_spec(t).transient_local else qos.profile(t)) for t in inputs}
             cmd_pub = harness.create_publisher(String, COMMAND.name, qos.profile(COMMAND.name))
             got, acks, last = {}, {}, {}
             for t in outputs:
                 harness.create_subscription(
-                    message_class(ALL_TOPICS[t].msg_type), t,
+                    message_class(topic_spec(t).msg_type), t,
                     lambda m, t=t: got.setdefault(_rid(t, m), {}).__setitem__(t, m),
                     qos.recorder_profile(t))
 

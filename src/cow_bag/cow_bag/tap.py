@@ -6,7 +6,8 @@ from __future__ import annotations
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from cow_interfaces import qos as cow_qos
-from cow_interfaces.topics import ALL_TOPICS, NAMESPACE
+from cow_interfaces.registry import contract_topics
+from cow_interfaces.topics import NAMESPACE, topic_spec
 
 TYPE_NAMES = {"std_msgs/msg/Float64MultiArray", "std_msgs/msg/String"}
 
@@ -18,7 +19,7 @@ class RawTap:
         self._tap_subs = {}
         self._tap_types = {}
         self._tap_only = set(topics) if topics else None
-        for name, spec in ALL_TOPICS.items():
+        for name, spec in contract_topics().items():
             if self._tap_only is None or name in self._tap_only:
                 self.tap_subscribe(name, spec.msg_type, bool(spec.transient_local))
         self.create_timer(discover_s, self._tap_discover)
@@ -29,7 +30,7 @@ class RawTap:
         if topic in self._tap_subs:
             return
         self.on_new_topic(topic, type_name, transient)
-        profile = cow_qos.recorder_profile(topic) if topic in ALL_TOPICS else QoSProfile(
+        profile = cow_qos.recorder_profile(topic) if topic_spec(topic) is not None else QoSProfile(
             history=HistoryPolicy.KEEP_LAST, depth=cow_qos.RECORDER_DEPTH,
             reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
         self._tap_types[topic] = type_name

@@ -28,31 +28,19 @@ import subprocess
 import sys
 import time
 
+from cow_interfaces import registry
 from cow_interfaces.dds import ros_env  # noqa: F401  (re-exported for the launchers)
 
-#: the model modules of each node, imported by the launcher before it forks the node: rclpy-free
-#: (importing rclpy starts threads, and a process with threads must not fork); the child
-#: imports rclpy and the node module itself
-PRELOAD = {
-    "heart": ("cow_heart.build",),
-    "network": ("cow_network.build", "cow_network.conversions", "cow_network.oned"),
-    "cam": ("cow_cam.autoregulation", "cow_cam.conversions", "cow_cam.territories"),
-    "inversion": ("cow_inversion.model",),
-    "recorder": ("cow_bag.mcap_io",),
-}
-
-NODE_MODULES = {
-    "heart": "cow_heart.node",
-    "network": "cow_network.node",
-    "cam": "cow_cam.node",
-    "inversion": "cow_inversion.node",
-    "recorder": "cow_bag.recorder",
-}
+#: per node (cow_interfaces.registry): the process entry module, and the rclpy-free model
+#: modules the launcher imports before it forks the node (importing rclpy starts threads, and
+#: a process with threads must not fork; the child imports rclpy and the node module itself)
+NODE_MODULES = {n: s.module for n, s in registry.NODES.items()}
+PRELOAD = {n: s.preload for n, s in registry.NODES.items()}
 
 
 def process_name(node: str) -> str:
     """What a forked node calls itself (/proc/PID/comm, at most 15 characters)."""
-    return f"cow_{node}"[:15]
+    return registry.spec(node).process_name
 
 
 @contextlib.contextmanager

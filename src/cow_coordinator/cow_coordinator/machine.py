@@ -15,9 +15,11 @@
                                                   INVERSION (Eq 13–16) ─► FINALIZE ─► DONE
 
 Each state issues one request to one node and moves on when that node acknowledges it. The
-machine never talks to ROS: :class:`cow_coordinator.node.CoordinatorNode` publishes the
-requests, waits for acknowledgements (and the data they announce), enforces timeouts and
-feeds the results back through :meth:`RunMachine.on_done`.
+machine never talks to ROS: :meth:`RunMachine.drive` hands each request to a transport
+(cow_coordinator.transport) — ROS 2 topics (:class:`cow_coordinator.node.CoordinatorNode`,
+which also enforces timeouts and heartbeats) or in-process calls — and feeds the
+acknowledgement back through :meth:`RunMachine.on_done`; the data a request produced is read
+from the transport's store.
 """
 from __future__ import annotations
 
@@ -396,6 +398,28 @@ class RunMachine:
             self.phase = Phase.FINALIZE
             return []
         raise RunFailed(f"unexpected acknowledgement in phase {phase.value}")
+
+    def drive(self, transport, on_progress=None, save_checkpoint=None, resume=False):
+        """Run the machine over ``transport`` to FINALIZE (or FAILED); returns self.
+
+        ``save_checkpoint(machine)`` saves the coordinator's side of a checkpoint once the
+        stateful nodes have written theirs; ``resume``: continue a restored machine."""
+        try:
+            requests = self.resume() if resume else self.start()
+            while requests:
+                req = requests[0]
+                info = transport.round_trip(req, self)
+                requests = self.on_done(req, info)
+                if not requests and self.checkpoint_due:
+                    save_checkpoint(self)
+                    requests = self.after_checkpoint()
+                transport.publish_status(self)
+                if on_progress:
+                    on_progress(self)
+        except RunFailed as exc:
+            self.fail(str(exc))
+            transport.publish_status(self, error=str(exc))
+        return self
 
     def after_checkpoint(self):
         """The coordinator has saved its state: the next outer iteration."""

@@ -1,4 +1,4 @@
-"""Coordinator node: drives :class:`RunMachine` over topics only.
+"""Coordinator node: the ROS 2 transport of the Fig. 2 machine (cow_coordinator.transport).
 
 It publishes each request on /cow/coordinator/command, waits for the target's acknowledgement
 on /cow/<node>/status plus the data messages the request announces, and enforces three
@@ -12,60 +12,17 @@ from collections import OrderedDict, defaultdict
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, String
 
-from cow_coordinator.machine import Phase, RunFailed, RunMachine
-from cow_interfaces import arrays, jsonmsg, qos
+from cow_coordinator.machine import Phase, RunFailed
+from cow_coordinator.transport import DATA_JSON, Store, Transport
+from cow_interfaces import arrays, jsonmsg, qos, registry
 from cow_interfaces.errors import CowError
-from cow_interfaces.topics import (ARRAY_TOPICS, COMMAND, HEART_METRICS, PATHS, STATUS, TOPOLOGY,
-                                   node_status_topic)
-
-DATA_JSON = (TOPOLOGY.name, PATHS.name, HEART_METRICS.name)
+from cow_interfaces.topics import ARRAY_TOPICS, COMMAND, STATUS, node_status_topic
 
 
-class Store:
-    """Decoded data messages by (topic, request id), as received by the coordinator.
-
-    Bounded, so a long run does not grow: per topic the last ``limit`` messages are kept, plus
-    those of the request ids the machine pins (the final state of each finished condition)."""
-
-    @property
-    def counts(self):
-        """Topic → number of the run's own messages received (distinct request ids)."""
-        return {t: len(rids) for t, rids in self._own.items()}
-
-    def __init__(self, limit=32):
-        self._d = defaultdict(OrderedDict)
-        # per topic, the run's own messages: one per request id the coordinator issued (the
-        # recorder must hold at least these; a foreign publisher's are not the run's, and its
-        # writer's history need not keep them for the recorder)
-        self._own = defaultdict(set)
-        self.limit = limit
-        self.pinned = set()
-
-    def put(self, topic, rid, value, own=True):
-        d = self._d[topic]
-        d[rid] = value
-        if own:
-            self._own[topic].add(rid)
-        if len(d) > self.limit:
-            for old in list(d):
-                if len(d) <= self.limit:
-                    break
-                if old not in self.pinned and old != rid:
-                    del d[old]
-
-    def pin(self, *rids):
-        self.pinned.update(r for r in rids if r is not None)
-
-    def get(self, topic, rid):
-        return self._d[topic].get(rid)
-
-    def has(self, topic, rid):
-        return rid in self._d[topic]
-
-
-class CoordinatorNode(Node):
-    def __init__(self, nodes, heartbeat_s=3.0, startup_s=30.0, log=print):
+class CoordinatorNode(Node, Transport):
+    def __init__(self, nodes, heartbeat_s=3.0, startup_s=30.0, log=print, spin=None):
         super().__init__("cow_coordinator")
+        self.spin = spin                    # spin(timeout_s): the run's executor step
         self.nodes = list(nodes)            # node names of the run (heart, network, ...)
         self.heartbeat_s = heartbeat_s
         self.startup_s = startup_s
@@ -186,28 +143,8 @@ class CoordinatorNode(Node):
         matched = st.get("inputs_matched", {})
         return all(matched.get(t, 0) >= 1 for t in topics)
 
-    def execute(self, machine: RunMachine, spin, on_progress=None, save_checkpoint=None,
-                resume=False):
-        """Run the machine to FINALIZE (or FAILED); returns the machine.
-
-        ``save_checkpoint(machine)`` saves the coordinator's side of a checkpoint once the
-        stateful nodes have written theirs; ``resume``: continue a restored machine."""
-        try:
-            requests = machine.resume() if resume else machine.start()
-            while requests:
-                req = requests[0]
-                info = self._round_trip(req, spin, machine)
-                requests = machine.on_done(req, info)
-                if not requests and machine.checkpoint_due:
-                    save_checkpoint(machine)
-                    requests = machine.after_checkpoint()
-                self.publish_status(machine)
-                if on_progress:
-                    on_progress(machine)
-        except RunFailed as exc:
-            machine.fail(str(exc))
-            self.publish_status(machine, error=str(exc))
-        return machine
+    def round_trip(self, req, machine):
+        return self._round_trip(req, self.spin, machine)
 
     def _round_trip(self, req, spin, machine):
         self.send(req)
@@ -268,11 +205,9 @@ class CoordinatorNode(Node):
 
     def _nudge(self, req):
         """A target waiting for an input that was lost: ask its producer to send it again."""
-        from cow_interfaces.topics import ALL_TOPICS
-
         waiting = (self.status.get(req.target) or {}).get("waiting_for") or {}
         for topic, rid in waiting.items():
-            producer = getattr(ALL_TOPICS.get(topic), "producer", None)
+            producer = registry.producer(topic)
             if producer in self.nodes:
                 self._cmd_pub.publish(jsonmsg.to_msg(COMMAND.name, {
                     "target": producer, "phase": "republish", "inputs": {},

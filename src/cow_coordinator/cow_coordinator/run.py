@@ -9,16 +9,16 @@ import json
 import os
 import sys
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
 from cow_coordinator.machine import Condition, Plan, RunFailed, RunMachine
-from cow_coordinator.outputs import RunRecord, write_outputs
+from cow_coordinator.outputs import RunRecord, summary, write_outputs
 from cow_coordinator.scenario import Scenario, load_scenario
+from cow_interfaces import registry
 from cow_interfaces import topics as T
 from cow_interfaces.errors import ConfigError, CowError
-
-RUN_NODES = ("heart", "network", "cam", "inversion", "recorder")
 
 
 class RunError(CowError):
@@ -133,17 +133,14 @@ def prepare(scenario):
 
 
 def expected_links(nodes):
-    links = {
-        "heart": [T.CEREBRAL_INFLOW.name],
-        "network": [T.AORTIC_PRESSURE.name, T.OUTLET_PRESSURE.name, T.OUTLET_BED.name],
-        "cam": [T.TOPOLOGY.name, T.OUTLET_STATE.name],
-        "inversion": [T.TOPOLOGY.name, T.SEGMENT_FLOW.name, T.SEGMENT_RESISTANCE.name],
-    }
-    out = {n: v for n, v in links.items() if n in nodes}
-    if "recorder" in nodes:
-        out["recorder"] = [T.COMMAND.name, T.AORTIC_PRESSURE.name, T.OUTLET_STATE.name,
-                           T.OUTLET_PRESSURE.name]
-    return out
+    """Per node of the run, the topics whose publishers must be matched before it starts."""
+    return {n: list(registry.spec(n).startup_links) for n in nodes}
+
+
+def run_nodes(plan):
+    """The nodes of a run: every model node (the inversion only if it runs) and the
+    recorder."""
+    return [n for n in registry.RUN_NODES if n != "inversion" or plan.inversion is not None]
 
 
 class Progress:
@@ -178,9 +175,78 @@ class Progress:
             self.stream.write("\n")
 
 
+@dataclass
+class Outcome:
+    """What a run ended with: exit code (0 converged, 3 not converged, 1 failed, 130
+    interrupted), the summary.json dict, the error message, and the run's record (tables and
+    waveforms) when it got that far."""
+
+    code: int
+    summary: dict | None
+    error: str | None
+    record: RunRecord | None = None
+
+
 def run(scenario_name, out_dir, single_process=False, domain=None, discovery="localhost",
         quiet=False, foxglove=None, remote=(), on_error=None, resume=False):
-    """Run a scenario; returns (exit code, summary dict or None, error message or None).
+    """Run a scenario over ROS 2; returns (exit code, summary dict or None, error or None)."""
+    o = run_ros(scenario_name, out_dir, single_process, domain, discovery, quiet, foxglove,
+                remote, on_error, resume)
+    return o.code, o.summary, o.error
+
+
+def _not_converged(plan, rec):
+    return (f"run did not converge in {plan.max_outer} outer iterations "
+            f"(J = {rec.J[-1] if rec.J else 'n/a'})")
+
+
+def run_inprocess(scenario, out_dir=None, quiet=True, figures=True) -> Outcome:
+    """The run with every node's adapter called in this process (no ROS 2, no recording):
+    the same Fig. 2 machine and the same numbers as `cow run`. With ``out_dir`` it writes the
+    run directory's files (without run.mcap and logs)."""
+    from cow_coordinator.transport import InProcessTransport
+
+    t_start = time.monotonic()
+    scen, plan, source, baseline_flows = prepare(scenario)
+    nodes = [n for n in run_nodes(plan) if n != "recorder"]
+    transport = InProcessTransport(nodes)
+    progress = Progress(quiet)
+    try:
+        machine = RunMachine(plan, transport.store).drive(transport, progress)
+        progress.done()
+        if machine.error:
+            return Outcome(1, None, machine.error)
+        rec = _record(scen, plan, machine, transport, source, baseline_flows, "in-process",
+                      None, nodes, time.monotonic() - t_start, {n: "in-process" for n in nodes})
+    except KeyboardInterrupt:
+        progress.done()
+        return Outcome(130, None, "interrupted")
+    except (RunFailed, CowError) as exc:
+        progress.done()
+        return Outcome(1, None, str(exc))
+    finally:
+        transport.close()
+    if out_dir is not None:
+        out_dir = os.path.abspath(out_dir)
+        os.makedirs(out_dir, exist_ok=True)
+        for stale in STALE_OUTPUTS:
+            p = os.path.join(out_dir, stale)
+            if os.path.exists(p):
+                os.remove(p)
+        summ = write_outputs(rec, out_dir, figures=figures)
+    else:
+        summ = summary(rec)
+    return Outcome(0 if rec.converged else 3, summ, None if rec.converged
+                   else _not_converged(plan, rec), rec)
+
+
+#: files of an earlier run in the same directory that a new run replaces
+STALE_OUTPUTS = ("run.mcap", "summary.json", "flows.csv", "paths.csv", "attribution.csv")
+
+
+def run_ros(scenario_name, out_dir, single_process=False, domain=None, discovery="localhost",
+            quiet=False, foxglove=None, remote=(), on_error=None, resume=False) -> Outcome:
+    """Run a scenario over ROS 2 topics (every node in its own process, or all in this one).
 
     ``on_error(message)`` is called as soon as the run fails, before the nodes are stopped.
     ``resume``: continue the interrupted run in ``out_dir`` from its last checkpoint (the
@@ -192,7 +258,7 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
         restored = checkpoints.load_latest(out_dir)
         scenario_name = restored.scenario
     scen, plan, source, baseline_flows = prepare(scenario_name)
-    nodes = [n for n in RUN_NODES if n != "inversion" or plan.inversion is not None]
+    nodes = run_nodes(plan)
     plan.checkpoints = not remote
     remote = tuple(remote or ())
     for r in remote:
@@ -210,7 +276,7 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
         checkpoints.keep_recording(mcap_path)        # run.mcap → run.part<k>.mcap
     else:
         checkpoints.clear(out_dir)
-    for stale in ("run.mcap", "summary.json", "flows.csv", "paths.csv", "attribution.csv"):
+    for stale in STALE_OUTPUTS:
         p = os.path.join(out_dir, stale)
         if os.path.exists(p):
             os.remove(p)
@@ -220,10 +286,10 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
     stop_signals()
     t_start = time.monotonic()
     from cow_interfaces import dds
-    from cow_interfaces import runs as registry
+    from cow_interfaces import runs as runs_registry
 
     with reserved_domain(domain) as did:
-        entry = registry.register(did, out_dir, scen.name)
+        entry = runs_registry.register(did, out_dir, scen.name)
         env = ros_env(did, discovery)
         env["COWSIM_RUN_DIR"] = out_dir          # where the nodes may write checkpoints
         os.environ["COWSIM_RUN_DIR"] = out_dir   # (the nodes of --single-process, too)
@@ -239,7 +305,7 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
                         launcher.start(n, ("--out", mcap_path) if n == "recorder" else ())
             except BaseException:
                 launcher.stop(grace_s=0.0)
-                registry.unregister(entry)
+                runs_registry.unregister(entry)
                 raise
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
@@ -250,7 +316,7 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)    # stop_signals instead
         executor = SingleThreadedExecutor()
         local_nodes = []
-        code, error, summ = 0, None, None
+        code, error, summ, rec = 0, None, None, None
         machine = None
         progress = Progress(quiet)
         bridge = None
@@ -259,13 +325,6 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
                 local_nodes = _local_nodes([n for n in nodes if n not in remote], mcap_path)
                 for n in local_nodes:
                     executor.add_node(n)
-            coord = CoordinatorNode([n for n in nodes], scen["timeouts"]["heartbeat_s"],
-                                    scen["timeouts"]["startup_s"])
-            executor.add_node(coord)
-            if foxglove is not None:
-                from cow_bag.foxglove_bridge import FoxgloveBridge
-                bridge = FoxgloveBridge(port=foxglove)
-                executor.add_node(bridge)
 
             def spin(t):
                 executor.spin_once(timeout_sec=t)
@@ -277,19 +336,27 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
                         raise RunFailed(f"phase {machine.phase.value if machine else 'startup'}: "
                                         f"{name} node process exited (code {rc})")
 
+            coord = CoordinatorNode([n for n in nodes], scen["timeouts"]["heartbeat_s"],
+                                    scen["timeouts"]["startup_s"], spin=spin)
+            executor.add_node(coord)
+            if foxglove is not None:
+                bridge = registry.load(registry.TOOLS["foxglove"])(port=foxglove)
+                executor.add_node(bridge)
             coord.wait_for_nodes(spin, expected_links(nodes))
             machine = RunMachine(plan, coord.store)
             if restored is not None:
                 restored.apply(machine, coord.store)
-            coord.execute(machine, spin, progress, resume=restored is not None,
+            machine.drive(coord, progress, resume=restored is not None,
                           save_checkpoint=lambda m: checkpoints.save(out_dir, scen, m,
                                                                      coord.store))
             progress.done()
             if machine.error:
                 raise RunFailed(machine.error)
-            rec = _record(scen, plan, machine, coord, source, baseline_flows, single_process,
-                          did, nodes, time.monotonic() - t_start,
-                          launcher.started if launcher is not None else {})
+            rec = _record(scen, plan, machine, coord, source, baseline_flows,
+                          "single-process" if single_process else "processes", did, nodes,
+                          time.monotonic() - t_start,
+                          {n: "in-process" for n in nodes} if single_process else
+                          {n: launcher.started.get(n, "remote") for n in nodes})
             coord.flush_recorder(spin, machine)
             # the nodes are done: they exit while the outputs are written (the finally block
             # below collects their acknowledgements and exit codes)
@@ -297,9 +364,7 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
             summ = write_outputs(rec, out_dir)
             checkpoints.clear(out_dir)               # finished: nothing left to resume
             if not rec.converged:
-                code = 3
-                error = (f"run did not converge in {plan.max_outer} outer iterations "
-                         f"(J = {rec.J[-1] if rec.J else 'n/a'})")
+                code, error = 3, _not_converged(plan, rec)
         except KeyboardInterrupt:
             progress.done()
             code, error = 130, "interrupted"
@@ -334,8 +399,8 @@ def run(scenario_name, out_dir, single_process=False, domain=None, discovery="lo
                     launcher.stop(acked=acked if code else None, hung=hung if code else ())
                     pids = [p.pid for p in launcher.procs.values()]
                 clean_shared_memory(pids)
-                registry.unregister(entry)
-    return code, summ, error
+                runs_registry.unregister(entry)
+    return Outcome(code, summ, error, rec)
 
 
 def _shutdown(executor, coord, launcher):
@@ -352,30 +417,21 @@ def _shutdown(executor, coord, launcher):
 
 
 def _local_nodes(nodes, mcap_path):
+    """The run's ROS 2 nodes in this process (--single-process), from the registry."""
+    from cow_interfaces.node_base import AdapterNode
+
     made = []
     for n in nodes:
-        if n == "heart":
-            from cow_heart.node import HeartNode
-            made.append(HeartNode())
-        elif n == "network":
-            from cow_network.node import NetworkNode
-            made.append(NetworkNode())
-        elif n == "cam":
-            from cow_cam.node import CamNode
-            made.append(CamNode())
-        elif n == "inversion":
-            from cow_inversion.node import InversionNode
-            made.append(InversionNode())
-        elif n == "recorder":
-            from cow_bag.recorder import RecorderNode
-            made.append(RecorderNode(mcap_path))
+        sp = registry.spec(n)
+        made.append(AdapterNode(sp) if sp.kind == "model" else
+                    registry.load(sp.node_class)(mcap_path))
     return made
 
 
-def _record(scen, plan, machine, coord, source, baseline_flows, single_process, did, nodes,
-            total_s, started):
+def _record(scen, plan, machine, transport, source, baseline_flows, mode, did, nodes,
+            total_s, node_start):
     res = machine.scenario_result
-    store = coord.store
+    store = transport.store
     flow = store.get(T.SEGMENT_FLOW.name, res.cycle_rid)
     press = store.get(T.NODE_PRESSURE.name, res.cycle_rid)
     state = store.get(T.OUTLET_STATE.name, res.mean_rid)
@@ -403,25 +459,21 @@ def _record(scen, plan, machine, coord, source, baseline_flows, single_process, 
     if plan.inversion is not None and machine.inversion_rid is not None:
         from cow_coordinator.inversion_results import collect
         inversion = collect(store, machine.inversion_rid, topo)
-    tm = coord.timing
+    tm = transport.timing
     timing = {"total": total_s, "heart": tm.get("heart", 0.0),
               "network_0d": sum(v for k, v in tm.items() if k.startswith("network.")
                                 and k != "network.solve_1d"),
               "network_1d": tm.get("network.solve_1d", 0.0), "cam": tm.get("cam", 0.0),
-              "inversion": tm.get("inversion", 0.0), "transport": coord.transport_s}
+              "inversion": tm.get("inversion", 0.0), "transport": transport.transport_s}
     procs = {"coordinator": os.getpid()}
     for n in nodes:
-        procs[n] = coord.pids.get(n)
-    node_start = {n: "in-process" if single_process else started.get(n, "remote")
-                  for n in nodes}
+        procs[n] = transport.pids.get(n)
     return RunRecord(
         scenario=scen, topology=topo, segment_flow=flow.values, node_pressure=press.values,
         period=flow.period, outlet_flow=state.values[:, 0], outlet_pressure=state.values[:, 1],
         converged=res.converged, outer_iterations=res.outer_iterations, J=res.J,
         cam_iterations=res.cam_iterations, cam_residuals=res.cam_residuals, setpoints=setpoints,
         setpoint_source=source, heart=heart_block, inversion=inversion, timing=timing,
-        processes=procs, baseline_flow=baseline_flows,
-        mode="single-process" if single_process else "processes", domain_id=did,
-        node_start=node_start,
-        heart_changes=res.heart_changes,
-        warnings=list(coord.bad_inputs[:20]))
+        processes=procs, baseline_flow=baseline_flows, mode=mode, domain_id=did,
+        node_start=node_start, heart_changes=res.heart_changes,
+        warnings=list(transport.bad_inputs[:20]))

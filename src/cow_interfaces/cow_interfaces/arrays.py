@@ -91,6 +91,17 @@ def encode_layout(spec: ArrayTopic, shape, request_id: int, iteration="", period
     return labels, sizes, list(reversed(strides))
 
 
+def encode(topic: str, values, request_id: int, iteration="", period=None) -> ArrayMessage:
+    """The message a subscriber decodes from :func:`to_msg` — built without ROS (the
+    in-process transport): the same checks, the same float64 values, the same labels."""
+    spec = ARRAY_TOPICS[topic]
+    arr = np.array(values, dtype=np.float64, order="C")
+    check_values(spec, arr)
+    labels, _, _ = encode_layout(spec, arr.shape, request_id, iteration, period)
+    return ArrayMessage(topic, arr, int(request_id), str(iteration),
+                        None if period is None else float(period), tuple(labels))
+
+
 def to_msg(topic: str, values, request_id: int, iteration="", period=None):
     """Build a std_msgs Float64MultiArray for ``topic`` (checked against the contract)."""
     from std_msgs.msg import Float64MultiArray, MultiArrayDimension

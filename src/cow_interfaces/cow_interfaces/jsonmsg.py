@@ -8,7 +8,7 @@ import json
 import math
 
 from cow_interfaces.errors import ContractError
-from cow_interfaces.topics import JSON_TOPICS, PROTOCOL_VERSION
+from cow_interfaces.topics import PROTOCOL_VERSION, json_spec
 
 MAX_JSON_BYTES = 64 * 1024 * 1024
 
@@ -25,7 +25,7 @@ def _finite(obj):
 
 
 def dumps(topic: str, payload: dict, request_id=None) -> str:
-    if topic not in JSON_TOPICS:
+    if json_spec(topic) is None:
         raise ContractError(f"topic {topic}: not a JSON topic of the cowsim contract")
     body = {"version": PROTOCOL_VERSION, "request_id": request_id, **payload}
     if not _finite(body):
@@ -41,7 +41,7 @@ def to_msg(topic: str, payload: dict, request_id=None):
 
 def loads(topic: str, text, expect_request=None) -> dict:
     """Parse and check a JSON message received on ``topic``."""
-    spec = JSON_TOPICS.get(topic)
+    spec = json_spec(topic)
     if spec is None:
         raise ContractError(f"topic {topic}: not a JSON topic of the cowsim contract")
     if not isinstance(text, str):

@@ -10,7 +10,9 @@ A node
   error status naming the topic and the problem, and dropped — the node keeps serving;
 * keeps its last output per topic, so the coordinator can ask for it again ("republish").
 
-The model work lives in plain classes; subclasses only map commands to model calls.
+The model work lives in plain classes. A model node is :class:`AdapterNode`, the generic shell
+over the node's adapter (cow_interfaces.adapter), configured from the registry
+(cow_interfaces.registry): its inputs and outputs, and the adapter that answers its commands.
 """
 from __future__ import annotations
 
@@ -26,6 +28,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, String
 
 from cow_interfaces import arrays, jsonmsg, qos
+from cow_interfaces.adapter import failure_text
 from cow_interfaces.errors import ContractError, CowError
 from cow_interfaces.topics import ARRAY_TOPICS, COMMAND, node_status_topic
 
@@ -242,10 +245,15 @@ class CowNode(Node):
             del self._pending[rid]
             self._execute(cmd)
 
+    def handler(self, phase):
+        """The callable answering ``phase`` (a command → the acknowledgement's info), or
+        None."""
+        return getattr(self, f"on_{phase}", None) if isinstance(phase, str) else None
+
     def _execute(self, cmd):
         rid = cmd["request_id"]
         phase = cmd.get("phase")
-        handler = getattr(self, f"on_{phase}", None) if isinstance(phase, str) else None
+        handler = self.handler(phase)
         self._done.add(rid)
         self.last_request = rid
         if phase == "shutdown":
@@ -263,15 +271,11 @@ class CowNode(Node):
         t0 = time.perf_counter()
         try:
             info = handler(cmd) or {}
-        except CowError as exc:
-            self.state = "ready"
-            self.report_error(str(exc), rid)
-            return
         except Exception as exc:  # noqa: BLE001 — report, keep serving
             self.state = "ready"
-            self.get_logger().error(traceback.format_exc())
-            self.report_error(f"node {self.cow_name}: internal error in {phase!r}: "
-                              f"{type(exc).__name__}: {exc}", rid)
+            if not isinstance(exc, CowError):
+                self.get_logger().error(traceback.format_exc())
+            self.report_error(failure_text(self.cow_name, phase, exc), rid)
             return
         if info is DEFERRED:
             self._deferred = (rid, phase, t0)
@@ -381,6 +385,57 @@ class CowNode(Node):
 
     def on_shutdown(self):
         """Subclasses release resources here (called once, by :meth:`close`)."""
+
+
+class AdapterNode(CowNode):
+    """The ROS 2 node of a model node: subscribes to the inputs and publishes the outputs the
+    registry names, and answers every command with the node's adapter — inputs decoded from
+    their topics in, outputs published stamped with the command's request id and iteration."""
+
+    def __init__(self, spec, heartbeat_s: float = HEARTBEAT_S):
+        self.spec = spec
+        self.inputs, self.outputs = tuple(spec.inputs), tuple(spec.outputs)
+        self.adapter = spec.adapter_class()()
+        super().__init__(spec.name, heartbeat_s)
+
+    def handler(self, phase):
+        if phase in ("checkpoint", "restore"):
+            return super().handler(phase)
+        return self._run_adapter if isinstance(phase, str) else None
+
+    def _run_adapter(self, cmd):
+        inputs = {t: self.input(t, r) for t, r in (cmd.get("inputs") or {}).items()
+                  if r is not None}
+        reply = self.adapter.handle(cmd.get("phase"), params_of(cmd), inputs)
+        rid, it = cmd["request_id"], cmd.get("iteration", "")
+        for out in reply.outputs:
+            if out.topic in ARRAY_TOPICS:
+                self.publish_array(out.topic, out.value, rid, it, out.period)
+            else:
+                self.publish_json(out.topic, out.value, rid)
+        return reply.info
+
+    def validate_input(self, topic, decoded):
+        self.adapter.validate_input(topic, decoded)
+
+    def warm_up(self):
+        self.adapter.warm_up()
+
+    def model_state(self):
+        return self.adapter.state()
+
+    def restore_model_state(self, state):
+        self.adapter.restore(state)
+
+    def on_shutdown(self):
+        self.adapter.close()
+
+
+def node_main(name: str, args=None):
+    """Process entry point of the model node ``name`` (``ros2 run cow_<pkg> <name>``)."""
+    from cow_interfaces.registry import spec
+
+    return spin_node(lambda: AdapterNode(spec(name)), args)
 
 
 def params_of(cmd: dict) -> dict:

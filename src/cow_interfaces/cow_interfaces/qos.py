@@ -4,7 +4,7 @@ Depths follow docs/ros2-notes: RELIABLE is not lossless under bursts, so data to
 the recorder keeps a deep queue; one request is in flight per node at a time."""
 from __future__ import annotations
 
-from cow_interfaces.topics import ALL_TOPICS
+from cow_interfaces.topics import topic_spec
 
 DATA_DEPTH = 10
 CONTROL_DEPTH = 100
@@ -14,7 +14,7 @@ RECORDER_DEPTH = 1000
 def profile(topic: str, depth: int | None = None):
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    spec = ALL_TOPICS.get(topic)
+    spec = topic_spec(topic)
     transient = bool(spec and spec.transient_local)
     if depth is None:
         depth = 1 if transient else (CONTROL_DEPTH if topic.endswith(("command", "status"))

@@ -14,8 +14,6 @@ NAMESPACE = "/cow"
 FLOAT64_ARRAY = "std_msgs/msg/Float64MultiArray"
 STRING = "std_msgs/msg/String"
 
-#: the node names of a run (process names, status topics, ``cow bag retest --node``)
-NODES = ("coordinator", "heart", "network", "cam", "inversion", "recorder")
 
 
 @dataclass(frozen=True)
@@ -34,8 +32,6 @@ class ArrayTopic:
     axes: tuple
     unit: str            # unit of the values ("" when the last axis is a field axis)
     sign: str            # "any" | "nonneg" | "positive" | "unit_interval"
-    producer: str
-    consumers: tuple
     description: str
     transient_local: bool = False
     msg_type: str = FLOAT64_ARRAY
@@ -44,8 +40,6 @@ class ArrayTopic:
 @dataclass(frozen=True)
 class JsonTopic:
     name: str
-    producer: str
-    consumers: tuple
     description: str
     required: tuple = field(default_factory=tuple)   # keys that must be present
     transient_local: bool = False
@@ -55,24 +49,24 @@ class JsonTopic:
 TIME = Axis("time", "s")
 
 TOPOLOGY = JsonTopic(
-    "/cow/network/topology", "network", ("all",),
+    "/cow/network/topology",
     "network description: nodes, segments, sources, sinks, territories, labels, units",
     required=("network", "nodes", "segments", "sources", "sinks", "units"),
     transient_local=True)
 COMMAND = JsonTopic(
-    "/cow/coordinator/command", "coordinator", ("all",),
+    "/cow/coordinator/command",
     "phase command: target node, phase, iteration, request id, input request ids, parameters",
     required=("target", "phase"))
 STATUS = JsonTopic(
-    "/cow/coordinator/status", "coordinator", ("monitors",),
+    "/cow/coordinator/status",
     "run status: phase, iteration, residuals, progress, errors",
     required=("phase",))
 PATHS = JsonTopic(
-    "/cow/inversion/paths", "inversion", ("recorder",),
+    "/cow/inversion/paths",
     "feasible path set: per path id, source, sink, segment ids",
     required=("paths",))
 HEART_METRICS = JsonTopic(
-    "/cow/heart/metrics", "heart", ("coordinator", "recorder"),
+    "/cow/heart/metrics",
     "heart figures of the last cycle: cardiac output, aortic pressures, ejection fraction",
     required=("mode",))
 
@@ -82,71 +76,91 @@ def node_status_topic(node: str) -> str:
     return f"{NAMESPACE}/{node}/status"
 
 
-NODE_STATUS = {n: JsonTopic(
-    node_status_topic(n), n, ("coordinator", "monitors"),
-    f"{n} node heartbeat, acknowledgements, errors and compute time",
-    required=("node", "state")) for n in NODES if n != "coordinator"}
+def node_status(node: str) -> JsonTopic:
+    """The spec of a node's status topic (the nodes are named in :mod:`cow_interfaces.registry`)."""
+    return JsonTopic(node_status_topic(node),
+                     f"{node} node heartbeat, acknowledgements, errors and compute time",
+                     required=("node", "state"))
+
+
+def status_owner(name: str) -> str | None:
+    """The node of a node status topic /cow/<node>/status (not the coordinator's)."""
+    parts = name.split("/")
+    if (len(parts) == 4 and parts[0] == "" and "/" + parts[1] == NAMESPACE and parts[3] == "status"
+            and parts[2] and parts[2] != "coordinator"):
+        return parts[2]
+    return None
 
 AORTIC_PRESSURE = ArrayTopic(
-    "/cow/heart/aortic_pressure", (TIME,), "mmHg", "positive", "heart", ("network",),
+    "/cow/heart/aortic_pressure", (TIME,), "mmHg", "positive",
     "P_ao(t) over one cardiac cycle")
 CEREBRAL_INFLOW = ArrayTopic(
-    "/cow/network/cerebral_inflow", (TIME,), "mL/s", "any", "network", ("heart",),
+    "/cow/network/cerebral_inflow", (TIME,), "mL/s", "any",
     "flow drawn by the cerebral network from the aortic compartment over one cycle")
 OUTLET_STATE = ArrayTopic(
     "/cow/network/outlet_state",
     (Axis("outlet"), Axis("field", fields=(("Q", "mL/s"), ("P", "mmHg")))), "", "any",
-    "network", ("cam",), "cycle-mean outlet flow and pressure")
+    "cycle-mean outlet flow and pressure")
 OUTLET_PRESSURE = ArrayTopic(
-    "/cow/cam/outlet_pressure", (Axis("outlet"),), "mmHg", "positive", "cam", ("network",),
+    "/cow/cam/outlet_pressure", (Axis("outlet"),), "mmHg", "positive",
     "P_outlet,k of Eq 5 (cycle mean)")
 OUTLET_BED = ArrayTopic(
     "/cow/cam/outlet_bed",
     (Axis("outlet"), Axis("field", fields=(("dPdQ", "mmHg*s/mL"), ("R", "mmHg*s/mL"),
                                            ("Q", "mL/s")))), "",
-    "nonneg", "cam", ("network",),
+    "nonneg",
     "per outlet: the bed law linearised at flow Q (P = P_outlet + dPdQ (Q' - Q): the Newton "
     "step of the Eq 6 iteration) and the bed's instantaneous resistance R = R_sa + R_v")
 CAM_SETPOINT = ArrayTopic(
-    "/cow/cam/setpoint", (Axis("outlet"),), "mL/s", "positive", "cam", ("recorder",),
+    "/cow/cam/setpoint", (Axis("outlet"),), "mL/s", "positive",
     "Q_outlet,0: autoregulation set-point flow per outlet (baseline run)")
 SEGMENT_FLOW = ArrayTopic(
-    "/cow/network/segment_flow", (Axis("segment"), TIME), "mL/s", "any", "network",
-    ("inversion", "recorder"), "Q_ij(t) per segment (Eq 7), positive from 'from' to 'to' node")
+    "/cow/network/segment_flow", (Axis("segment"), TIME), "mL/s", "any",
+    "Q_ij(t) per segment (Eq 7), positive from 'from' to 'to' node")
 NODE_PRESSURE = ArrayTopic(
-    "/cow/network/node_pressure", (Axis("node"), TIME), "mmHg", "any", "network",
-    ("recorder",), "P_i(t) per network node")
+    "/cow/network/node_pressure", (Axis("node"), TIME), "mmHg", "any",
+    "P_i(t) per network node")
 SEGMENT_RESISTANCE = ArrayTopic(
-    "/cow/network/segment_resistance", (Axis("segment"),), "mmHg*s/mL", "positive", "network",
-    ("inversion", "recorder"), "current 0D resistance per segment (Eq 1, 9, 11)")
+    "/cow/network/segment_resistance", (Axis("segment"),), "mmHg*s/mL", "positive",
+    "current 0D resistance per segment (Eq 1, 9, 11)")
 CONVERGENCE = ArrayTopic(
     "/cow/network/convergence",
     (Axis("field", fields=(("n", "1"), ("J", "1"), ("cam_iterations", "1"),
                            ("cam_residual", "mmHg"), ("stenosis_iterations", "1"))),),
-    "", "nonneg", "network", ("coordinator",),
+    "", "nonneg",
     "outer iteration n, J_n of Eq 10, CAM iterations and residual of the last inner loop")
 PATH_FLOW = ArrayTopic(
-    "/cow/inversion/path_flow", (Axis("path"),), "mL/s", "nonneg", "inversion", ("recorder",),
+    "/cow/inversion/path_flow", (Axis("path"),), "mL/s", "nonneg",
     "x_p of Eq 15")
 ATTRIBUTION = ArrayTopic(
     "/cow/inversion/attribution", (Axis("sink"), Axis("source")), "1", "unit_interval",
-    "inversion", ("recorder",), "theta_ij of Eq 16 (rows: sinks in topology order)")
+    "theta_ij of Eq 16 (rows: sinks in topology order)")
 ENSEMBLE = ArrayTopic(
     "/cow/inversion/ensemble",
     (Axis("path"), Axis("field", fields=(("median", "mL/s"), ("q1", "mL/s"), ("q3", "mL/s"),
                                          ("whisker_lo", "mL/s"), ("whisker_hi", "mL/s"),
                                          ("mean", "mL/s"), ("sd", "mL/s"), ("score", "1")))),
-    "", "nonneg", "inversion", ("recorder",), "Appendix B ensemble statistics per path")
+    "", "nonneg", "Appendix B ensemble statistics per path")
 
 ARRAY_TOPICS = {t.name: t for t in (
     AORTIC_PRESSURE, CEREBRAL_INFLOW, OUTLET_STATE, OUTLET_PRESSURE, OUTLET_BED, CAM_SETPOINT,
     SEGMENT_FLOW, NODE_PRESSURE, SEGMENT_RESISTANCE, CONVERGENCE, PATH_FLOW, ATTRIBUTION,
     ENSEMBLE)}
-JSON_TOPICS = {t.name: t for t in (
-    TOPOLOGY, COMMAND, STATUS, PATHS, HEART_METRICS, *NODE_STATUS.values())}
+#: the fixed JSON topics; every node's status topic is one more (:func:`node_status`)
+JSON_TOPICS = {t.name: t for t in (TOPOLOGY, COMMAND, STATUS, PATHS, HEART_METRICS)}
 ALL_TOPICS = {**ARRAY_TOPICS, **JSON_TOPICS}
 
 
 def topic_spec(name: str):
-    """The spec of a contract topic; raises KeyError for names outside the contract."""
-    return ALL_TOPICS[name]
+    """The spec of a contract topic (a node status topic included); None outside the
+    contract."""
+    spec = ALL_TOPICS.get(name)
+    if spec is None and status_owner(name) is not None:
+        spec = node_status(status_owner(name))
+    return spec
+
+
+def json_spec(name: str):
+    """The spec of a JSON topic of the contract, or None."""
+    spec = topic_spec(name)
+    return spec if isinstance(spec, JsonTopic) else None
