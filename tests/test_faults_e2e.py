@@ -23,9 +23,8 @@ NODES = ("heart", "network", "cam", "inversion", "recorder")
 
 
 def _rest_points_to_recording(lines):
-    """The error is one line; the only other line says where the partial recording is."""
-    return len(lines) == 1 or (len(lines) == 2 and lines[1].startswith(
-        "cow: the recording up to the fault is in "))
+    """The error is one line, and it says where the partial recording is."""
+    return len(lines) == 1 and "; the recording up to the fault is in " in lines[0]
 
 
 def _fault(tmp_path, node, sig):

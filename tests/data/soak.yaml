@@ -11,7 +11,6 @@ oned:
   enabled: true
   tolerance: 1.0e-15
   dx_max_mm: 5.0
-  max_cycles: 1
 outer:
   max_iterations: 200
 inversion:

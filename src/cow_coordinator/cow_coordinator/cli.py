@@ -127,13 +127,6 @@ def cmd_run(args):
     from cow_coordinator.report_text import print_run
     from cow_coordinator.run import run
 
-    announced = []
-
-    def announce(message):          # at once, while the other nodes are being stopped
-        sys.stderr.write(f"cow: error: {message}\n")
-        sys.stderr.flush()
-        announced.append(message)
-
     if args.resume:
         if args.scenario or (args.out and os.path.abspath(args.out) !=
                              os.path.abspath(args.resume)):
@@ -143,22 +136,36 @@ def cmd_run(args):
     elif not args.scenario or not args.out:
         raise ConfigError("cow run: the following arguments are required: scenario, --out "
                           "(or --resume DIR)")
+    announced = []
+
+    def announce(message):
+        """The run failed: one line, at once (while the other nodes are being stopped), with
+        where the recording up to the fault is and how to continue."""
+        hint = []
+        mcap = os.path.join(args.out, "run.mcap")
+        if os.path.exists(mcap):
+            hint.append(f"the recording up to the fault is in {mcap}")
+        if os.path.exists(os.path.join(args.out, "checkpoint", "manifest.json")):
+            hint.append(f"continue with: cow run --resume {args.out}")
+        sys.stderr.write(f"cow: error: {message}" + "".join(f"; {h}" for h in hint) + "\n")
+        sys.stderr.flush()
+        announced.append(message)
+
+    if not args.quiet and not args.resume:
+        from cow_coordinator.scenario import load_scenario
+        scen = load_scenario(args.scenario)
+        sys.stderr.write(f"cowsim run '{scen.name}': {scen.model_description()}\n")
     code, summ, error = run(args.scenario, args.out, single_process=args.single_process,
                             domain=args.domain, discovery=args.discovery, quiet=args.quiet,
                             foxglove=args.foxglove, remote=args.remote, on_error=announce,
                             resume=bool(args.resume))
     if summ is not None:
         print_run(summ, args.out)
-    if error:
-        if error not in announced:
+    if error and error not in announced:
+        if code == 1:
+            announce(error)
+        else:
             sys.stderr.write(f"cow: error: {error}\n")
-        if code == 1 and os.path.exists(os.path.join(args.out, "run.mcap")):
-            sys.stderr.write(f"cow: the recording up to the fault is in "
-                             f"{os.path.join(args.out, 'run.mcap')}"
-                             + (f"; continue with: cow run --resume {args.out}"
-                                if os.path.exists(os.path.join(args.out, "checkpoint",
-                                                               "manifest.json")) else "")
-                             + "\n")
     return code
 
 

@@ -41,6 +41,8 @@ class RunRecord:
     node_start: dict = field(default_factory=dict)   # node → forked / spawned / remote / …
     heart_changes: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
+    segment_resistance: np.ndarray | None = None   # (segments,) final 0D R, mmHg·s/mL
+    outlet_bed: np.ndarray | None = None           # (outlets, 3) final bed law dPdQ, R, Q
 
     @property
     def mean_flow(self) -> np.ndarray:
@@ -67,7 +69,7 @@ def summary(rec: RunRecord) -> dict:
     scen = rec.scenario
     flows = rec.label_flows()
     vessels = {lab: {"mean_flow_ml_s": flows[lab]} for lab in SEGMENTS if lab in flows}
-    ipsi = scen["ipsilateral"] if "ipsilateral" in scen.data else "R"
+    ipsi = scen.ipsilateral
     comm = {}
     base = rec.baseline_flow or {}
     labels = rec.topology.get("labels", {})
@@ -81,17 +83,21 @@ def summary(rec: RunRecord) -> dict:
         "scenario": scen.name,
         "scenario_file": os.path.abspath(scen.path),
         "network": rec.topology.get("network"),
-        "condition": scen["condition"],
-        "cam": bool(scen["cam"]["enabled"]),
-        "oned": bool(scen["oned"]["enabled"]),
-        "heart_mode": scen["heart"]["mode"],
+        "condition": scen.condition,
+        "status": "converged" if rec.converged else "not_converged",
+        "message": "" if rec.converged else
+        f"not converged in {rec.outer_iterations} outer iterations",
+        "model": {"description": scen.model_description(), "heart": scen.heart.mode,
+                  "cam": bool(scen.cam.enabled), "oned": bool(scen.oned.enabled),
+                  "inversion": bool(scen.inversion.enabled)},
+        "cam": bool(scen.cam.enabled),
+        "oned": bool(scen.oned.enabled),
+        "heart_mode": scen.heart.mode,
         "converged": bool(rec.converged),
         "outer_iterations": int(rec.outer_iterations),
         "J": [float(j) for j in rec.J],
-        "cam_iterations": [int(k) for k in rec.cam_iterations],
-        "cam_residual_mmHg": [float(r) for r in rec.cam_residuals],
         "vessels": vessels,
-        "zarrinkoob": zarrinkoob.compare(flows, scen["condition"], ipsi),
+        "zarrinkoob": zarrinkoob.compare(flows, scen.condition, ipsi),
         "communicating": comm,
         "total_cerebral_flow_ml_s": float(np.sum(rec.outlet_flow)),
         "territories": territory_flows(rec),
@@ -103,7 +109,13 @@ def summary(rec: RunRecord) -> dict:
         "processes": rec.processes,
         "run": {"mode": rec.mode, "domain_id": rec.domain_id, "node_start": rec.node_start},
         "mass_residual": mass_residual(rec),
+        "boundary_conditions": boundary_conditions(rec),
     }
+    if scen.cam.enabled:
+        # the Eq 6 iterations of each outer iteration; with CAM off the CAM node supplies the
+        # fixed beds R_sa,0 + R_v and there is no autoregulation iteration to report
+        out["cam_iterations"] = [int(k) for k in rec.cam_iterations]
+        out["cam_residual_mmHg"] = [float(r) for r in rec.cam_residuals]
     if rec.heart is not None:
         out["heart"] = {k: v for k, v in rec.heart.items() if k != "waveforms"}
     if rec.inversion is not None:
@@ -117,6 +129,67 @@ def summary(rec: RunRecord) -> dict:
     if rec.warnings:
         out["warnings"] = list(rec.warnings)
     return out
+
+
+SPLIT_RULE = ("each territory's Table A2 bed is split over its outlets with weights "
+              "w_j ∝ r_j³ (r_j: radius of the outlet's feeding segment; Murray), Σw = 1 per "
+              "territory: V_sa0, G_q, C_a0, dC± scale with w_j, R_sa0 and R_v with 1/w_j")
+
+
+def boundary_conditions(rec: RunRecord) -> dict:
+    """Every boundary condition the run used, so that another solver can rebuild it
+    (docs/model.md, "Reproducing a run elsewhere"): the inlet (aortic node, heart), each
+    outlet's bed (its share of the territory's Table A2 bed, venous and intracranial pressure,
+    set-point, the final bed law) and the file with the final segment resistances."""
+    from cow_cam.territories import outlet_beds
+
+    scen, topo = rec.scenario, rec.topology
+    sinks = topo["sinks"]
+    beds = outlet_beds([k["territory"] for k in sinks],
+                       [float(k["radius_mm"]) * 1e-3 for k in sinks], scen.cam.territories)
+    inlet = {"aortic_node": topo["aortic_node"], "heart": scen.heart.mode,
+             "period_s": float(rec.period), "samples_per_cycle": scen.samples_per_cycle,
+             "sources": [s["label"] for s in topo["sources"]]}
+    if scen.heart.mode == "prescribed":
+        from cow_heart.prescribed import default_waveform_path
+        inlet["waveform"] = scen.heart.waveform or default_waveform_path()
+        inlet["mean_mmHg"] = scen.heart.mean_mmHg
+    outlets = []
+    for j, k in enumerate(sinks):
+        o = {"node": k["node"], "territory": k["territory"], "weight": float(beds.weight[j]),
+             "R_sa0": float(beds.R_sa0[j]), "R_v": float(beds.R_v[j]),
+             "V_sa0": float(beds.V_sa0[j]), "C_a0": float(beds.C_a0[j]),
+             "G_q": float(beds.G_q[j]), "dC_plus": float(beds.dC_plus[j]),
+             "dC_minus": float(beds.dC_minus[j]), "P_v": float(beds.P_v[j]),
+             "P_ic": float(beds.P_ic[j]), "autoregulated": bool(scen.cam.enabled
+                                                                  and not beds.impaired[j]),
+             "q0_ml_s": None if rec.setpoints is None else float(rec.setpoints[j]),
+             "mean_flow_ml_s": float(rec.outlet_flow[j]),
+             "mean_pressure_mmHg": float(rec.outlet_pressure[j])}
+        if rec.outlet_bed is not None:
+            o["final_bed_resistance"] = float(rec.outlet_bed[j, 1])
+        outlets.append(o)
+    return {"inlet": inlet,
+            "venous_pressure_mmHg": sorted({float(v) for v in beds.P_v}),
+            "intracranial_pressure_mmHg": sorted({float(v) for v in beds.P_ic}),
+            "outlet_split": SPLIT_RULE, "outlets": outlets,
+            "units": {"resistance": "mmHg*s/mL", "volume": "mL", "compliance": "mL/mmHg",
+                      "pressure": "mmHg", "flow": "mL/s"},
+            "segment_resistances": "resistances.csv" if rec.segment_resistance is not None
+            else None}
+
+
+def write_resistances_csv(rec: RunRecord, path: str):
+    """Per segment: the geometry, Eq 1's resistance and the run's final 0D resistance (after
+    the Eq 9 updates from the 1D segments and with the stenoses' secant resistance, Eq 11)."""
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["segment", "label", "from", "to", "model", "length_mm", "radius_mm",
+                    "resistance_eq1_mmHg_s_per_ml", "resistance_final_mmHg_s_per_ml"])
+        for i, s in enumerate(rec.topology["segments"]):
+            w.writerow([s["id"], s.get("label") or "", s["from"], s["to"], s["model"],
+                        f"{s['length_mm']:.9g}", f"{s['radius_mm']:.9g}",
+                        f"{s['resistance']:.12g}", f"{rec.segment_resistance[i]:.12g}"])
 
 
 def territory_flows(rec: RunRecord) -> dict:
@@ -179,6 +252,8 @@ def write_outputs(rec: RunRecord, out_dir: str, figures=True) -> dict:
         json.dump(summ, f, indent=2, sort_keys=False)
     os.replace(tmp, _safe_join(out_dir, "summary.json"))
     write_flows_csv(rec, _safe_join(out_dir, "flows.csv"))
+    if rec.segment_resistance is not None:
+        write_resistances_csv(rec, _safe_join(out_dir, "resistances.csv"))
     if rec.inversion is not None:
         write_inversion_csvs(rec, out_dir)
     if figures:

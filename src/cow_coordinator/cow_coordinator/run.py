@@ -40,15 +40,15 @@ def _validate_edits(scen, doc, path):
     from cow_network.model import NetworkModel, parse_stenoses
     from cow_network.variants import apply_variant
 
-    net = apply_variant(parse_network(doc, path), scen["variant"], f"{scen.path}: variant")
-    NetworkModel(net, parse_stenoses(scen["stenosis"], f"{scen.path}: stenosis"))
+    net = apply_variant(parse_network(doc, path), scen.variant, f"{scen.path}: variant")
+    NetworkModel(net, parse_stenoses(scen.stenosis, f"{scen.path}: stenosis"))
     from cow_cam.territories import outlet_beds
     outlet_beds([k.territory for k in net.sinks],
                 [net.terminal_segment(k.node).radius for k in net.sinks],
-                scen["cam"]["territories"], f"{scen.path}: cam")
-    if scen["heart"]["mode"] == "model":
+                scen.cam.territories, f"{scen.path}: cam")
+    if scen.heart.mode == "model":
         from cow_heart.build import build_heart
-        build_heart(dict(scen["heart"]), scen["samples_per_cycle"])
+        build_heart(scen.data["heart"], scen.samples_per_cycle)
     return net
 
 
@@ -75,20 +75,21 @@ def _baseline_from_run(run_dir: str, where: str):
 
 
 def build_plan(scen, doc, path, net):
-    samples = scen["samples_per_cycle"]
-    oned = dict(scen["oned"])
+    data = scen.data                  # the options as the nodes receive them
+    samples = scen.samples_per_cycle
+    oned = data["oned"]
     common = {"network": doc, "network_file": path, "samples": samples, "oned": oned}
-    heart = {**scen["heart"], "samples": samples}
-    cam = {k: v for k, v in scen["cam"].items() if k != "baseline"}
+    heart = {**data["heart"], "samples": samples}
+    cam = {k: v for k, v in data["cam"].items() if k != "baseline"}
     base_cond = Condition("baseline", {**common, "variant": [], "stenosis": [],
                                        "condition": "complete"},
                           heart, {**cam, "enabled": False}, True, oned["enabled"])
-    target = Condition("scenario", {**common, "variant": scen["variant"],
-                                    "stenosis": scen["stenosis"],
-                                    "condition": scen["condition"]}, heart, cam, False,
+    target = Condition("scenario", {**common, "variant": data["variant"],
+                                    "stenosis": data["stenosis"],
+                                    "condition": scen.condition}, heart, cam, False,
                        oned["enabled"])
     setpoints, baseline_flows, source = None, None, "auto"
-    baseline = scen["cam"]["baseline"]
+    baseline = scen.cam.baseline
     if scen.is_baseline_anatomy() and baseline == "auto":
         target.setpoint_mode = True
         conditions = [target]
@@ -107,14 +108,14 @@ def build_plan(scen, doc, path, net):
             raise ConfigError(f"{scen.path}: cam.baseline: outlets of {run_dir} do not match "
                               f"this network's outlets")
         setpoints, conditions, source = q0, [target], os.path.abspath(run_dir)
-    inv = dict(scen["inversion"]) if scen["inversion"]["enabled"] else None
+    inv = data["inversion"] if scen.inversion.enabled else None
     plan = Plan(conditions=conditions, inversion=inv,
-                max_outer=scen["outer"]["max_iterations"],
-                heart_tolerance=scen["outer"]["heart_tolerance"],
+                max_outer=scen.outer.max_iterations,
+                heart_tolerance=scen.outer.heart_tolerance,
                 oned_tolerance=oned["tolerance"],
-                closed_loop=scen["heart"]["mode"] == "model",
-                cam_max_iterations=scen["cam"]["max_iterations"],
-                phase_timeout_s=scen["timeouts"]["phase_s"], setpoints=setpoints)
+                closed_loop=scen.heart.mode == "model",
+                cam_max_iterations=scen.cam.max_iterations,
+                phase_timeout_s=scen.timeouts.phase_s, setpoints=setpoints)
     return plan, source, baseline_flows
 
 
@@ -241,7 +242,8 @@ def run_inprocess(scenario, out_dir=None, quiet=True, figures=True) -> Outcome:
 
 
 #: files of an earlier run in the same directory that a new run replaces
-STALE_OUTPUTS = ("run.mcap", "summary.json", "flows.csv", "paths.csv", "attribution.csv")
+STALE_OUTPUTS = ("run.mcap", "summary.json", "flows.csv", "paths.csv", "attribution.csv",
+                 "resistances.csv")
 
 
 def run_ros(scenario_name, out_dir, single_process=False, domain=None, discovery="localhost",
@@ -336,8 +338,8 @@ def run_ros(scenario_name, out_dir, single_process=False, domain=None, discovery
                         raise RunFailed(f"phase {machine.phase.value if machine else 'startup'}: "
                                         f"{name} node process exited (code {rc})")
 
-            coord = CoordinatorNode([n for n in nodes], scen["timeouts"]["heartbeat_s"],
-                                    scen["timeouts"]["startup_s"], spin=spin)
+            coord = CoordinatorNode([n for n in nodes], scen.timeouts.heartbeat_s,
+                                    scen.timeouts.startup_s, spin=spin)
             executor.add_node(coord)
             if foxglove is not None:
                 bridge = registry.load(registry.TOOLS["foxglove"])(port=foxglove)
@@ -453,7 +455,7 @@ def _record(scen, plan, machine, transport, source, baseline_flows, mode, did, n
     heart_block = None
     if heart is not None:
         heart_block = {k: v for k, v in heart.items() if k not in ("version", "request_id")}
-        if scen["heart"]["mode"] == "model":
+        if scen.heart.mode == "model":
             heart_block["exchange_changes"] = res.heart_changes
     inversion = None
     if plan.inversion is not None and machine.inversion_rid is not None:
@@ -476,4 +478,10 @@ def _record(scen, plan, machine, transport, source, baseline_flows, mode, did, n
         setpoint_source=source, heart=heart_block, inversion=inversion, timing=timing,
         processes=procs, baseline_flow=baseline_flows, mode=mode, domain_id=did,
         node_start=node_start, heart_changes=res.heart_changes,
-        warnings=list(transport.bad_inputs[:20]))
+        warnings=list(transport.bad_inputs[:20]),
+        segment_resistance=_values(store.get(T.SEGMENT_RESISTANCE.name, res.cycle_rid)),
+        outlet_bed=_values(store.get(T.OUTLET_BED.name, res.cam_rid)))
+
+
+def _values(msg):
+    return None if msg is None else np.array(msg.values)

@@ -1,11 +1,19 @@
-"""Scenario files (ros2_ws/config/scenarios/*.yaml; docs/scenarios.md).
+"""Scenario files (ros2_ws/config/scenarios/*.yaml; docs/scenarios.md) as typed, validated
+objects.
 
-A scenario names the network, its anatomical edits and stenoses, and the options of every node.
+Every option and its default is defined once, here, as a field of the dataclasses below; the
+parser, the validation, the documented default block of docs/scenarios.md
+(:func:`defaults_yaml`, tested against the page) and the Python API (``cowsim.load_scenario``)
+all read these definitions. The defaults are the paper's full model: the closed-loop heart,
+CAM on, the 1D segments on, the inversion on.
+
 Parsing is strict: unknown keys, wrong types and out-of-range values are one-line errors naming
-the file and the field. YAML is read with ``yaml.safe_load`` only."""
+the file and the field. YAML is read with ``yaml.safe_load`` only. Relative input paths (the
+network, a prescribed waveform) are relative to the scenario file."""
 from __future__ import annotations
 
 import copy
+import dataclasses
 import os
 from dataclasses import dataclass, field
 
@@ -13,166 +21,355 @@ from cow_interfaces.errors import ConfigError
 
 CONDITIONS = ("complete", "fetal_PCA", "hypoplastic_A1")
 
-DEFAULTS = {
-    "description": "",
-    "network": "default",
-    "condition": "complete",
-    "ipsilateral": "R",
-    "variant": [],
-    "stenosis": [],
-    "samples_per_cycle": 100,
-    "heart": {"mode": "prescribed", "period_s": 1.0, "waveform": None, "mean_mmHg": None},
-    "cam": {"enabled": True, "tolerance_mmHg": 1e-4, "max_iterations": 100,
-            "trust_region": 0.2, "territories": {}, "baseline": "auto"},
-    "oned": {"enabled": False, "gamma": 0.5, "tolerance": 0.01, "max_cycles": 20,
-             "dx_max_mm": 1.0, "min_cells": 10, "cfl": 0.9, "tube_law": "paper"},
-    "outer": {"max_iterations": 30, "heart_tolerance": 1e-3},
-    "inversion": {"enabled": True, "lambda1": 1.0, "lambda2": 1.0, "delta": 1e-3,
-                  "sigma": 1e-3, "solver": "CLARABEL", "flow_threshold": 1e-6,
-                  "max_paths": 200000,
-                  "ensemble": {"members": 0, "eta": [0.05, 0.10], "seed": 2025, "workers": 2,
-                               "delta_range": [0.01, 100.0], "sigma_range": [0.01, 100.0]}},
-    "timeouts": {"startup_s": 30.0, "phase_s": 300.0, "heartbeat_s": 3.0},
-}
 
-# keys of the heart section used by the closed-loop model are validated by cow_heart itself
-OPEN_SECTIONS = {"heart", "cam.territories"}
+def option(default, doc, *, lo=None, hi=None, kind=None, choices=None, nullable=False,
+           path=False, check=None, omit_none=False):
+    """A scenario field: its default, one line of documentation and how it is validated.
 
-NUMBER_RANGES = {
-    "samples_per_cycle": (8, 20000, int),
-    "heart.period_s": (0.2, 3.0, float),
-    "heart.mean_mmHg": (10.0, 300.0, float),
-    "cam.tolerance_mmHg": (1e-12, 10.0, float),
-    "cam.max_iterations": (1, 100000, int),
-    "cam.trust_region": (1e-3, 10.0, float),
-    "oned.gamma": (1e-6, 1.0, float),
-    "oned.tolerance": (1e-15, 1.0, float),
-    "oned.max_cycles": (1, 10000, int),
-    "oned.dx_max_mm": (0.01, 10.0, float),
-    "oned.min_cells": (2, 10000, int),
-    "oned.cfl": (0.01, 1.0, float),
-    "outer.max_iterations": (1, 100000, int),
-    "outer.heart_tolerance": (1e-12, 1.0, float),
-    "inversion.lambda1": (0.0, 1e6, float),
-    "inversion.lambda2": (0.0, 1e6, float),
-    "inversion.delta": (0.0, 1e6, float),
-    "inversion.sigma": (0.0, 1e6, float),
-    "inversion.flow_threshold": (0.0, 1e3, float),
-    "inversion.max_paths": (1, 10 ** 8, int),
-    "inversion.ensemble.members": (0, 10 ** 6, int),
-    "inversion.ensemble.seed": (0, 2 ** 32 - 1, int),
-    "inversion.ensemble.workers": (1, 256, int),
-    "timeouts.startup_s": (0.1, 3600.0, float),
-    "timeouts.phase_s": (0.1, 86400.0, float),
-    "timeouts.heartbeat_s": (0.1, 600.0, float),
-}
-CHOICES = {"condition": CONDITIONS, "ipsilateral": ("R", "L"),
-           "heart.mode": ("prescribed", "model"),
-           "oned.tube_law": ("paper", "sqrt"),
-           "inversion.solver": ("CLARABEL", "OSQP", "SCS")}
-BOOLEANS = ("cam.enabled", "oned.enabled", "inversion.enabled")
+    kind: int | float | bool | str | list | map (a mapping validated by the model that reads
+    it); lo/hi: the allowed range; choices: the allowed values; nullable: None allowed; path:
+    an input file, resolved relative to the scenario file; check(where, value): extra
+    validation; omit_none: left out of the run parameters while None."""
+    md = {"doc": doc, "lo": lo, "hi": hi, "kind": kind, "choices": choices,
+          "nullable": nullable, "path": path, "check": check, "omit_none": omit_none}
+    if isinstance(default, (list, dict)):
+        return field(default_factory=lambda: copy.deepcopy(default), metadata=md)
+    return field(default=default, metadata=md)
+
+
+def section(cls, doc):
+    return field(default_factory=cls, metadata={"doc": doc, "kind": "section"})
+
+
+def _pair(lo_ok):
+    def check(where, key, v):
+        if (not isinstance(v, list) or len(v) != 2 or not all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
+                or not lo_ok(v)):
+            raise ConfigError(f"{where}: field '{key}' must be [lo, hi] with "
+                              + ("0 <= lo <= hi <= 1" if lo_ok is _unit_pair else "0 < lo <= hi"))
+    return check
+
+
+def _unit_pair(v):
+    return 0 <= v[0] <= v[1] <= 1
+
+
+def _positive_pair(v):
+    return 0 < v[0] <= v[1]
+
+
+def _non_empty(what):
+    def check(where, key, v):
+        if not isinstance(v, str) or not v:
+            raise ConfigError(f"{where}: field '{key}' must be {what}")
+    return check
+
+
+@dataclass
+class HeartOptions:
+    mode: str = option("model", "prescribed | model (closed-loop heart, Eq 3–4, App. A)",
+                       choices=("prescribed", "model"))
+    period_s: float = option(1.0, "cardiac period, s", lo=0.2, hi=3.0, kind=float)
+    waveform: str | None = option(None, "prescribed: CSV time_s,pressure_mmHg (null: the "
+                                  "shipped 120/80 waveform)", nullable=True, path=True)
+    mean_mmHg: float | None = option(None, "prescribed: rescale the waveform to this mean",
+                                     lo=10.0, hi=300.0, kind=float, nullable=True)
+    parameters: dict | None = option(None, "model: overrides of the heart parameters "
+                                     "(cow_heart/parameters.py)", kind="map", nullable=True,
+                                     omit_none=True)
+    initial_cerebral_inflow_ml_s: float | None = option(
+        None, "model: cerebral inflow before the first exchange (null: 8 mL/s)",
+        lo=0.0, hi=100.0, kind=float, nullable=True, omit_none=True)
+
+
+@dataclass
+class CamOptions:
+    enabled: bool = option(True, "autoregulation at every outlet (Eq 5–6)", kind=bool)
+    tolerance_mmHg: float = option(1e-4, "Eq 6: max |P_out,k − P_out,k−1|", lo=1e-12, hi=10.0,
+                                   kind=float)
+    max_iterations: int = option(100, "Eq 6 iterations per outer iteration at most", lo=1,
+                                 hi=100000, kind=int)
+    trust_region: float = option(0.2, "max relative flow change per Newton step", lo=1e-3,
+                                 hi=10.0, kind=float)
+    territories: dict = option({}, "per-territory overrides of Table A2, e.g. RMCA: {G_q: "
+                               "0.5}, LACA: {impaired: true}", kind="map")
+    baseline: str = option("auto", "set-points Q_0: auto (the baseline anatomy first) or a "
+                           "run directory", check=_non_empty("'auto' or a run directory"))
+
+
+@dataclass
+class OneDOptions:
+    enabled: bool = option(True, "1D Navier–Stokes segments coupled to the 0D network "
+                           "(Eq 8–10)", kind=bool)
+    gamma: float = option(0.5, "Eq 9 relaxation", lo=1e-6, hi=1.0, kind=float)
+    tolerance: float = option(0.01, "Eq 10 stopping criterion J_n <", lo=1e-15, hi=1.0,
+                              kind=float)
+    dx_max_mm: float = option(1.0, "cell length at most, mm", lo=0.01, hi=10.0, kind=float)
+    min_cells: int = option(10, "cells per segment at least", lo=2, hi=10000, kind=int)
+    cfl: float = option(0.9, "Courant number of the explicit step", lo=0.01, hi=1.0,
+                        kind=float)
+    tube_law: str = option("paper", "paper (linear in A) | sqrt", choices=("paper", "sqrt"))
+    reference: str = option("initial", "tube-law P_0: initial (the 0D pressure at the start) | "
+                            "network (the file's reference_pressure)",
+                            choices=("initial", "network"))
+
+
+@dataclass
+class OuterOptions:
+    max_iterations: int = option(30, "outer (heart → CAM → network → 1D) iterations at most",
+                                 lo=1, hi=100000, kind=int)
+    heart_tolerance: float = option(1e-3, "closed loop: relative change of P_ao(t) between "
+                                    "exchanges", lo=1e-12, hi=1.0, kind=float)
+
+
+@dataclass
+class EnsembleOptions:
+    members: int = option(0, "Appendix B ensemble members (0: none)", lo=0, hi=10 ** 6,
+                          kind=int)
+    eta: list = option([0.05, 0.10], "b' = b(1 + ηξ), η ~ U[lo, hi]", check=_pair(_unit_pair))
+    seed: int = option(2025, "random seed of the ensemble", lo=0, hi=2 ** 32 - 1, kind=int)
+    workers: int = option(2, "worker processes", lo=1, hi=256, kind=int)
+    delta_range: list = option([0.01, 100.0], "δ log-uniform in [lo, hi]",
+                               check=_pair(_positive_pair))
+    sigma_range: list = option([0.01, 100.0], "σ log-uniform in [lo, hi]",
+                               check=_pair(_positive_pair))
+
+
+@dataclass
+class InversionOptions:
+    enabled: bool = option(True, "path-flow inversion after convergence (Eq 13–16)",
+                           kind=bool)
+    lambda1: float = option(1.0, "Eq 14 weight of the path starts", lo=0.0, hi=1e6, kind=float)
+    lambda2: float = option(1.0, "Eq 14 weight of the path ends", lo=0.0, hi=1e6, kind=float)
+    delta: float = option(1e-3, "Eq 15 sparsity weight", lo=0.0, hi=1e6, kind=float)
+    sigma: float = option(1e-3, "Eq 15 pumping-cost weight", lo=0.0, hi=1e6, kind=float)
+    solver: str = option("CLARABEL", "CLARABEL | OSQP | SCS (falls back to the others)",
+                         choices=("CLARABEL", "OSQP", "SCS"))
+    flow_threshold: float = option(1e-6, "mL/s: segments below carry no path", lo=0.0, hi=1e3,
+                                   kind=float)
+    max_paths: int = option(200000, "refuse path sets larger than this", lo=1, hi=10 ** 8,
+                            kind=int)
+    ensemble: EnsembleOptions = section(EnsembleOptions, "Appendix B")
+
+
+@dataclass
+class Timeouts:
+    startup_s: float = option(30.0, "every node up and linked within", lo=0.1, hi=3600.0,
+                              kind=float)
+    phase_s: float = option(300.0, "one request answered within", lo=0.1, hi=86400.0,
+                            kind=float)
+    heartbeat_s: float = option(3.0, "a node silent this long is declared dead", lo=0.1,
+                                hi=600.0, kind=float)
 
 
 @dataclass
 class Scenario:
-    name: str
-    path: str
-    data: dict = field(default_factory=dict)
+    """A validated scenario. ``name`` and ``path`` (the file it came from, or the name given
+    to an in-memory one) are not options; every other field is (docs/scenarios.md)."""
+
+    name: str = field(default="scenario", metadata={"skip": True})
+    path: str = field(default="<memory>", metadata={"skip": True})
+    description: str = option("", "free text", kind=str)
+    network: str = option("default", "'default' (package data) or a network file",
+                          path=True, check=_non_empty("'default' or a file path"))
+    condition: str = option("complete", "complete | fetal_PCA | hypoplastic_A1 (the "
+                            "Zarrinkoob 2015 column compared)", choices=CONDITIONS)
+    ipsilateral: str = option("R", "side of the variant for the comparison rows",
+                              choices=("R", "L"))
+    variant: list = option([], "anatomical edits (docs/network-format.md)", kind=list)
+    stenosis: list = option([], "Young–Tsai stenoses: {segment, severity_pct, length_mm}",
+                            kind=list)
+    samples_per_cycle: int = option(100, "exchange samples per cardiac cycle", lo=8, hi=20000,
+                                    kind=int)
+    heart: HeartOptions = section(HeartOptions, "0D heart–pulmonary circulation")
+    cam: CamOptions = section(CamOptions, "cerebral autoregulation")
+    oned: OneDOptions = section(OneDOptions, "1D segments")
+    outer: OuterOptions = section(OuterOptions, "the Fig. 2 outer loop")
+    inversion: InversionOptions = section(InversionOptions, "path-flow inversion")
+    timeouts: Timeouts = section(Timeouts, "ROS 2 transport watchdogs (s)")
+
+    # ---- views ---------------------------------------------------------------------------
+    @property
+    def data(self) -> dict:
+        """The options as one nested mapping (what the run sends its nodes and saves in
+        checkpoints and derived scenario files)."""
+        return _to_dict(self)
 
     def __getitem__(self, key):
         return self.data[key]
 
     @property
     def network_path(self) -> str:
-        return self.data["network"]
+        return self.network
 
     def is_baseline_anatomy(self) -> bool:
-        return not self.data["variant"] and not self.data["stenosis"]
+        return not self.variant and not self.stenosis
 
-    def copy(self, **changes) -> "Scenario":
-        d = copy.deepcopy(self.data)
-        d.update(changes)
-        return Scenario(self.name, self.path, d)
+    def model_description(self) -> str:
+        """Which model runs, in words (the first line of `cow run`)."""
+        heart = ("closed-loop heart" if self.heart.mode == "model" else
+                 "prescribed aortic pressure")
+        return (f"{self.condition}, CAM {'on' if self.cam.enabled else 'off'}, 1D "
+                f"{'on' if self.oned.enabled else 'off'}, {heart}, inversion "
+                f"{'on' if self.inversion.enabled else 'off'}")
+
+    def replace(self, **overrides) -> "Scenario":
+        """A validated copy with ``overrides`` (see :func:`apply_overrides`)."""
+        doc = apply_overrides(self.data, overrides, self.path)
+        return build(doc, self.path, self.name, resolve_paths=False)
 
 
-def _merge(where, defaults, given, prefix=""):
-    if not isinstance(given, dict):
-        raise ConfigError(f"{where}: '{prefix.rstrip('.') or 'top level'}' must be a mapping")
-    out = copy.deepcopy(defaults)
-    for key, val in given.items():
-        full = prefix + str(key)
-        if key not in defaults:
-            if prefix.rstrip(".") in OPEN_SECTIONS:
-                out[key] = val
-                continue
-            raise ConfigError(f"{where}: unknown field '{full}' (known: "
-                              f"{', '.join(sorted(defaults))})")
-        if isinstance(defaults[key], dict):
-            out[key] = _merge(where, defaults[key], val if val is not None else {}, full + ".")
+# ---------------------------------------------------------------------------- building
+#: options that existed and were removed, with what to use instead
+REMOVED = {"oned.max_cycles": "the 1D model runs one cycle per outer iteration; "
+                              "outer.max_iterations bounds them"}
+
+
+def _fields(cls):
+    return [f for f in dataclasses.fields(cls) if not f.metadata.get("skip")]
+
+
+def _to_dict(obj) -> dict:
+    out = {}
+    for f in _fields(type(obj)):
+        v = getattr(obj, f.name)
+        if f.metadata.get("kind") == "section":
+            out[f.name] = _to_dict(v)
+        elif v is None and f.metadata.get("omit_none"):
+            continue
         else:
-            out[key] = val
+            out[f.name] = copy.deepcopy(v)
     return out
 
 
-def _get(d, dotted):
-    for part in dotted.split("."):
-        d = d[part]
-    return d
-
-
-def _set(d, dotted, value):
-    parts = dotted.split(".")
-    for part in parts[:-1]:
-        d = d[part]
-    d[parts[-1]] = value
-
-
-def validate(where: str, data: dict) -> dict:
-    for key, (lo, hi, kind) in NUMBER_RANGES.items():
-        val = _get(data, key)
-        if val is None and key == "heart.mean_mmHg":
-            continue
-        if isinstance(val, bool) or not isinstance(val, (int, float)):
-            raise ConfigError(f"{where}: field '{key}' must be a number (got {val!r})")
-        if kind is int and float(val) != int(val):
-            raise ConfigError(f"{where}: field '{key}' must be an integer (got {val!r})")
-        if not lo <= val <= hi:
-            raise ConfigError(f"{where}: field '{key}' = {val} outside {lo:g}..{hi:g}")
-        _set(data, key, kind(val))
-    for key, choices in CHOICES.items():
-        val = _get(data, key)
-        if val not in choices:
-            raise ConfigError(f"{where}: field '{key}' must be one of {', '.join(choices)} "
-                              f"(got {val!r})")
-    for key in BOOLEANS:
-        if not isinstance(_get(data, key), bool):
+def _value(where, key, f, v):
+    """One option value, validated (and converted to its kind)."""
+    md = f.metadata
+    kind, lo, hi = md.get("kind"), md.get("lo"), md.get("hi")
+    if v is None and md.get("nullable"):
+        return None
+    if md.get("choices") is not None:
+        if v not in md["choices"]:
+            raise ConfigError(f"{where}: field '{key}' must be one of "
+                              f"{', '.join(md['choices'])} (got {v!r})")
+    elif kind is bool:
+        if not isinstance(v, bool):
             raise ConfigError(f"{where}: field '{key}' must be true or false")
-    for key in ("variant", "stenosis"):
-        if not isinstance(data[key], list):
+    elif kind in (int, float):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ConfigError(f"{where}: field '{key}' must be a number (got {v!r})")
+        if kind is int and float(v) != int(v):
+            raise ConfigError(f"{where}: field '{key}' must be an integer (got {v!r})")
+        if not lo <= v <= hi:
+            raise ConfigError(f"{where}: field '{key}' = {v} outside {lo:g}..{hi:g}")
+        v = kind(v)
+    elif kind is str:
+        if not isinstance(v, str):
+            raise ConfigError(f"{where}: field '{key}' must be a string")
+    elif kind is list:
+        if not isinstance(v, list):
             raise ConfigError(f"{where}: field '{key}' must be a list")
-    eta = data["inversion"]["ensemble"]["eta"]
-    if (not isinstance(eta, list) or len(eta) != 2 or not all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) for v in eta)
-            or not 0 <= eta[0] <= eta[1] <= 1):
-        raise ConfigError(f"{where}: field 'inversion.ensemble.eta' must be [lo, hi] with "
-                          f"0 <= lo <= hi <= 1")
-    for key in ("delta_range", "sigma_range"):
-        r = data["inversion"]["ensemble"][key]
-        if (not isinstance(r, list) or len(r) != 2 or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) for v in r)
-                or not 0 < r[0] <= r[1]):
-            raise ConfigError(f"{where}: field 'inversion.ensemble.{key}' must be [lo, hi] "
-                              f"with 0 < lo <= hi")
-    base = data["cam"]["baseline"]
-    if not isinstance(base, str) or not base:
-        raise ConfigError(f"{where}: field 'cam.baseline' must be 'auto' or a run directory")
-    if not isinstance(data["network"], str) or not data["network"]:
-        raise ConfigError(f"{where}: field 'network' must be 'default' or a file path")
-    if not isinstance(data["cam"]["territories"], dict):
-        raise ConfigError(f"{where}: field 'cam.territories' must be a mapping")
-    return data
+    elif kind == "map":
+        if not isinstance(v, dict):
+            raise ConfigError(f"{where}: field '{key}' must be a mapping")
+    if md.get("check") is not None:
+        md["check"](where, key, v)
+    return copy.deepcopy(v)
 
 
+def _build(cls, where, given, prefix=""):
+    if given is None:
+        given = {}
+    if not isinstance(given, dict):
+        raise ConfigError(f"{where}: '{prefix.rstrip('.') or 'top level'}' must be a mapping")
+    known = {f.name: f for f in _fields(cls)}
+    kwargs = {}
+    for key, val in given.items():
+        full = prefix + str(key)
+        if full in REMOVED:
+            raise ConfigError(f"{where}: field '{full}' was removed: {REMOVED[full]}")
+        f = known.get(key)
+        if f is None:
+            raise ConfigError(f"{where}: unknown field '{full}' (known: "
+                              f"{', '.join(sorted(known))})")
+        if f.metadata.get("kind") == "section":
+            kwargs[key] = _build(f.default_factory, where, val, full + ".")
+        else:
+            kwargs[key] = _value(where, full, f, val)
+    return cls(**kwargs)
+
+
+def _resolve_paths(obj, where, base_dir, prefix=""):
+    for f in _fields(type(obj)):
+        v = getattr(obj, f.name)
+        if f.metadata.get("kind") == "section":
+            _resolve_paths(v, where, base_dir, f"{prefix}{f.name}.")
+        elif f.metadata.get("path") and v not in (None, "default"):
+            setattr(obj, f.name, _input_path(where, prefix + f.name, v, base_dir))
+
+
+def _input_path(where, key, value, base_dir):
+    if not isinstance(value, str):
+        raise ConfigError(f"{where}: field '{key}' must be a path string")
+    p = value if os.path.isabs(value) else os.path.join(base_dir, value)
+    if not os.path.isfile(p):
+        raise ConfigError(f"{where}: field '{key}': file {value!r} not found")
+    return os.path.abspath(p)
+
+
+def build(doc, path: str, name: str | None = None, resolve_paths=True) -> Scenario:
+    """A Scenario from a parsed document; ``path`` names it in errors and anchors its relative
+    input paths."""
+    if doc is None:
+        doc = {}
+    if not isinstance(doc, dict):
+        raise ConfigError(f"{path}: top level must be a mapping")
+    doc = dict(doc)
+    given_name = doc.pop("name", None)
+    name = given_name or name or os.path.splitext(os.path.basename(path))[0]
+    if not isinstance(name, str):
+        raise ConfigError(f"{path}: field 'name' must be a string")
+    scen = _build(Scenario, path, doc)
+    scen.name, scen.path = name, path
+    if resolve_paths:
+        _resolve_paths(scen, path, os.path.dirname(os.path.abspath(path)))
+    return scen
+
+
+def parse_scenario(doc, path: str) -> Scenario:
+    """A scenario from its parsed YAML document (see :func:`build`)."""
+    return build(doc, path)
+
+
+def apply_overrides(doc: dict, overrides: dict, where="overrides") -> dict:
+    """``doc`` with ``overrides``: a mapping value merges into the section of that name
+    (``cam={"enabled": False}`` changes only cam.enabled), any other value replaces; a dotted
+    key (``**{"cam.enabled": False}``) or a double underscore (``cam__enabled=False``) names a
+    nested option. A dataclass section (``oned=OneDOptions(...)``) replaces the section."""
+    out = copy.deepcopy(doc)
+    for key, val in overrides.items():
+        if dataclasses.is_dataclass(val) and not isinstance(val, type):
+            val = _to_dict(val)
+        parts = key.replace("__", ".").split(".")
+        cur = out
+        for p in parts[:-1]:
+            nxt = cur.get(p)
+            if not isinstance(nxt, dict):
+                nxt = {}
+                cur[p] = nxt
+            cur = nxt
+        last = parts[-1]
+        if isinstance(val, dict) and isinstance(cur.get(last), dict) and last != "territories":
+            merged = copy.deepcopy(cur[last])
+            merged.update(copy.deepcopy(val))
+            cur[last] = merged
+        else:
+            cur[last] = copy.deepcopy(val)
+    return out
+
+
+# ---------------------------------------------------------------------------- finding files
 def workspace_dirs():
     """Where scenario names are looked up (first match wins)."""
     dirs = []
@@ -208,48 +405,61 @@ def find_scenario(name_or_path: str) -> str:
                       f"{workspace_dirs()[0]} and the ros2_ws/config/scenarios of this tree)")
 
 
-def load_scenario(name_or_path: str) -> Scenario:
+def read_document(path: str):
     import yaml
 
-    path = find_scenario(name_or_path)
     try:
         with open(path, encoding="utf-8") as f:
-            doc = yaml.safe_load(f)
+            return yaml.safe_load(f)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         raise ConfigError(f"{path}: invalid YAML" + (f" at line {mark.line + 1}" if mark else "")
                           ) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{path}: cannot read ({exc})") from None
-    return parse_scenario(doc, path)
 
 
-def parse_scenario(doc, path: str) -> Scenario:
-    """A scenario from its parsed YAML document; ``path`` names it in errors and anchors its
-    relative input paths."""
-    if doc is None:
-        doc = {}
-    if not isinstance(doc, dict):
-        raise ConfigError(f"{path}: top level must be a mapping")
-    doc = dict(doc)
-    name = doc.pop("name", None) or os.path.splitext(os.path.basename(path))[0]
-    if not isinstance(name, str):
-        raise ConfigError(f"{path}: field 'name' must be a string")
-    data = validate(path, _merge(path, DEFAULTS, doc))
-    base_dir = os.path.dirname(os.path.abspath(path))
-    for key in ("network",):
-        if data[key] != "default":
-            data[key] = _input_path(path, key, data[key], base_dir)
-    if data["heart"].get("waveform"):
-        data["heart"]["waveform"] = _input_path(path, "heart.waveform",
-                                                data["heart"]["waveform"], base_dir)
-    return Scenario(name, path, data)
+def load_scenario(name_or_path, **overrides) -> Scenario:
+    """A scenario by name (ros2_ws/config/scenarios) or path, with ``overrides`` applied
+    (:func:`apply_overrides`) before validation. A Scenario given is returned (with the
+    overrides applied)."""
+    if isinstance(name_or_path, Scenario):
+        return name_or_path.replace(**overrides) if overrides else name_or_path
+    path = find_scenario(name_or_path)
+    doc = read_document(path)
+    if overrides:
+        if doc is not None and not isinstance(doc, dict):
+            raise ConfigError(f"{path}: top level must be a mapping")
+        doc = apply_overrides(doc or {}, overrides, path)
+    return build(doc, path)
 
 
-def _input_path(where, key, value, base_dir):
-    if not isinstance(value, str):
-        raise ConfigError(f"{where}: field '{key}' must be a path string")
-    p = value if os.path.isabs(value) else os.path.join(base_dir, value)
-    if not os.path.isfile(p):
-        raise ConfigError(f"{where}: field '{key}': file {value!r} not found")
-    return os.path.abspath(p)
+# ---------------------------------------------------------------------------- documentation
+def _yaml_scalar(v):
+    import yaml
+
+    return yaml.safe_dump(v, default_flow_style=True, width=1000).strip().removesuffix("...") \
+        .strip()
+
+
+COLUMN = 36     # where the comments of the default block start
+
+
+def defaults_yaml() -> str:
+    """The documented default block of docs/scenarios.md: every option with its default and
+    its one-line documentation, generated from the definitions above."""
+    lines = []
+
+    def emit(cls, indent):
+        for f in _fields(cls):
+            md = f.metadata
+            pad = "  " * indent
+            if md.get("kind") == "section":
+                lines.append(f"{pad}{f.name}:".ljust(COLUMN) + f"  # {md['doc']}")
+                emit(f.default_factory, indent + 1)
+                continue
+            default = f.default_factory() if f.default is dataclasses.MISSING else f.default
+            text = f"{pad}{f.name}: {_yaml_scalar(default)}"
+            lines.append(text.ljust(COLUMN) + f"  # {md['doc']}")
+    emit(Scenario, 0)
+    return "\n".join(lines) + "\n"

@@ -41,7 +41,7 @@ class CouplingResult:
 
 
 class OneDCoupling:
-    OPTIONS = ("enabled", "gamma", "tolerance", "max_cycles", "dx_max_mm", "min_cells", "cfl",
+    OPTIONS = ("enabled", "gamma", "tolerance", "dx_max_mm", "min_cells", "cfl",
                "tube_law", "reference")
 
     def __init__(self, model, opts: dict):
