@@ -3,19 +3,23 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip --disable-pip-version-check -q
-PKGS := cow_interfaces cow_network cow_cam cow_heart cow_inversion cow_bag cow_coordinator
+PKGS := cow_interfaces cow_network cow_cam cow_heart cow_inversion cow_bag cow_coordinator cow_studies cowsim
 STAMP := $(VENV)/.cowsim-installed
 SETUPS := $(foreach p,$(PKGS),src/$(p)/setup.py src/$(p)/package.xml)
+SETUPCFGS := $(foreach p,$(PKGS),src/$(p)/setup.cfg)
 JOBS ?= 2
 
-.PHONY: run test test-fast bench reproduce lock clean venv bytecode
+.PHONY: run test test-fast bench reproduce lock relock clean venv bytecode
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
 
-$(STAMP): requirements.lock $(SETUPS) | $(PY)
+# the packages' setup.cfg put their executables in <prefix>/lib/<package>/, where `ros2 run`
+# looks for them (ROS 2's ament_python convention); the `cow` command is linked into bin/
+$(STAMP): requirements.lock $(SETUPS) $(SETUPCFGS) | $(PY)
 	$(PIP) install -r requirements.lock
 	$(PIP) install --no-deps --no-build-isolation $(addprefix -e src/,$(PKGS))
+	ln -sf ../lib/cow_coordinator/cow $(VENV)/bin/cow
 	touch $@
 
 venv: $(STAMP)
@@ -41,11 +45,20 @@ bench: $(STAMP) bytecode
 reproduce: $(STAMP) bytecode
 	$(VENV)/bin/cow reproduce --out ros2_ws/runs/reproduce
 
-# regenerate requirements.lock from requirements.in in a scratch venv (needs the registry)
+# regenerate requirements.lock from requirements.in in a scratch venv (needs the registry);
+# `make lock` keeps every version already pinned (a new dependency moves nothing else),
+# `make relock` takes the newest of everything
 lock:
 	rm -rf /tmp/cowsim-lock && $(PYTHON) -m venv /tmp/cowsim-lock
+	/tmp/cowsim-lock/bin/pip install -q -r requirements.in -c requirements.lock
+	/tmp/cowsim-lock/bin/python tools/freeze_lock.py > requirements.lock.new
+	mv requirements.lock.new requirements.lock
+
+relock:
+	rm -rf /tmp/cowsim-lock && $(PYTHON) -m venv /tmp/cowsim-lock
 	/tmp/cowsim-lock/bin/pip install -q -r requirements.in
-	/tmp/cowsim-lock/bin/python tools/freeze_lock.py > requirements.lock
+	/tmp/cowsim-lock/bin/python tools/freeze_lock.py > requirements.lock.new
+	mv requirements.lock.new requirements.lock
 
 clean:
 	rm -rf $(VENV)

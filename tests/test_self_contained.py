@@ -80,7 +80,10 @@ def test_the_checker_finds_both_kinds():
 
 def test_no_source_file_reads_outside_the_repository():
     bad = []
+    me = os.path.relpath(os.path.abspath(__file__), ROOT)    # its strings are the patterns
     for rel in _python_files():
+        if rel == me:
+            continue
         with open(os.path.join(ROOT, rel), encoding="utf-8") as f:
             src = f.read()
         bad += [f"{rel}:{line}: {text!r}" for line, text in outside_references(rel, src)]

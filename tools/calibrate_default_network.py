@@ -18,8 +18,7 @@ import sys
 
 import numpy as np
 
-from cow_coordinator import zarrinkoob
-from cow_coordinator.steady import solve_steady
+import cowsim
 from cow_heart.prescribed import PrescribedHeart
 from cow_network.anatomy import (DEFAULT_SEED, DEFAULT_TREE, DEFAULT_VA_RADIUS_MM,
                                  build_default_network)
@@ -32,19 +31,24 @@ PLATEAU = (60.0, 120.0)
 LIMIT = 0.145
 
 
+#: the cycle-mean 0D model with the Table A2 beds at a prescribed aortic pressure (the loop of
+#: every run, in-process, CAM converged to 1e-6 mmHg, no 1D, no inversion)
+ZEROD = {"heart": {"mode": "prescribed"}, "oned": {"enabled": False},
+         "inversion": {"enabled": False}, "cam": {"tolerance_mmHg": 1e-6}}
+
+
 def evaluate(tree, p_mean, va):
     net = build_default_network(tree, va_radius_mm=va)
-    base = solve_steady(net, p_mean)
-    labels = {s.label: float(base.mean.flow[i]) for i, s in enumerate(net.segments) if s.label}
-    block = zarrinkoob.compare(labels, "complete", "R")
+    scen = cowsim.Scenario(name="calibration").replace(network=to_document(net), **ZEROD)
+    base = cowsim.simulate(scen).raise_for_status()
+    block = base.summary["zarrinkoob"]
     z2 = sum(((r["model_pct"] - r["mean_pct"]) / r["sd_pct"]) ** 2 for r in block["rows"].values())
-    q0 = base.mean.outlet_flow
-    t0 = base.territory_flows()
+    t0 = base.territories["mean_flow_ml_s"]
     worst = 0.0
     for p in PLATEAU:
-        res = solve_steady(net, p, q0=q0, cam=True)
-        tf = res.territory_flows()
-        worst = max(worst, max(abs(tf[t] / t0[t] - 1.0) for t in t0))
+        res = cowsim.simulate(scen, baseline=base, heart={"mode": "prescribed", "mean_mmHg": p})
+        tf = res.raise_for_status().territories["mean_flow_ml_s"]
+        worst = max(worst, max(abs(tf[t] / t0[t] - 1.0) for t in t0.index))
     return z2, worst, block
 
 
@@ -53,7 +57,7 @@ def main():
     ap.add_argument("--quick", action="store_true",
                     help="evaluate (and write) the builder's DEFAULT_TREE only")
     args = ap.parse_args()
-    p_mean = float(PrescribedHeart(None, 1.0, 1000).p_ao.mean())
+    p_mean = float(PrescribedHeart(None, 1.0, 100).p_ao.mean())
     best = None
     combos = [(*[DEFAULT_TREE[k]["lam"] for k in ("MCA", "ACA", "PCA")], DEFAULT_VA_RADIUS_MM)] \
         if args.quick else itertools.product(GRID["MCA"], GRID["ACA"], GRID["PCA"], GRID["VA"])

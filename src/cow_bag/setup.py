@@ -18,5 +18,6 @@ setup(
     description="MCAP recorder, replay, info, topic tools, Foxglove bridge and component re-testing.",
     license="Apache-2.0",
     tests_require=["pytest"],
-    entry_points={"console_scripts": ["cow_recorder_node = cow_bag.recorder:main"]},
+    entry_points={"console_scripts": ["recorder_node = cow_bag.recorder:main"],
+                  "cowsim.commands": ["cow_bag = cow_bag.cli:COMMANDS"]},
 )

@@ -17,5 +17,5 @@ setup(
     description="cowsim cerebral autoregulation model and CAM node",
     license="Apache-2.0",
     tests_require=["pytest"],
-    entry_points={"console_scripts": ["cow_cam_node = cow_cam.node:main"]},
+    entry_points={"console_scripts": ["cam_node = cow_cam.node:main"]},
 )

@@ -11,12 +11,14 @@ setup(
         ("share/" + package_name, ["package.xml"]),
     ],
     package_data={package_name: ["data/*"]},
-    install_requires=["setuptools", "numpy"],
+    install_requires=["setuptools", "numpy", "pandas"],
     zip_safe=False,
     maintainer="cowsim developers",
     maintainer_email="cowsim@example.org",
-    description="Coordinator node (the Fig. 2 state machine), process launcher and the cow command line.",
+    description="The run: the Fig. 2 state machine over a transport, coordinator node, launcher,"
+                " outputs and the cow command line.",
     license="Apache-2.0",
     tests_require=["pytest"],
-    entry_points={"console_scripts": ["cow = cow_coordinator.cli:main"]},
+    entry_points={"console_scripts": ["cow = cow_coordinator.cli:main",
+                                      "coordinator = cow_coordinator.cli:coordinator_main"]},
 )

@@ -18,5 +18,5 @@ setup(
     description="0D heart-pulmonary closed loop (Eq 3-4, Appendix A) and the heart node.",
     license="Apache-2.0",
     tests_require=["pytest"],
-    entry_points={"console_scripts": ["cow_heart_node = cow_heart.node:main"]},
+    entry_points={"console_scripts": ["heart_node = cow_heart.node:main"]},
 )

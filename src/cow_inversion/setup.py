@@ -18,5 +18,5 @@ setup(
     description="DFS feasible paths and sparse path-flow inversion (Eq 13-16), Appendix B ensemble and the inversion node.",
     license="Apache-2.0",
     tests_require=["pytest"],
-    entry_points={"console_scripts": ["cow_inversion_node = cow_inversion.node:main"]},
+    entry_points={"console_scripts": ["inversion_node = cow_inversion.node:main"]},
 )

@@ -19,5 +19,5 @@ setup(
     description="cowsim cerebral network model and network node",
     license="Apache-2.0",
     tests_require=["pytest"],
-    entry_points={"console_scripts": ["cow_network_node = cow_network.node:main"]},
+    entry_points={"console_scripts": ["network_node = cow_network.node:main"]},
 )

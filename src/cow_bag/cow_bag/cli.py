@@ -1,4 +1,5 @@
-"""`cow topic|node|status|bag|foxglove` sub-commands (registered by cow_coordinator.cli_tools)."""
+"""`cow topic|node|status|bag|foxglove` sub-commands (found by `cow` through the cowsim.commands
+entry point, cow_coordinator.cli.plugin_commands)."""
 from __future__ import annotations
 
 import sys

@@ -25,16 +25,6 @@ class OneLineParser(argparse.ArgumentParser):
         raise SystemExit(EXIT_BAD_INPUT)
 
 
-def _levels(text):
-    try:
-        vals = [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"levels must be comma-separated numbers (got {text!r})")
-    if not vals:
-        raise argparse.ArgumentTypeError("at least one level is required")
-    return vals
-
-
 def parser():
     p = OneLineParser(prog="cow", description="cowsim: multiscale Circle of Willis simulator "
                                               "on ROS 2 (see README.md)")
@@ -58,18 +48,6 @@ def parser():
     r.add_argument("--remote", nargs="*", default=[], metavar="NODE",
                    help="nodes started on other hosts (`cow node run NODE --domain N`)")
 
-    s = sub.add_parser("sweep", help="progressive stenosis: one full run per severity level")
-    s.add_argument("scenario")
-    s.add_argument("--segment", required=True, help="stenosed segment label, e.g. RP1")
-    s.add_argument("--levels", required=True, type=_levels, help="severities %%, e.g. 0,20,50,80")
-    s.add_argument("--length-mm", type=float, default=None, help="stenosis length (default: "
-                                                                  "half the segment, ≤ 10 mm)")
-    s.add_argument("--out", required=True)
-    s.add_argument("--bisect", action="store_true",
-                   help="locate each communicating artery's reversal to 1 %% (more runs)")
-    s.add_argument("--single-process", action="store_true")
-    s.add_argument("--quiet", action="store_true")
-
     n = sub.add_parser("network", help="validate, describe or generate network files")
     nsub = n.add_subparsers(dest="ncmd", parser_class=OneLineParser, metavar="ACTION")
     nsub.required = True
@@ -85,9 +63,26 @@ def parser():
                    help="minimum tree segment length (default: pure Murray lengths)")
     g.add_argument("--out", required=True)
 
-    from cow_coordinator import cli_tools
-    cli_tools.add_subcommands(sub)
+    for name, (help_text, add_args, _) in plugin_commands().items():
+        add_args(sub.add_parser(name, help=help_text))
     return p
+
+
+#: the entry-point group through which packages add sub-commands to `cow`: each entry is a
+#: mapping name → (help, add_arguments(parser), run(args) → exit code)
+COMMAND_GROUP = "cowsim.commands"
+
+
+def plugin_commands() -> dict:
+    """Sub-commands of the installed packages (cow_bag: topic, node, status, bag, foxglove;
+    cow_studies: sweep, autoregulation, reproduce, bench, …), found by entry point so that
+    this package imports none of them."""
+    from importlib.metadata import entry_points
+
+    out = {}
+    for ep in sorted(entry_points(group=COMMAND_GROUP), key=lambda e: e.name):
+        out.update(ep.load())
+    return out
 
 
 def main(argv=None):
@@ -114,13 +109,9 @@ def main(argv=None):
 def _dispatch(args):
     if args.cmd == "run":
         return cmd_run(args)
-    if args.cmd == "sweep":
-        from cow_coordinator.sweep import cmd_sweep
-        return cmd_sweep(args)
     if args.cmd == "network":
         return cmd_network(args)
-    from cow_coordinator import cli_tools
-    return cli_tools.dispatch(args)
+    return plugin_commands()[args.cmd][2](args)
 
 
 def cmd_run(args):
@@ -197,3 +188,25 @@ def cmd_network(args):
 
 if __name__ == "__main__":
     raise SystemExit(main())
+
+
+def coordinator_main(argv=None):
+    """`ros2 run cow_coordinator coordinator SCENARIO --out DIR`: the coordinator (and the
+    recorder) of a run whose model nodes were started elsewhere — by `ros2 launch` with
+    ros2_ws/launch/cowsim.launch.py, or by `ros2 run cow_<pkg> <node>_node` — on the domain of
+    $ROS_DOMAIN_ID. The same as `cow run SCENARIO --out DIR --domain N --remote heart network
+    cam inversion`."""
+    from cow_interfaces.registry import MODEL_NODES
+
+    p = OneLineParser(prog="coordinator", description=coordinator_main.__doc__)
+    p.add_argument("scenario")
+    p.add_argument("--out", required=True)
+    p.add_argument("--domain", type=domain_id, default=os.environ.get("ROS_DOMAIN_ID"))
+    p.add_argument("--nodes", nargs="*", default=list(MODEL_NODES),
+                   help="the model nodes started elsewhere (default: all)")
+    ns, _ = p.parse_known_args(argv)      # ros2 run / launch add --ros-args …
+    if ns.domain is None:
+        sys.stderr.write("cow: error: coordinator: set ROS_DOMAIN_ID or give --domain\n")
+        return EXIT_BAD_INPUT
+    return main(["run", ns.scenario, "--out", ns.out, "--domain", str(ns.domain),
+                 "--remote", *ns.nodes])

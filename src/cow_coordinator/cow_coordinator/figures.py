@@ -1,5 +1,7 @@
-"""Figures of a run (PNG, matplotlib Agg): the network coloured by flow with CoW arrows
-(Fig 3a counterpart) and the Zarrinkoob comparison (Fig 3b counterpart)."""
+"""Figures of a run (PNG, matplotlib Agg), part of its outputs: the network coloured by flow
+with CoW arrows (Fig 3a counterpart), the Zarrinkoob comparison (Fig 3b), the attribution heat
+map, the Appendix B ensemble and the heart loops. The figures of studies (sweeps,
+autoregulation curves, the reproduction report) are cow_studies.figures."""
 from __future__ import annotations
 
 import os
@@ -161,60 +163,6 @@ def ensemble_figure(stats, path_ids, path, title):
     ax[1].set_xticks(range(len(top)), [path_ids[i] for i in top], rotation=90, fontsize=6)
     ax[1].set_title("stability score 1/(1 + σ_p/μ_p)", fontsize=9)
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-
-
-def sweep_figure(entries, segment, path, title):
-    """Communicating-artery mean flows against stenosis severity; ↻ marks reversal vs 0 %."""
-    from cow_interfaces.labels import COMMUNICATING
-
-    entries = sorted(entries, key=lambda e: float(e["level"]))
-    lv = [float(e["level"]) for e in entries]
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for art, col in zip(COMMUNICATING, ("tab:purple", "tab:red", "tab:blue")):
-        q = [e["communicating"].get(art, {}).get("mean_flow_ml_s", np.nan) for e in entries]
-        ax.plot(lv, q, "o-", color=col, label=art)
-        for x, y, e in zip(lv, q, entries):
-            if e["reversed"].get(art):
-                ax.annotate("↻", (x, y), textcoords="offset points", xytext=(4, 4), color=col)
-    ax.axhline(0.0, color="0.6", lw=0.8)
-    ax.set_xlabel(f"stenosis severity R_s of {segment} (%)")
-    ax.set_ylabel("mean flow (mL/s)\nACoA +: left→right, PCoA +: anterior→posterior", fontsize=8)
-    ax.set_title(title)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-
-
-def communicating_bars(conditions, path, title):
-    """Fig 6b / Fig 7 table counterpart: mean flow of each communicating artery per condition
-    (grouped bars), with ↻ where the direction is reversed relative to the first condition.
-
-    ``conditions`` is a list of (name, {artery: mean flow mL/s}); the first is the reference."""
-    from cow_interfaces.labels import COMMUNICATING
-
-    names = [n for n, _ in conditions]
-    ref = conditions[0][1]
-    x = np.arange(len(COMMUNICATING))
-    w = 0.8 / len(conditions)
-    fig, ax = plt.subplots(figsize=(9, 4))
-    cmap = plt.get_cmap("tab10")
-    for j, (name, q) in enumerate(conditions):
-        vals = [q.get(a, np.nan) for a in COMMUNICATING]
-        xs = x - 0.4 + w * (j + 0.5)
-        ax.bar(xs, vals, w, color=cmap(j % 10), label=name)
-        for xi, a, v in zip(xs, COMMUNICATING, vals):
-            if j and np.isfinite(v) and ref.get(a, 0.0) * v < 0:
-                ax.annotate("↻", (xi, v), ha="center", va="bottom" if v >= 0 else "top",
-                            fontsize=9)
-    ax.axhline(0.0, color="0.4", lw=0.8)
-    ax.set_xticks(x, COMMUNICATING)
-    ax.set_ylabel("mean flow (mL/s)\nACoA +: left→right, PCoA +: anterior→posterior", fontsize=8)
-    ax.set_title(title + f"  (↻ reversed vs {names[0]})")
-    ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)

@@ -283,8 +283,17 @@ def stop_signals():
         if _Stop.count > _Stop.taken + 1:
             _Stop.taken = _Stop.count
             raise KeyboardInterrupt(f"signal {signum}")
+    previous = {}
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, _handle)
+        previous[sig] = signal.signal(sig, _handle)
+    return previous
+
+
+def restore_signals(previous):
+    """Put back the handlers :func:`stop_signals` replaced (a run inside a longer-lived
+    process: the Python API, a notebook)."""
+    for sig, handler in (previous or {}).items():
+        signal.signal(sig, handler)
 
 
 def check_stop():

@@ -81,7 +81,7 @@ def summary(rec: RunRecord) -> dict:
     out = {
         "schema": SCHEMA,
         "scenario": scen.name,
-        "scenario_file": os.path.abspath(scen.path),
+        "scenario_file": scen.path if scen.path.startswith("<") else os.path.abspath(scen.path),
         "network": rec.topology.get("network"),
         "condition": scen.condition,
         "status": "converged" if rec.converged else "not_converged",
@@ -213,6 +213,19 @@ def mass_residual(rec: RunRecord) -> float:
     return float(np.max(np.abs(bal[keep])) / scale) if keep else 0.0
 
 
+def write_scenario(scen, path: str):
+    """The scenario as the run read it (defaults filled in, input paths absolute): the run
+    directory re-runs with `cow run DIR/scenario.yaml`. A scenario file that already is this
+    file (a study writes each run's scenario there before running it) is left as it is."""
+    import yaml
+
+    if os.path.exists(path) and os.path.exists(scen.path) and os.path.samefile(path, scen.path):
+        return
+    with open(path, "w") as f:
+        f.write(f"# the scenario of this run, as read ({scen.path}), every option given\n")
+        yaml.safe_dump({"name": scen.name, **scen.data}, f, sort_keys=False)
+
+
 def write_flows_csv(rec: RunRecord, path: str):
     base = rec.baseline_flow
     q = rec.mean_flow
@@ -252,6 +265,7 @@ def write_outputs(rec: RunRecord, out_dir: str, figures=True) -> dict:
         json.dump(summ, f, indent=2, sort_keys=False)
     os.replace(tmp, _safe_join(out_dir, "summary.json"))
     write_flows_csv(rec, _safe_join(out_dir, "flows.csv"))
+    write_scenario(rec.scenario, _safe_join(out_dir, "scenario.yaml"))
     if rec.segment_resistance is not None:
         write_resistances_csv(rec, _safe_join(out_dir, "resistances.csv"))
     if rec.inversion is not None:

@@ -21,17 +21,19 @@ from cow_interfaces import topics as T
 from cow_interfaces.errors import ConfigError, CowError
 
 
-class RunError(CowError):
-    pass
-
-
-def _network_document(scen):
+def network_document(scen):
+    """(document, path naming it) of the scenario's network: the default, a file, or a
+    document given in memory (the Python API); validated now, before any node starts."""
     from cow_network.build import resolve_network
     from cow_network.loader import parse_network, read_document
 
-    path = resolve_network(scen.network_path)
-    doc = read_document(path)
-    parse_network(doc, path)                      # validate now, before any process starts
+    if isinstance(scen.network, dict):
+        path = f"{scen.path}: network"
+        doc = scen.network
+    else:
+        path = resolve_network(scen.network_path)
+        doc = read_document(path)
+    parse_network(doc, path)
     return doc, path
 
 
@@ -74,7 +76,18 @@ def _baseline_from_run(run_dir: str, where: str):
     return q0, outlets, flows
 
 
-def build_plan(scen, doc, path, net):
+def _baseline_from_result(result, where):
+    """Set-points and segment flows of an earlier run held in memory (a cowsim Result)."""
+    summ = getattr(result, "summary", None)
+    rec = getattr(result, "record", None)
+    if not summ or rec is None or not summ["cam_setpoints"]["q0_ml_s"]:
+        raise ConfigError(f"{where}: baseline: the given result has no set-points (the run "
+                          f"{getattr(result, 'status', '?')})")
+    sp = summ["cam_setpoints"]
+    return np.array(sp["q0_ml_s"], dtype=float), list(sp["outlets"]), rec.id_flows()
+
+
+def build_plan(scen, doc, path, net, baseline_result=None):
     data = scen.data                  # the options as the nodes receive them
     samples = scen.samples_per_cycle
     oned = data["oned"]
@@ -90,7 +103,14 @@ def build_plan(scen, doc, path, net):
                        oned["enabled"])
     setpoints, baseline_flows, source = None, None, "auto"
     baseline = scen.cam.baseline
-    if scen.is_baseline_anatomy() and baseline == "auto":
+    if baseline_result is not None:
+        q0, outlets, baseline_flows = _baseline_from_result(baseline_result, scen.path)
+        if outlets != [k.node for k in net.sinks]:
+            raise ConfigError(f"{scen.path}: baseline: the given result's outlets do not match "
+                              f"this network's outlets")
+        setpoints, conditions = q0, [target]
+        source = f"given: run '{baseline_result.summary['scenario']}'"
+    elif scen.is_baseline_anatomy() and baseline == "auto":
         target.setpoint_mode = True
         conditions = [target]
         source = "this run (baseline anatomy: CAM at its set-point)"
@@ -119,13 +139,15 @@ def build_plan(scen, doc, path, net):
     return plan, source, baseline_flows
 
 
-def prepare(scenario):
-    """Load (a name or path) and check everything a run needs, raising one-line ConfigErrors."""
+def prepare(scenario, baseline=None):
+    """Load (a name or path) and check everything a run needs, raising one-line ConfigErrors.
+    ``baseline``: an earlier run's Result whose set-points Q_0 (and segment flows, for the
+    direction changes) this run takes instead of ``cam.baseline``."""
     scen = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    doc, path = _network_document(scen)
+    doc, path = network_document(scen)
     try:
         net = _validate_edits(scen, doc, path)
-        plan, source, baseline_flows = build_plan(scen, doc, path, net)
+        plan, source, baseline_flows = build_plan(scen, doc, path, net, baseline)
     except ConfigError as exc:
         if scen.path in str(exc) or (path and path in str(exc)):
             raise
@@ -144,6 +166,18 @@ def run_nodes(plan):
     return [n for n in registry.RUN_NODES if n != "inversion" or plan.inversion is not None]
 
 
+def progress_line(machine, t0) -> str:
+    """Where a run is: elapsed time (since ``t0``, time.monotonic), condition, outer and CAM
+    iteration, J_n, phase."""
+    res = machine.results[-1] if machine.results else None
+    if res is None:
+        return f"[{time.monotonic() - t0:6.1f} s] {machine.phase.value}"
+    j = f" J={res.J[-1]:.3g}" if res.J else ""
+    return (f"[{time.monotonic() - t0:6.1f} s] {res.name}: outer {res.outer_iterations}"
+            f" · CAM iter {res.cam_iterations[-1] if res.cam_iterations else 0}{j} · "
+            f"{machine.phase.value}")
+
+
 class Progress:
     """Progress of a run on stderr: a self-updating line on a terminal, otherwise one line per
     outer iteration (so logs stay readable)."""
@@ -159,11 +193,8 @@ class Progress:
         if self.quiet or not machine.results:
             return
         res = machine.results[-1]
-        j = f" J={res.J[-1]:.3g}" if res.J else ""
         key = (res.name, res.outer_iterations)
-        line = (f"[{time.monotonic() - self.t0:6.1f} s] {res.name}: outer {res.outer_iterations}"
-                f" · CAM iter {res.cam_iterations[-1] if res.cam_iterations else 0}{j} · "
-                f"{machine.phase.value}")
+        line = progress_line(machine, self.t0)
         if self.tty:
             self.stream.write("\r" + line.ljust(78))
         elif key != self._last:
@@ -201,29 +232,36 @@ def _not_converged(plan, rec):
             f"(J = {rec.J[-1] if rec.J else 'n/a'})")
 
 
-def run_inprocess(scenario, out_dir=None, quiet=True, figures=True) -> Outcome:
+def _done(progress):
+    """End a progress display (a plain callable has nothing to end)."""
+    if hasattr(progress, "done"):
+        progress.done()
+
+
+def run_inprocess(scenario, out_dir=None, quiet=True, figures=True, on_progress=None,
+                  baseline=None) -> Outcome:
     """The run with every node's adapter called in this process (no ROS 2, no recording):
     the same Fig. 2 machine and the same numbers as `cow run`. With ``out_dir`` it writes the
     run directory's files (without run.mcap and logs)."""
     from cow_coordinator.transport import InProcessTransport
 
     t_start = time.monotonic()
-    scen, plan, source, baseline_flows = prepare(scenario)
+    scen, plan, source, baseline_flows = prepare(scenario, baseline)
     nodes = [n for n in run_nodes(plan) if n != "recorder"]
     transport = InProcessTransport(nodes)
-    progress = Progress(quiet)
+    progress = on_progress or Progress(quiet)
     try:
         machine = RunMachine(plan, transport.store).drive(transport, progress)
-        progress.done()
+        _done(progress)
         if machine.error:
             return Outcome(1, None, machine.error)
         rec = _record(scen, plan, machine, transport, source, baseline_flows, "in-process",
                       None, nodes, time.monotonic() - t_start, {n: "in-process" for n in nodes})
     except KeyboardInterrupt:
-        progress.done()
+        _done(progress)
         return Outcome(130, None, "interrupted")
     except (RunFailed, CowError) as exc:
-        progress.done()
+        _done(progress)
         return Outcome(1, None, str(exc))
     finally:
         transport.close()
@@ -247,7 +285,8 @@ STALE_OUTPUTS = ("run.mcap", "summary.json", "flows.csv", "paths.csv", "attribut
 
 
 def run_ros(scenario_name, out_dir, single_process=False, domain=None, discovery="localhost",
-            quiet=False, foxglove=None, remote=(), on_error=None, resume=False) -> Outcome:
+            quiet=False, foxglove=None, remote=(), on_error=None, resume=False,
+            on_progress=None, baseline=None) -> Outcome:
     """Run a scenario over ROS 2 topics (every node in its own process, or all in this one).
 
     ``on_error(message)`` is called as soon as the run fails, before the nodes are stopped.
@@ -259,7 +298,7 @@ def run_ros(scenario_name, out_dir, single_process=False, domain=None, discovery
     if resume:
         restored = checkpoints.load_latest(out_dir)
         scenario_name = restored.scenario
-    scen, plan, source, baseline_flows = prepare(scenario_name)
+    scen, plan, source, baseline_flows = prepare(scenario_name, baseline)
     nodes = run_nodes(plan)
     plan.checkpoints = not remote
     remote = tuple(remote or ())
@@ -282,126 +321,131 @@ def run_ros(scenario_name, out_dir, single_process=False, domain=None, discovery
         p = os.path.join(out_dir, stale)
         if os.path.exists(p):
             os.remove(p)
+    from cow_coordinator.launcher import check_stop, restore_signals, stop_signals
+
     from cow_coordinator.launcher import Launcher, clean_shared_memory, reserved_domain, ros_env
-    from cow_coordinator.launcher import check_stop, stop_signals
 
-    stop_signals()
-    t_start = time.monotonic()
-    from cow_interfaces import dds
-    from cow_interfaces import runs as runs_registry
+    previous_handlers = stop_signals()
+    try:
+        t_start = time.monotonic()
+        from cow_interfaces import dds
+        from cow_interfaces import runs as runs_registry
 
-    with reserved_domain(domain) as did:
-        entry = runs_registry.register(did, out_dir, scen.name)
-        env = ros_env(did, discovery)
-        env["COWSIM_RUN_DIR"] = out_dir          # where the nodes may write checkpoints
-        os.environ["COWSIM_RUN_DIR"] = out_dir   # (the nodes of --single-process, too)
-        dds.join(did, discovery)
-        launcher = None
-        if not single_process:
-            # the node processes fork from this one, so they start before rclpy.init here
-            # (a child must not inherit a ROS context or DDS threads; launcher.fork_safe)
-            launcher = Launcher(env, os.path.join(out_dir, "logs"), fork=True)
+        with reserved_domain(domain) as did:
+            entry = runs_registry.register(did, out_dir, scen.name)
+            env = ros_env(did, discovery)
+            env["COWSIM_RUN_DIR"] = out_dir          # where the nodes may write checkpoints
+            os.environ["COWSIM_RUN_DIR"] = out_dir   # (the nodes of --single-process, too)
+            dds.join(did, discovery)
+            launcher = None
+            if not single_process:
+                # the node processes fork from this one, so they start before rclpy.init here
+                # (a child must not inherit a ROS context or DDS threads; launcher.fork_safe)
+                launcher = Launcher(env, os.path.join(out_dir, "logs"), fork=True)
+                try:
+                    for n in nodes:
+                        if n not in remote:
+                            launcher.start(n, ("--out", mcap_path) if n == "recorder" else ())
+                except BaseException:
+                    launcher.stop(grace_s=0.0)
+                    runs_registry.unregister(entry)
+                    raise
+            import rclpy
+            from rclpy.executors import SingleThreadedExecutor
+            from rclpy.signals import SignalHandlerOptions
+
+            from cow_coordinator.node import CoordinatorNode
+
+            rclpy.init(signal_handler_options=SignalHandlerOptions.NO)    # stop_signals instead
+            executor = SingleThreadedExecutor()
+            local_nodes = []
+            code, error, summ, rec = 0, None, None, None
+            machine = None
+            progress = on_progress or Progress(quiet)
+            bridge = None
             try:
-                for n in nodes:
-                    if n not in remote:
-                        launcher.start(n, ("--out", mcap_path) if n == "recorder" else ())
-            except BaseException:
-                launcher.stop(grace_s=0.0)
-                runs_registry.unregister(entry)
-                raise
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.signals import SignalHandlerOptions
+                if single_process:
+                    local_nodes = _local_nodes([n for n in nodes if n not in remote], mcap_path)
+                    for n in local_nodes:
+                        executor.add_node(n)
 
-        from cow_coordinator.node import CoordinatorNode
+                def spin(t):
+                    executor.spin_once(timeout_sec=t)
+                    check_stop()
+                    if launcher is not None:
+                        dead = launcher.dead()
+                        if dead:
+                            name, rc = next(iter(dead.items()))
+                            phase = machine.phase.value if machine else "startup"
+                            raise RunFailed(f"phase {phase}: {name} node process exited "
+                                            f"(code {rc})")
 
-        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)    # stop_signals instead
-        executor = SingleThreadedExecutor()
-        local_nodes = []
-        code, error, summ, rec = 0, None, None, None
-        machine = None
-        progress = Progress(quiet)
-        bridge = None
-        try:
-            if single_process:
-                local_nodes = _local_nodes([n for n in nodes if n not in remote], mcap_path)
-                for n in local_nodes:
-                    executor.add_node(n)
-
-            def spin(t):
-                executor.spin_once(timeout_sec=t)
-                check_stop()
-                if launcher is not None:
-                    dead = launcher.dead()
-                    if dead:
-                        name, rc = next(iter(dead.items()))
-                        raise RunFailed(f"phase {machine.phase.value if machine else 'startup'}: "
-                                        f"{name} node process exited (code {rc})")
-
-            coord = CoordinatorNode([n for n in nodes], scen.timeouts.heartbeat_s,
-                                    scen.timeouts.startup_s, spin=spin)
-            executor.add_node(coord)
-            if foxglove is not None:
-                bridge = registry.load(registry.TOOLS["foxglove"])(port=foxglove)
-                executor.add_node(bridge)
-            coord.wait_for_nodes(spin, expected_links(nodes))
-            machine = RunMachine(plan, coord.store)
-            if restored is not None:
-                restored.apply(machine, coord.store)
-            machine.drive(coord, progress, resume=restored is not None,
-                          save_checkpoint=lambda m: checkpoints.save(out_dir, scen, m,
-                                                                     coord.store))
-            progress.done()
-            if machine.error:
-                raise RunFailed(machine.error)
-            rec = _record(scen, plan, machine, coord, source, baseline_flows,
-                          "single-process" if single_process else "processes", did, nodes,
-                          time.monotonic() - t_start,
-                          {n: "in-process" for n in nodes} if single_process else
-                          {n: launcher.started.get(n, "remote") for n in nodes})
-            coord.flush_recorder(spin, machine)
-            # the nodes are done: they exit while the outputs are written (the finally block
-            # below collects their acknowledgements and exit codes)
-            coord.request_shutdown()
-            summ = write_outputs(rec, out_dir)
-            checkpoints.clear(out_dir)               # finished: nothing left to resume
-            if not rec.converged:
-                code, error = 3, _not_converged(plan, rec)
-        except KeyboardInterrupt:
-            progress.done()
-            code, error = 130, "interrupted"
-        except (RunFailed, CowError) as exc:
-            progress.done()
-            code, error = 1, str(exc)
-            if on_error is not None:
-                on_error(error)
-        finally:
-            acked, hung = set(), set()
-            try:
-                if locals().get("coord") is not None:
-                    hung = coord.unresponsive()
-                if launcher is None or "recorder" not in launcher.dead():
-                    acked = _shutdown(executor, locals().get("coord"), launcher)
+                coord = CoordinatorNode([n for n in nodes], scen.timeouts.heartbeat_s,
+                                        scen.timeouts.startup_s, spin=spin)
+                executor.add_node(coord)
+                if foxglove is not None:
+                    bridge = registry.load(registry.TOOLS["foxglove"])(port=foxglove)
+                    executor.add_node(bridge)
+                coord.wait_for_nodes(spin, expected_links(nodes))
+                machine = RunMachine(plan, coord.store)
+                if restored is not None:
+                    restored.apply(machine, coord.store)
+                machine.drive(coord, progress, resume=restored is not None,
+                              save_checkpoint=lambda m: checkpoints.save(out_dir, scen, m,
+                                                                         coord.store))
+                _done(progress)
+                if machine.error:
+                    raise RunFailed(machine.error)
+                rec = _record(scen, plan, machine, coord, source, baseline_flows,
+                              "single-process" if single_process else "processes", did, nodes,
+                              time.monotonic() - t_start,
+                              {n: "in-process" for n in nodes} if single_process else
+                              {n: launcher.started.get(n, "remote") for n in nodes})
+                coord.flush_recorder(spin, machine)
+                # the nodes are done: they exit while the outputs are written (the finally block
+                # below collects their acknowledgements and exit codes)
+                coord.request_shutdown()
+                summ = write_outputs(rec, out_dir)
+                checkpoints.clear(out_dir)               # finished: nothing left to resume
+                if not rec.converged:
+                    code, error = 3, _not_converged(plan, rec)
+            except KeyboardInterrupt:
+                _done(progress)
+                code, error = 130, "interrupted"
+            except (RunFailed, CowError) as exc:
+                _done(progress)
+                code, error = 1, str(exc)
+                if on_error is not None:
+                    on_error(error)
             finally:
-                for n in local_nodes:
-                    n.close()
-                    n.destroy_node()
-                if bridge is not None:
-                    bridge.close()
-                coord_node = locals().get("coord")
-                executor.shutdown()
-                if coord_node is not None:
-                    coord_node.destroy_node()
-                if rclpy.ok():
-                    rclpy.shutdown()
-                import gc
-                gc.collect()
-                pids = []
-                if launcher is not None:
-                    launcher.stop(acked=acked if code else None, hung=hung if code else ())
-                    pids = [p.pid for p in launcher.procs.values()]
-                clean_shared_memory(pids)
-                runs_registry.unregister(entry)
+                acked, hung = set(), set()
+                try:
+                    if locals().get("coord") is not None:
+                        hung = coord.unresponsive()
+                    if launcher is None or "recorder" not in launcher.dead():
+                        acked = _shutdown(executor, locals().get("coord"), launcher)
+                finally:
+                    for n in local_nodes:
+                        n.close()
+                        n.destroy_node()
+                    if bridge is not None:
+                        bridge.close()
+                    coord_node = locals().get("coord")
+                    executor.shutdown()
+                    if coord_node is not None:
+                        coord_node.destroy_node()
+                    if rclpy.ok():
+                        rclpy.shutdown()
+                    import gc
+                    gc.collect()
+                    pids = []
+                    if launcher is not None:
+                        launcher.stop(acked=acked if code else None, hung=hung if code else ())
+                        pids = [p.pid for p in launcher.procs.values()]
+                    clean_shared_memory(pids)
+                    runs_registry.unregister(entry)
+    finally:
+        restore_signals(previous_handlers)
     return Outcome(code, summ, error, rec)
 
 

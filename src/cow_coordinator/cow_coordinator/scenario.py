@@ -66,6 +66,13 @@ def _non_empty(what):
     return check
 
 
+def _network_ref(where, key, v):
+    if isinstance(v, dict):             # a network document given in memory (Python API)
+        return
+    if not isinstance(v, str) or not v:
+        raise ConfigError(f"{where}: field '{key}' must be 'default' or a file path")
+
+
 @dataclass
 class HeartOptions:
     mode: str = option("model", "prescribed | model (closed-loop heart, Eq 3–4, App. A)",
@@ -171,8 +178,8 @@ class Scenario:
     name: str = field(default="scenario", metadata={"skip": True})
     path: str = field(default="<memory>", metadata={"skip": True})
     description: str = option("", "free text", kind=str)
-    network: str = option("default", "'default' (package data) or a network file",
-                          path=True, check=_non_empty("'default' or a file path"))
+    network: str = option("default", "'default' (package data) or a network file (in "
+                          "Python also a network document)", path=True, check=_network_ref)
     condition: str = option("complete", "complete | fetal_PCA | hypoplastic_A1 (the "
                             "Zarrinkoob 2015 column compared)", choices=CONDITIONS)
     ipsilateral: str = option("R", "side of the variant for the comparison rows",
@@ -305,7 +312,7 @@ def _resolve_paths(obj, where, base_dir, prefix=""):
         v = getattr(obj, f.name)
         if f.metadata.get("kind") == "section":
             _resolve_paths(v, where, base_dir, f"{prefix}{f.name}.")
-        elif f.metadata.get("path") and v not in (None, "default"):
+        elif f.metadata.get("path") and isinstance(v, str) and v != "default":
             setattr(obj, f.name, _input_path(where, prefix + f.name, v, base_dir))
 
 
@@ -463,3 +470,21 @@ def defaults_yaml() -> str:
             lines.append(text.ljust(COLUMN) + f"  # {md['doc']}")
     emit(Scenario, 0)
     return "\n".join(lines) + "\n"
+
+
+def write_docs(path: str):
+    """Replace the default block of docs/scenarios.md (between its markers) with
+    :func:`defaults_yaml`: ``python -m cow_coordinator.scenario docs/scenarios.md``."""
+    begin, end = "<!-- defaults:begin -->", "<!-- defaults:end -->"
+    with open(path, encoding="utf-8") as f:
+        text = f.read()
+    head, rest = text.split(begin)
+    _, tail = rest.split(end)
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(f"{head}{begin}\n```yaml\n{defaults_yaml()}```\n{end}{tail}")
+
+
+if __name__ == "__main__":
+    import sys
+
+    write_docs(sys.argv[1] if len(sys.argv) > 1 else "docs/scenarios.md")

@@ -1,48 +1,54 @@
 """Numerical robustness (issue 7.5): the stenosis sweep 0-99 % in 1 % steps on the default
-network gives finite, mass-conserving flows with CAM; a failing solve names what failed."""
-import os
-
+network gives finite, mass-conserving flows with CAM (the in-process loop, 0D + CAM); a failing
+solve names what failed."""
 import numpy as np
 import pytest
 
-from cow_coordinator.steady import solve_steady
+from cow_coordinator.api import simulate
 from cow_interfaces.errors import NumericalError
+from cow_network.build import default_network_path
 from cow_network.loader import load_network
 from cow_network.model import NetworkModel, parse_stenoses
 
-NET = load_network(os.path.join(os.path.dirname(__file__), "..", "..", "cow_network",
-                                "cow_network", "data", "default_network.json"))
-P_MEAN = 96.36      # mmHg, the default waveform's mean
+NET = load_network(default_network_path())
+ZEROD = {"heart": {"mode": "prescribed"}, "oned": {"enabled": False},
+         "inversion": {"enabled": False}, "cam": {"tolerance_mmHg": 1e-6}}
 
 
 @pytest.fixture(scope="module")
 def baseline():
-    return solve_steady(NET, P_MEAN)
+    return simulate("baseline", **ZEROD).raise_for_status()
 
 
 @pytest.mark.parametrize("segment", ["RP1", "RICA", "LA1", "BA"])
 def test_stenosis_sweep_0_to_99_percent(baseline, segment):
-    q0 = baseline.mean.outlet_flow
-    sink_rows = [NET.segment_index[NET.terminal_segment(k.node).id] for k in NET.sinks]
     flows = []
     for level in range(0, 100):
-        sten = parse_stenoses([{"segment": segment, "severity_pct": level, "length_mm": 5.0}])
-        r = solve_steady(NET, P_MEAN, q0=q0, cam=True, stenoses=sten)
-        q = r.mean.flow
-        assert np.all(np.isfinite(q)) and np.all(np.isfinite(r.mean.outlet_pressure)), level
-        assert np.all(r.mean.outlet_flow > 0), level
-        # what enters the cerebral circulation leaves through the outlets (Eq 1 at the nodes)
-        inflow = sum(r.flow(s) for s in ("RICA", "LICA", "RVA", "LVA"))
-        assert inflow == pytest.approx(r.mean.outlet_flow.sum(), rel=1e-6), level
-        assert np.allclose(q[sink_rows], r.mean.outlet_flow, rtol=1e-9)
-        flows.append(abs(r.flow(segment)))
+        sten = [{"segment": segment, "severity_pct": level, "length_mm": 5.0}]
+        r = simulate("baseline", stenosis=sten, baseline=baseline, **ZEROD)
+        assert r.converged, (level, r.message)
+        rec = r.record
+        q = rec.mean_flow
+        assert np.all(np.isfinite(q)) and np.all(np.isfinite(rec.outlet_pressure)), level
+        assert np.all(rec.outlet_flow > 0), level
+        # what enters the cerebral circulation leaves through the outlets (Eq 2 at the nodes)
+        v = r.vessels["mean_flow_ml_s"]
+        inflow = sum(v[s] for s in ("RICA", "LICA", "RVA", "LVA"))
+        assert inflow == pytest.approx(rec.outlet_flow.sum(), rel=1e-6), level
+        sink_rows = [NET.segment_index[NET.terminal_segment(k["node"]).id]
+                     for k in rec.topology["sinks"]]
+        assert np.allclose(q[sink_rows], rec.outlet_flow, rtol=1e-9)
+        flows.append(abs(v[segment]))
     assert flows[99] < 0.2 * flows[0]           # a 99 % stenosis nearly closes the vessel
-    assert flows[0] == pytest.approx(abs(baseline.flow(segment)), rel=1e-6)
+    assert flows[0] == pytest.approx(abs(baseline.vessels["mean_flow_ml_s"][segment]), rel=1e-6)
 
 
 def test_cam_not_converging_names_the_outlet(baseline):
-    with pytest.raises(NumericalError, match=r"CAM did not converge in 1 iterations .* outlet "):
-        solve_steady(NET, 60.0, q0=baseline.mean.outlet_flow, cam=True, max_iterations=1)
+    r = simulate("baseline", baseline=baseline, **{**ZEROD, "heart": {
+        "mode": "prescribed", "mean_mmHg": 60.0}, "cam": {"max_iterations": 1}})
+    assert r.status == "failed" and r.summary is None
+    assert r.message.startswith("phase cam_update: CAM did not converge in 1 iterations")
+    assert " at outlet " in r.message
 
 
 def test_inversion_with_non_finite_data_is_named():

@@ -129,9 +129,15 @@ class Network:
         return segs[0]
 
     def copy(self) -> "Network":
-        out = copy.deepcopy(self)
+        """An independent copy for editing (variants): segments and sinks copied one by one
+        (their fields are numbers and strings), the provenance shared (never edited)."""
+        out = copy.copy(self)
         for k in self._CACHES:
             out.__dict__.pop(k, None)
+        out.nodes = dict(self.nodes)
+        out.segments = [copy.copy(s) for s in self.segments]
+        out.sources = list(self.sources)
+        out.sinks = [copy.copy(k) for k in self.sinks]
         return out
 
     def wall_thickness(self, seg: Segment) -> float:

@@ -69,6 +69,35 @@ class ZeroDNetwork:
         self._lu = None
         self._key = None
 
+    def _pattern(self):
+        """The fixed sparsity of AᵀGA + D restricted to the free nodes, in CSC order, and where
+        each term goes: term k (segment k // 4's four entries, then one per outlet) adds to
+        data[self._slot[k]]. The terms of one entry are summed in segment order, then the
+        outlet's 1/s_j — the order of the sparse products this replaces, so the matrix is the
+        same bit for bit."""
+        a, b = self.a_idx, self.b_idx
+        rows = np.column_stack([a, b, a, b]).ravel()
+        cols = np.column_stack([a, b, b, a]).ravel()
+        rows = np.concatenate([rows, self.sink_idx])
+        cols = np.concatenate([cols, self.sink_idx])
+        pos = np.full(self.n_nodes, -1, np.int64)
+        pos[self.free] = np.arange(len(self.free))
+        keep = (pos[rows] >= 0) & (pos[cols] >= 0)
+        r, c = pos[rows[keep]], pos[cols[keep]]
+        # CSC: column-major, rows ascending within a column
+        key = c * len(self.free) + r
+        uniq, slot = np.unique(key, return_inverse=True)
+        self._terms = np.flatnonzero(keep)
+        self._slot = slot
+        self._nnz = len(uniq)
+        self._indices = (uniq % len(self.free)).astype(np.int32)
+        self._indptr = np.searchsorted(uniq // len(self.free),
+                                       np.arange(len(self.free) + 1)).astype(np.int32)
+        # the aortic column's entries in the free rows: −G of each segment touching the aorta
+        ao = self.aortic
+        self._fd_seg = np.flatnonzero((a == ao) | (b == ao))          # in segment order
+        self._fd_rows = pos[np.where(a[self._fd_seg] == ao, b[self._fd_seg], a[self._fd_seg])]
+
     def factor(self, resistance, bed_slope):
         """Factorise Aᵀ G A + D for segment resistances (mmHg·s/mL) and outlet slopes s_j."""
         resistance = np.asarray(resistance, dtype=float)
@@ -86,14 +115,17 @@ class ZeroDNetwork:
         key = (resistance.tobytes(), bed_slope.tobytes())
         if key == self._key:
             return
+        if not hasattr(self, "_slot"):
+            self._pattern()
         self.G = 1.0 / resistance
-        L = (self.A.T @ sp.diags(self.G) @ self.A).tolil()
-        for j, node in enumerate(self.sink_idx):
-            L[node, node] += 1.0 / bed_slope[j]
-        L = L.tocsc()
-        self.L = L
-        self.L_ff = L[self.free][:, self.free].tocsc()
-        self.L_fd = L[self.free][:, [self.aortic]].toarray()
+        g = self.G
+        terms = np.concatenate([np.column_stack([g, g, -g, -g]).ravel(), 1.0 / bed_slope])
+        data = np.zeros(self._nnz)
+        np.add.at(data, self._slot, terms[self._terms])     # in term order: segments, outlets
+        self.L_ff = sp.csc_matrix((data, self._indices, self._indptr),
+                                  shape=(len(self.free), len(self.free)))
+        self.L_fd = np.zeros((len(self.free), 1))
+        np.add.at(self.L_fd[:, 0], self._fd_rows, -g[self._fd_seg])
         self.bed_slope = bed_slope
         try:
             self._lu = spla.splu(self.L_ff)

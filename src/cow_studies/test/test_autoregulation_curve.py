@@ -1,15 +1,16 @@
-"""Autoregulation curve on the default network (prescribed-pressure mode, cycle-mean model)."""
+"""Autoregulation curve on the default network (prescribed-pressure mode, 0D + CAM, the same
+loop as every run, in-process)."""
 import os
 
 import pytest
 
-from cow_coordinator.autoregulation_curve import run_study
+from cow_studies.autoregulation import autoregulation_curve
 
 
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
     out = str(tmp_path_factory.mktemp("autoreg"))
-    return out, run_study("baseline", out)
+    return out, autoregulation_curve("baseline", out=out).doc
 
 
 def test_plateau_with_cam(study):

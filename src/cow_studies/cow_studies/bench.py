@@ -199,18 +199,31 @@ def bench_boileau():
 
 
 # ---------------------------------------------------------------------------- inversion (4)
+def zerod_run(net):
+    """A network's baseline flows from the 0D model: the in-process loop with the shipped
+    aortic waveform, fixed beds (the baseline anatomy is CAM's set-point), no 1D, no
+    inversion. Returns the cowsim Result."""
+    from cow_coordinator.api import simulate
+    from cow_coordinator.scenario import Scenario
+    from cow_network.loader import to_document
+
+    scen = Scenario(name=net.name).replace(network=to_document(net),
+                                            heart={"mode": "prescribed"},
+                                            oned={"enabled": False},
+                                            inversion={"enabled": False})
+    return simulate(scen).raise_for_status()
+
+
 def _inversion_system(net):
-    from cow_coordinator.steady import solve_steady
     from cow_inversion.paths import enumerate_paths
     from cow_inversion.system import build_system
-    from cow_network.conversions import topology_payload
 
-    r = solve_steady(net, 96.36)
-    topo = topology_payload(r.model)
+    rec = zerod_run(net).record
+    q = rec.mean_flow
     t0 = time.perf_counter()
-    paths = enumerate_paths(topo, r.mean.flow, max_paths=10 ** 7)
+    paths = enumerate_paths(rec.topology, q, max_paths=10 ** 7)
     t_enum = time.perf_counter() - t0
-    system = build_system(paths, topo, r.mean.flow, r.mean.resistance, r.mean.outlet_flow)
+    system = build_system(paths, rec.topology, q, rec.segment_resistance, rec.outlet_flow)
     return paths, system, t_enum
 
 
@@ -287,6 +300,52 @@ def _cow(*args):
     return time.perf_counter() - t0
 
 
+def _write_scenario(path, base, name, **overrides):
+    """A scenario file: ``base`` (a name or path) with ``overrides``, every option written."""
+    import yaml
+
+    from cow_coordinator.scenario import load_scenario
+
+    scen = load_scenario(base, **overrides)
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with open(path, "w") as f:
+        yaml.safe_dump({"name": name, **scen.data}, f, sort_keys=False)
+    return path
+
+
+def bench_transports(out_dir, repeats=5):
+    """The baseline over the three transports in one bench run — in-process, `cow run
+    --single-process` and `cow run` (every node in its own process) — interleaved, with the
+    physics of each compared bit for bit; and the 0D-only in-process run (CAM on, 1D off).
+    In-process times are of `cowsim.simulate` in this process after one warm-up run (the
+    compiled kernels loaded, cvxpy imported); `cow run` times are whole commands."""
+    from cow_coordinator.api import simulate
+
+    keys = ("vessels", "zarrinkoob", "communicating", "territories", "attribution", "J")
+    runs = os.path.join(out_dir, "runs")
+    simulate("baseline")                                   # warm-up: kernels, cvxpy
+    simulate("baseline", oned={"enabled": False})
+    wall = {"inprocess": [], "single_process": [], "processes": [], "zerod_inprocess": []}
+    same = True
+    for k in range(repeats):
+        t0 = time.perf_counter()
+        ref = simulate("baseline").summary
+        wall["inprocess"].append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        simulate("baseline", oned={"enabled": False}).raise_for_status()
+        wall["zerod_inprocess"].append(time.perf_counter() - t0)
+        for mode, extra in (("single_process", ("--single-process",)), ("processes", ())):
+            d = os.path.join(runs, f"transport-{mode}-{k}")
+            wall[mode].append(_cow("run", "baseline", "--out", d, "--quiet", *extra))
+            with open(os.path.join(d, "summary.json")) as f:
+                other = json.load(f)
+            same &= all(ref.get(key) == other.get(key) for key in keys)
+    med = {m: statistics.median(v) for m, v in wall.items()}
+    return {"repeats": repeats, "wall_s": wall, "wall_s_median": med,
+            "inprocess_vs_processes": med["inprocess"] / med["processes"],
+            "identical_numbers": bool(same)}
+
+
 def bench_system(out_dir, repeats=3, scenarios=("baseline", "fetal_pca", "hypoplastic_a1",
                                                 "baseline_nocam", "fetal_pca_nocam",
                                                 "hypoplastic_a1_nocam")):
@@ -305,13 +364,9 @@ def bench_system(out_dir, repeats=3, scenarios=("baseline", "fetal_pca", "hypopl
     # all processes vs one process, same scenario, interleaved repeats: the baseline as it
     # ships, and the baseline with the 500-member ensemble of the paper (a longer run, which
     # shows how much of the difference is the fixed start-up of the node processes)
-    from cow_coordinator.derive import write_scenario
-    from cow_coordinator.scenario import load_scenario
-
-    base = load_scenario("baseline")
-    ens = write_scenario(base, os.path.join(runs, "baseline_ensemble500.yaml"),
-                         name="baseline_ensemble500",
-                         inversion__ensemble={**base["inversion"]["ensemble"], "members": 500})
+    ens = _write_scenario(os.path.join(runs, "baseline_ensemble500.yaml"), "baseline",
+                          name="baseline_ensemble500",
+                          inversion={"ensemble": {"members": 500}})
     comparisons = {}
     for label, scen in (("baseline", "baseline"), ("baseline_ensemble500", ens)):
         multi, single, same = [], [], True
@@ -475,6 +530,16 @@ def write(results: dict, out_dir: str):
                          f"{p['ratio_median']:.3f} ({statistics.median(p['multi_s']):.1f} vs "
                          f"{statistics.median(p['single_s']):.1f} s), identical numbers: "
                          f"{p['identical_numbers']} | ≤ 1.10 |")
+    tr = results.get("transports")
+    if tr:
+        m = tr["wall_s_median"]
+        lines.append(f"| baseline: in-process / `--single-process` / all processes, wall "
+                     f"({tr['repeats']} interleaved repeats), identical numbers: "
+                     f"{tr['identical_numbers']} | {m['inprocess']:.2f} / "
+                     f"{m['single_process']:.2f} / {m['processes']:.2f} s (in-process "
+                     f"{tr['inprocess_vs_processes']:.2f}× all processes) | ≤ 0.25× |")
+        lines.append(f"| 0D-only in-process run (CAM on, 1D off), after warm-up | "
+                     f"{m['zerod_inprocess']:.3f} s | ≤ 0.3 s |")
     rp = results.get("replay")
     if rp:
         m = rp["median"]
@@ -501,6 +566,7 @@ def run_all(out_dir, quick=False, only=None):
                                                    1 if quick else 5)),
              ("system", lambda: bench_system(out_dir, 1 if quick else 3, ("baseline",) if quick
                                              else bench_system.__defaults__[1])),
+             ("transports", lambda: bench_transports(out_dir, 2 if quick else 5)),
              ("replay", lambda: bench_replay(out_dir, 2 if quick else 5))]
     for name, fn in steps:
         if only and name not in only:
@@ -519,14 +585,14 @@ def run_all(out_dir, quick=False, only=None):
     return results, write(results, out_dir)
 
 
-def _add_args(p):
+def add_args(p):
     p.add_argument("--out", default="benchmarks/results")
     p.add_argument("--quick", action="store_true", help="fewer repeats and sizes")
     p.add_argument("--only", nargs="*",
-                   help="heart oned oned_scaling boileau inversion system replay")
+                   help="heart oned oned_scaling boileau inversion system transports replay")
 
 
-def _cmd(args):
+def cmd(args):
     _, table = run_all(args.out, args.quick, args.only)
     print(table)
     return 0

@@ -20,7 +20,8 @@ import time
 
 import numpy as np
 
-from cow_coordinator.derive import cow_run, write_scenario
+from cow_coordinator.api import simulate
+from cow_coordinator.run import progress_line
 from cow_coordinator.scenario import load_scenario
 from cow_interfaces.labels import COMMUNICATING, SOURCES, TERRITORIES
 
@@ -98,43 +99,44 @@ class Progress:
         self.stream.flush()
 
 
-def _run(prog, scen_name, out_dir, name, **changes):
-    scen = load_scenario(scen_name)
-    d = os.path.join(out_dir, "runs", name)
-    path = write_scenario(scen, os.path.join(d, "scenario.yaml"), name=name, **changes)
+def _run(prog, scen, out_dir, baseline=None):
+    """One condition over ROS 2 (every node in its own process), recorded in runs/<name>."""
+    d = os.path.join(out_dir, "runs", scen.name)
     t0 = time.monotonic()
-    prog.start(name)
-    summ = cow_run(path, d, on_line=lambda l: prog.line(name, l))
-    prog.finished(name, time.monotonic() - t0)
-    return summ
+    prog.start(scen.name)
+    res = simulate(scen, transport="ros", out=d, baseline=baseline,
+                   on_progress=lambda m: prog.line(scen.name, progress_line(m, t0)))
+    if not res.ok:
+        from cow_interfaces.errors import ConfigError
+        raise ConfigError(f"run {d} failed: {res.message}")
+    prog.finished(scen.name, time.monotonic() - t0)
+    return res
 
 
 def run_all(out_dir, quick=False, stream=None):
-    from cow_coordinator.sweep import sweep
+    from cow_studies.autoregulation import autoregulation_curve
+    from cow_studies.sweep import sweep
 
     members = 20 if quick else 500
     levels = [0, 80] if quick else [0, 20, 50, 80]
     prog = Progress(len(VARIANTS) * 2 + 2, stream)
-    summaries = {}
-    base_dir = os.path.join(out_dir, "runs", "baseline")
+    summaries, results = {}, {}
     for v in VARIANTS:
-        scen = load_scenario(v)
-        inv = {**scen["inversion"], "enabled": True,
-               "ensemble": {**scen["inversion"]["ensemble"], "members": members}}
-        cam = {**scen["cam"], "baseline": "auto" if v == "baseline" else base_dir}
-        summaries[v] = _run(prog, v, out_dir, v, inversion=inv, cam=cam)
-        nocam = {**scen["cam"], "enabled": False,
-                 "baseline": "auto" if v == "baseline" else base_dir}
-        summaries[v + "_nocam"] = _run(prog, v + "_nocam", out_dir, v + "_nocam", cam=nocam)
+        base = results.get("baseline") if v != "baseline" else None   # baseline: its own Q_0
+        scen = load_scenario(v, inversion={"enabled": True, "ensemble": {"members": members}})
+        results[v] = _run(prog, scen, out_dir, base)
+        results[v + "_nocam"] = _run(prog, load_scenario(v + "_nocam"), out_dir, base)
+    summaries = {k: r.summary for k, r in results.items()}
     t0 = time.monotonic()
     prog.start("stenosis sweep RP1", len(levels) if quick else None,
                f"levels {levels}" + (" + bisection" if not quick else ""))
     sw = sweep("baseline", "RP1", levels, os.path.join(out_dir, "runs", "sweep_rp1"),
-               bisect=not quick, stream=prog.stream)
+               bisect=not quick, transport="ros", quiet=False, stream=prog.stream).doc
     prog.finished("stenosis sweep RP1", time.monotonic() - t0, single_run=False)
     t0 = time.monotonic()
-    from cow_coordinator.autoregulation_curve import run_study
-    auto = run_study("baseline", os.path.join(out_dir, "runs", "autoregulation"))
+    prog.start("autoregulation curve", None)
+    auto = autoregulation_curve("baseline", out=os.path.join(out_dir, "runs",
+                                                             "autoregulation")).doc
     prog.finished("autoregulation curve", time.monotonic() - t0, single_run=False)
     return summaries, sw, auto
 
@@ -362,7 +364,8 @@ def figures(out_dir, S, sw, auto):
     conds += [(f"RP1 {e['level']:g} %", {k: e["communicating"][k]["mean_flow_ml_s"]
                                          for k in COMMUNICATING if k in e["communicating"]})
               for e in sorted(sw["levels"], key=lambda e: float(e["level"]))]
-    F.communicating_bars(conds, os.path.join(fig_dir, "fig6b_fig7_communicating.png"),
+    from cow_studies.figures import communicating_bars
+    communicating_bars(conds, os.path.join(fig_dir, "fig6b_fig7_communicating.png"),
                          "communicating arteries: variants and RP1 stenosis")
     made["fig6b"] = "fig6b_fig7_communicating.png"
     import shutil
@@ -505,13 +508,13 @@ def reproduce(out_dir, quick=False, stream=None):
     return data
 
 
-def _add_args(p):
+def add_args(p):
     p.add_argument("--out", required=True)
     p.add_argument("--quick", action="store_true",
                    help="20 ensemble members, stenosis levels 0/80, no bisection")
 
 
-def _cmd(args):
+def cmd(args):
     data = reproduce(args.out, args.quick)
     print(f"reproduced in {data['wall_s']:.0f} s: {claim_count(data['claims'])}")
     for c in data["claims"]:

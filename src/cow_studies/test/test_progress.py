@@ -2,7 +2,7 @@
 running step, estimated from the runs finished so far."""
 import io
 
-from cow_coordinator.reproduce import Progress
+from cow_studies.reproduce import Progress
 
 
 class Tty(io.StringIO):

@@ -1,0 +1,157 @@
+"""Territory flows against mean aortic pressure, with and without CAM (`cow autoregulation`,
+``cowsim.autoregulation_curve``).
+
+Every point is a run of the same Fig. 2 loop (:func:`cow_coordinator.api.simulate`) on the
+scenario's anatomy (its variant edits applied) with the heart in prescribed-pressure mode: the
+shipped (or the scenario's) aortic waveform rescaled to the point's mean. The baseline point
+(the waveform's own mean, fixed beds: its outlet flows are the set-points Q_0) runs first;
+every other point takes its set-points, once with CAM and once without. The curve is the 0D + CAM model by default (``oned=False``: the 1D
+correction of the resistances changes the territory flows by less than 1 %) and never runs the
+inversion; ``oned=True`` couples the 1D segments at every point. In-process by default
+(``transport="ros"``: every point a full run over ROS 2, recorded).
+
+Writes autoregulation.csv, autoregulation.json (with the plateau: the widest pressure range
+around the baseline over which every territory stays within ±15 % of its baseline flow) and
+figures/autoregulation.png."""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import sys
+from dataclasses import dataclass
+
+from cow_coordinator.api import simulate
+from cow_coordinator.scenario import load_scenario
+from cow_interfaces.errors import ConfigError
+
+PRESSURES = tuple(range(40, 181, 10))
+BAND = 0.15
+
+
+def plateau(rows, suffix="cam"):
+    """Widest contiguous block of sampled pressures over which every territory stays within
+    ±15 % of its baseline flow."""
+    ok = [all(abs(v - 1.0) <= BAND for k, v in r.items() if k.endswith("_" + suffix))
+          for r in rows]
+    best, cur = [], []
+    for p, o in zip([r["p_mmHg"] for r in rows], ok):
+        cur = cur + [p] if o else []
+        if len(cur) > len(best):
+            best = cur
+    return [best[0], best[-1]] if best else None
+
+
+@dataclass
+class AutoregulationCurve:
+    """``rows``: per pressure, each territory's flow relative to its baseline with CAM
+    (``<T>_cam``) and without (``<T>_nocam``); ``doc``: what autoregulation.json holds."""
+
+    rows: list
+    doc: dict
+
+    @property
+    def table(self):
+        import pandas as pd
+
+        return pd.DataFrame(self.rows).set_index("p_mmHg")
+
+
+def _own_anatomy(scen):
+    """The scenario with its variant edits applied to the network document, so that its own
+    anatomy (not the complete circle) is the baseline whose flows are the set-points Q_0."""
+    if not scen.variant:
+        return scen
+    from cow_coordinator.run import network_document
+    from cow_network.loader import parse_network, to_document
+    from cow_network.variants import apply_variant
+
+    doc, path = network_document(scen)
+    net = apply_variant(parse_network(doc, path), scen.variant, f"{scen.path}: variant")
+    return scen.replace(network=to_document(net), variant=[])
+
+
+def autoregulation_curve(scenario="baseline", pressures=PRESSURES, out=None, oned=False,
+                         transport="inprocess", stream=None, quiet=True) -> AutoregulationCurve:
+    """The curve of ``scenario`` (a Scenario, name or path; its anatomy, CAM options and
+    waveform are used); see the module docstring."""
+    stream = stream or sys.stderr
+    scen = load_scenario(scenario)
+    if not pressures:
+        raise ConfigError("autoregulation: at least one pressure is required")
+    for p in pressures:
+        if not 10.0 <= float(p) <= 300.0:
+            raise ConfigError(f"autoregulation: pressure {p} mmHg outside 10-300")
+    heart = {"mode": "prescribed", "period_s": scen.heart.period_s,
+             "waveform": scen.heart.waveform, "mean_mmHg": None}
+    point = _own_anatomy(scen).replace(heart=heart, oned={"enabled": bool(oned)},
+                                       inversion={"enabled": False})
+
+    def run(name, sc, baseline=None):
+        d = None if out is None else os.path.join(out, "runs", name)
+        r = simulate(sc, transport=transport, out=d, baseline=baseline, figures=False)
+        if not r.ok:
+            raise ConfigError(f"autoregulation: point {name}: the run {r.status}: {r.message}")
+        if not quiet:
+            stream.write(f"  {name}: {r.status}\n")
+            stream.flush()
+        return r
+
+    base = run("baseline", point.replace(stenosis=[]))
+    p_base = base.summary["heart"]["aortic_mean_mmHg"]
+    t0 = {t: v["mean_flow_ml_s"] for t, v in base.summary["territories"].items()}
+    rows = []
+    for p in pressures:
+        h = {**heart, "mean_mmHg": float(p)}
+        flows = {}
+        for cam in (True, False):
+            r = run(f"p{p:g}_{'cam' if cam else 'nocam'}",
+                    point.replace(heart=h, cam={"enabled": cam}), base)
+            flows[cam] = {t: v["mean_flow_ml_s"] for t, v in r.summary["territories"].items()}
+        rows.append({"p_mmHg": float(p), **{f"{t}_cam": flows[True][t] / t0[t] for t in t0},
+                     **{f"{t}_nocam": flows[False][t] / t0[t] for t in t0}})
+    doc = {"scenario": scen.name, "baseline_mean_aortic_mmHg": p_base, "band": BAND,
+           "oned": bool(oned), "transport": transport,
+           "baseline_territory_flows_ml_s": t0,
+           "plateau_mmHg_cam": plateau(rows, "cam"), "plateau_mmHg_nocam": plateau(rows, "nocam"),
+           "points": rows}
+    if out is not None:
+        write(rows, doc, out, f"{scen.name}{', 1D on' if oned else ''}")
+    return AutoregulationCurve(rows, doc)
+
+
+def write(rows, doc, out_dir, title):
+    from cow_studies.figures import autoregulation_figure
+
+    os.makedirs(os.path.join(out_dir, "figures"), exist_ok=True)
+    with open(os.path.join(out_dir, "autoregulation.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    with open(os.path.join(out_dir, "autoregulation.json"), "w") as f:
+        json.dump(doc, f, indent=2)
+    autoregulation_figure(rows, BAND, doc["plateau_mmHg_cam"],
+                          os.path.join(out_dir, "figures", "autoregulation.png"), title)
+
+
+def add_args(p):
+    p.add_argument("scenario", nargs="?", default="baseline")
+    p.add_argument("--out", required=True)
+    p.add_argument("--oned", action="store_true",
+                   help="couple the 1D segments at every point (slower; < 1 %% difference)")
+    p.add_argument("--transport", choices=("inprocess", "ros"), default="inprocess",
+                   help="inprocess (default) or every point a full run over ROS 2")
+    p.add_argument("--quiet", action="store_true")
+
+
+def cmd(args):
+    curve = autoregulation_curve(args.scenario, out=args.out, oned=args.oned,
+                                 transport=args.transport, quiet=args.quiet)
+    doc = curve.doc
+    print(f"autoregulation plateau (every territory within ±{BAND:.0%}): with CAM "
+          f"{doc['plateau_mmHg_cam']} mmHg, without CAM {doc['plateau_mmHg_nocam']} mmHg "
+          f"(baseline mean {doc['baseline_mean_aortic_mmHg']:.1f} mmHg)")
+    print(f"outputs: {os.path.abspath(args.out)}/ (autoregulation.csv, autoregulation.json, "
+          f"figures/autoregulation.png)")
+    return 0
+

@@ -1,0 +1,25 @@
+"""The `cow` sub-commands of the studies, found by the `cow` command line through the
+``cowsim.commands`` entry point (cow_coordinator.cli.plugin_commands): name → (help,
+add_arguments(parser), run(args) → exit code)."""
+from __future__ import annotations
+
+
+def _lazy(module, attr):
+    """module.attr, imported when the command runs (so `cow --help` stays fast)."""
+    def call(*args):
+        import importlib
+        return getattr(importlib.import_module(module), attr)(*args)
+    return call
+
+
+COMMANDS = {
+    "sweep": ("progressive stenosis: one full run per severity level",
+              _lazy("cow_studies.sweep", "add_args"), _lazy("cow_studies.sweep", "cmd_sweep")),
+    "autoregulation": ("territory flow vs mean aortic pressure, with/without CAM",
+                       _lazy("cow_studies.autoregulation", "add_args"),
+                       _lazy("cow_studies.autoregulation", "cmd")),
+    "reproduce": ("run every condition of the paper and write report.html",
+                  _lazy("cow_studies.reproduce", "add_args"), _lazy("cow_studies.reproduce", "cmd")),
+    "bench": ("measure the models and the whole system (benchmarks/results)",
+              _lazy("cow_studies.bench", "add_args"), _lazy("cow_studies.bench", "cmd")),
+}

@@ -1,0 +1,82 @@
+"""Figures of studies (PNG, matplotlib Agg): communicating-artery flows against stenosis
+severity, per condition, and the autoregulation curves. A run's own figures are
+cow_coordinator.figures."""
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from cow_interfaces.labels import COMMUNICATING, TERRITORIES  # noqa: E402
+
+
+def sweep_figure(entries, segment, path, title):
+    """Communicating-artery mean flows against stenosis severity; ↻ marks reversal vs 0 %."""
+    entries = sorted(entries, key=lambda e: float(e["level"]))
+    lv = [float(e["level"]) for e in entries]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for art, col in zip(COMMUNICATING, ("tab:purple", "tab:red", "tab:blue")):
+        q = [e["communicating"].get(art, {}).get("mean_flow_ml_s", np.nan) for e in entries]
+        ax.plot(lv, q, "o-", color=col, label=art)
+        for x, y, e in zip(lv, q, entries):
+            if e["reversed"].get(art):
+                ax.annotate("↻", (x, y), textcoords="offset points", xytext=(4, 4), color=col)
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    ax.set_xlabel(f"stenosis severity R_s of {segment} (%)")
+    ax.set_ylabel("mean flow (mL/s)\nACoA +: left→right, PCoA +: anterior→posterior", fontsize=8)
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def communicating_bars(conditions, path, title):
+    """Fig 6b / Fig 7 table counterpart: mean flow of each communicating artery per condition
+    (grouped bars), with ↻ where the direction is reversed relative to the first condition.
+
+    ``conditions`` is a list of (name, {artery: mean flow mL/s}); the first is the reference."""
+    names = [n for n, _ in conditions]
+    ref = conditions[0][1]
+    x = np.arange(len(COMMUNICATING))
+    w = 0.8 / len(conditions)
+    fig, ax = plt.subplots(figsize=(9, 4))
+    cmap = plt.get_cmap("tab10")
+    for j, (name, q) in enumerate(conditions):
+        vals = [q.get(a, np.nan) for a in COMMUNICATING]
+        xs = x - 0.4 + w * (j + 0.5)
+        ax.bar(xs, vals, w, color=cmap(j % 10), label=name)
+        for xi, a, v in zip(xs, COMMUNICATING, vals):
+            if j and np.isfinite(v) and ref.get(a, 0.0) * v < 0:
+                ax.annotate("↻", (xi, v), ha="center", va="bottom" if v >= 0 else "top",
+                            fontsize=9)
+    ax.axhline(0.0, color="0.4", lw=0.8)
+    ax.set_xticks(x, COMMUNICATING)
+    ax.set_ylabel("mean flow (mL/s)\nACoA +: left→right, PCoA +: anterior→posterior", fontsize=8)
+    ax.set_title(title + f"  (↻ reversed vs {names[0]})")
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def autoregulation_figure(rows, band, plateau_cam, path, title):
+    """Territory flow / baseline against mean aortic pressure: with CAM (solid, markers) and
+    without (dashed), the ±band around baseline shaded, the classic 60–120 mmHg range marked."""
+    p = [r["p_mmHg"] for r in rows]
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for t in TERRITORIES:
+        if f"{t}_cam" in rows[0]:
+            line, = ax.plot(p, [r[f"{t}_cam"] for r in rows], "o-", ms=3, label=f"{t} CAM")
+            ax.plot(p, [r[f"{t}_nocam"] for r in rows], "--", color=line.get_color(), lw=0.8)
+    ax.axhspan(1 - band, 1 + band, color="0.9", zorder=0)
+    ax.axvspan(60, 120, color="tab:green", alpha=0.06, zorder=0)
+    ax.set_xlabel("mean aortic pressure (mmHg)")
+    ax.set_ylabel("territory flow / baseline")
+    ax.set_title(f"autoregulation ({title}); dashed: no CAM; plateau {plateau_cam}")
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)

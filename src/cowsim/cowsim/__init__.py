@@ -1,0 +1,24 @@
+"""cowsim — the Python API of the multiscale Circle of Willis simulator (docs/python-api.md).
+
+    import cowsim
+    scen = cowsim.load_scenario("baseline", oned={"enabled": False})
+    res = cowsim.simulate(scen)                  # in-process; transport="ros" over ROS 2
+    res.status, res.vessels, res.territories, res.attribution, res.waveforms
+
+A thin package over the others: the run and its transports are cow_coordinator's, the studies
+(sweep, autoregulation_curve) cow_studies'. Every number is the one `cow run` gives."""
+from cow_coordinator.api import STATUSES, TRANSPORTS, Result, Waveforms, simulate
+from cow_coordinator.scenario import (CamOptions, EnsembleOptions, HeartOptions,
+                                      InversionOptions, OneDOptions, OuterOptions, Scenario,
+                                      Timeouts, defaults_yaml, load_scenario)
+from cow_interfaces.errors import ConfigError, CowError, NumericalError
+from cow_studies.autoregulation import AutoregulationCurve, autoregulation_curve
+from cow_studies.sweep import SweepResult, sweep
+
+__version__ = "0.1.0"
+
+__all__ = ["load_scenario", "simulate", "sweep", "autoregulation_curve", "Scenario", "Result",
+           "Waveforms", "SweepResult", "AutoregulationCurve", "HeartOptions", "CamOptions",
+           "OneDOptions", "OuterOptions", "InversionOptions", "EnsembleOptions", "Timeouts",
+           "defaults_yaml", "ConfigError", "CowError", "NumericalError", "STATUSES",
+           "TRANSPORTS"]

@@ -1,0 +1,80 @@
+"""The Python API (docs/python-api.md): the page's worked example runs as written, and the
+API's edges — bad input, failures, tables."""
+import os
+import re
+
+import numpy as np
+import pytest
+
+import cowsim
+from cowtest import ROOT
+
+
+def _blocks():
+    with open(os.path.join(ROOT, "docs", "python-api.md"), encoding="utf-8") as f:
+        return re.findall(r"```python\n(.*?)```", f.read(), re.S)
+
+
+def test_the_worked_example_runs(capsys):
+    blocks = _blocks()
+    assert len(blocks) >= 4
+    ns = {}
+    for code in blocks:
+        exec(compile(code, "docs/python-api.md", "exec"), ns)      # noqa: S102
+    out = capsys.readouterr().out
+    assert "complete, CAM on, 1D on, closed-loop heart, inversion on" in out
+    assert "reversed:" in out and "RPCoA_reversed" in out
+
+
+def test_bad_input_raises_one_line_config_errors():
+    with pytest.raises(cowsim.ConfigError, match="scenario 'nope': not found"):
+        cowsim.simulate("nope")
+    with pytest.raises(cowsim.ConfigError, match="unknown field 'cam.enabeld'"):
+        cowsim.simulate("baseline", cam={"enabeld": False})
+    with pytest.raises(cowsim.ConfigError, match="transport must be one of"):
+        cowsim.simulate("baseline", transport="carrier-pigeon")
+    with pytest.raises(cowsim.ConfigError, match="segment 'NOSUCH' is not in network"):
+        cowsim.simulate("baseline", stenosis=[{"segment": "NOSUCH", "severity_pct": 50}])
+
+
+def test_a_failed_run_is_a_result_not_an_exception():
+    r = cowsim.simulate("fetal_pca", cam={"max_iterations": 1}, oned={"enabled": False},
+                        inversion={"enabled": False})
+    assert r.status == "failed" and not r.converged and not r.ok and r.summary is None
+    assert r.message.startswith("phase cam_update: CAM did not converge in 1 iterations")
+    with pytest.raises(RuntimeError, match="has no results"):
+        r.vessels
+    with pytest.raises(RuntimeError, match="failed"):
+        r.raise_for_status()
+
+
+def test_not_converged_has_results_and_says_so():
+    r = cowsim.simulate("baseline", outer={"max_iterations": 1}, inversion={"enabled": False},
+                        oned={"tolerance": 1e-12})
+    assert r.status == "not_converged" and r.ok and r.summary["status"] == "not_converged"
+    assert "did not converge in 1 outer iterations" in r.message
+    assert len(r.vessels) > 0
+
+
+def test_tables_and_waveforms_agree_with_the_summary(tmp_path):
+    r = cowsim.simulate("baseline", oned={"enabled": False}, out=str(tmp_path / "run"))
+    s = r.summary
+    for label, row in r.vessels.iterrows():
+        assert row["mean_flow_ml_s"] == s["vessels"][label]["mean_flow_ml_s"]
+    seg = r.segments
+    assert seg.loc[seg["label"] == "RMCA", "mean_flow_ml_s"].iloc[0] == \
+        s["vessels"]["RMCA"]["mean_flow_ml_s"]
+    assert np.isclose(r.territories["mean_flow_ml_s"].sum(), s["total_cerebral_flow_ml_s"],
+                      rtol=1e-12)
+    assert np.allclose(r.attribution.sum(axis=1), 1.0)
+    w = r.waveforms
+    assert w.flow_ml_s.shape == (len(seg), len(w.time_s)) == w.pressure_mmHg.shape
+    assert np.allclose(w.flow_ml_s.mean(axis=1), seg["mean_flow_ml_s"], rtol=0, atol=1e-12)
+    assert w.units == {"time": "s", "flow": "mL/s", "pressure": "mmHg"}
+    # the run directory: the files of `cow run` without the recording
+    for name in ("summary.json", "flows.csv", "resistances.csv", "scenario.yaml",
+                 "paths.csv", "attribution.csv"):
+        assert os.path.getsize(os.path.join(r.out, name)) > 0, name
+    assert not os.path.exists(os.path.join(r.out, "run.mcap"))
+    again = cowsim.simulate(os.path.join(r.out, "scenario.yaml"))
+    assert again.summary["vessels"] == s["vessels"]     # the written scenario re-runs the run
