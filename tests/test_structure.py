@@ -147,3 +147,15 @@ def test_model_node_executables_and_the_launch_file():
     assert nodes[-1]["arguments"] == ["baseline", "--out", "/tmp/out"]
     assert all(n["env"]["ROS_DOMAIN_ID"] == "17" for n in nodes)
     assert callable(launch["generate_launch_description"])
+
+
+def test_every_cow_command_is_documented():
+    from cow_coordinator.cli import parser
+
+    with open(os.path.join(ROOT, "docs", "cli.md"), encoding="utf-8") as f:
+        doc = f.read()
+    sub = next(a for a in parser()._actions if a.dest == "cmd")
+    for name in sub.choices:
+        assert f"`cow {name}" in doc, name
+    with open(os.path.join(ROOT, "src", "cow_coordinator", "cow_coordinator", "cli.py")) as f:
+        assert "docs/cli.md" in f.read()

@@ -1,4 +1,6 @@
-"""Progressive stenosis over ROS 2 (Section 4.1, Fig 7): `cow sweep` on the default network."""
+"""Progressive stenosis (Section 4.1, Fig 7): `cow sweep` on the default network — the paper's
+RP1 sweep with bisection through the in-process loop (the same numbers as over ROS 2:
+tests/test_shipped_scenarios_e2e.py), and a sweep over ROS 2 with every level recorded."""
 import json
 import os
 
@@ -14,7 +16,7 @@ RP1 = pytest.mark.xdist_group("sweep_rp1")   # one worker: the RP1 sweep is made
 def rp1_sweep(tmp_path_factory):
     out = str(tmp_path_factory.mktemp("sweep") / "rp1")
     proc = cow("sweep", "baseline", "--segment", "RP1", "--levels", "0,20,50,80", "--out", out,
-               "--bisect", "--quiet", timeout=1500)
+               "--bisect", "--quiet", "--transport", "inprocess", timeout=1500)
     assert proc.returncode == 0, proc.stderr
     with open(os.path.join(out, "sweep.json")) as f:
         return out, json.load(f)
@@ -36,12 +38,30 @@ def test_sweep_json_and_runs(rp1_sweep):
     for e in doc["levels"]:
         assert set(e["communicating"]) == {"ACoA", "RPCoA", "LPCoA"}
         assert set(e["reversed"]) == {"ACoA", "RPCoA", "LPCoA"}
+        s = load_summary(os.path.join(out, e["run"]))
+        assert s["converged"] and s["oned"] and s["cam"] and s["run"]["mode"] == "in-process"
+    assert not any(doc["levels"][0]["reversed"].values())
+    assert os.path.getsize(os.path.join(out, "figures", "sweep.png")) > 10000
+
+
+def test_sweep_over_ros_records_every_level(tmp_path):
+    out = str(tmp_path / "ros")
+    proc = cow("sweep", "baseline", "--segment", "LP1", "--levels", "0,60", "--out", out,
+               timeout=900)
+    assert proc.returncode == 0, proc.stderr
+    assert "LP1 60 %" in proc.stderr and "outputs:" in proc.stdout
+    with open(os.path.join(out, "sweep.json")) as f:
+        doc = json.load(f)
+    assert doc["transport"] == "ros" and [e["level"] for e in doc["levels"]] == [0, 60]
+    for e in doc["levels"]:
         run = os.path.join(out, e["run"])
         assert os.path.getsize(os.path.join(run, "run.mcap")) > 0       # its own recording
         s = load_summary(run)
-        assert s["converged"] and s["oned"] and s["cam"]
-    assert not any(doc["levels"][0]["reversed"].values())
-    assert os.path.getsize(os.path.join(out, "figures", "sweep.png")) > 10000
+        assert s["run"]["mode"] == "processes" and s["converged"]
+    # the stenosed level took the set-points of level 0 (no second baseline run)
+    s60 = load_summary(os.path.join(out, "level-60"))
+    assert s60["cam_setpoints"]["q0_ml_s"] == load_summary(os.path.join(
+        out, "level-0"))["cam_setpoints"]["q0_ml_s"]
 
 
 @RP1
@@ -73,7 +93,7 @@ def test_bisection_of_reversals(rp1_sweep):
 def test_rica_stenosis_collaterals(tmp_path):
     out = str(tmp_path / "rica")
     proc = cow("sweep", "baseline", "--segment", "RICA", "--levels", "0,50,70,90", "--out",
-               out, "--quiet", timeout=1500)
+               out, "--quiet", "--transport", "inprocess", timeout=1500)
     assert proc.returncode == 0, proc.stderr
     with open(os.path.join(out, "sweep.json")) as f:
         lv = {e["level"]: e for e in json.load(f)["levels"]}

@@ -142,14 +142,14 @@ def cmd_run(args):
         sys.stderr.flush()
         announced.append(message)
 
-    if not args.quiet and not args.resume:
-        from cow_coordinator.scenario import load_scenario
-        scen = load_scenario(args.scenario)
-        sys.stderr.write(f"cowsim run '{scen.name}': {scen.model_description()}\n")
+    def started(scen):              # every input checked: the run starts
+        if not args.quiet:
+            sys.stderr.write(f"cowsim run '{scen.name}': {scen.model_description()}\n")
+
     code, summ, error = run(args.scenario, args.out, single_process=args.single_process,
                             domain=args.domain, discovery=args.discovery, quiet=args.quiet,
                             foxglove=args.foxglove, remote=args.remote, on_error=announce,
-                            resume=bool(args.resume))
+                            resume=bool(args.resume), on_start=started)
     if summ is not None:
         print_run(summ, args.out)
     if error and error not in announced:

@@ -220,10 +220,10 @@ class Outcome:
 
 
 def run(scenario_name, out_dir, single_process=False, domain=None, discovery="localhost",
-        quiet=False, foxglove=None, remote=(), on_error=None, resume=False):
+        quiet=False, foxglove=None, remote=(), on_error=None, resume=False, on_start=None):
     """Run a scenario over ROS 2; returns (exit code, summary dict or None, error or None)."""
     o = run_ros(scenario_name, out_dir, single_process, domain, discovery, quiet, foxglove,
-                remote, on_error, resume)
+                remote, on_error, resume, on_start=on_start)
     return o.code, o.summary, o.error
 
 
@@ -286,10 +286,11 @@ STALE_OUTPUTS = ("run.mcap", "summary.json", "flows.csv", "paths.csv", "attribut
 
 def run_ros(scenario_name, out_dir, single_process=False, domain=None, discovery="localhost",
             quiet=False, foxglove=None, remote=(), on_error=None, resume=False,
-            on_progress=None, baseline=None) -> Outcome:
+            on_progress=None, baseline=None, on_start=None) -> Outcome:
     """Run a scenario over ROS 2 topics (every node in its own process, or all in this one).
 
-    ``on_error(message)`` is called as soon as the run fails, before the nodes are stopped.
+    ``on_error(message)`` is called as soon as the run fails, before the nodes are stopped;
+    ``on_start(scenario)`` once every input is checked, before any node starts.
     ``resume``: continue the interrupted run in ``out_dir`` from its last checkpoint (the
     scenario is the one saved there; ``scenario_name`` is ignored)."""
     from cow_coordinator import checkpoints
@@ -313,6 +314,8 @@ def run_ros(scenario_name, out_dir, single_process=False, domain=None, discovery
     if resume and remote:
         raise ConfigError("--resume: runs with --remote nodes keep no checkpoints")
     mcap_path = os.path.join(out_dir, "run.mcap")
+    if on_start is not None:
+        on_start(scen)
     if resume:
         checkpoints.keep_recording(mcap_path)        # run.mcap → run.part<k>.mcap
     else:

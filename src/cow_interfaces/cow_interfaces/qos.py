@@ -1,7 +1,9 @@
 """QoS profiles of the contract: reliable + keep-last everywhere, transient-local topology.
 
-Depths follow docs/ros2-notes: RELIABLE is not lossless under bursts, so data topics keep 10 and
-the recorder keeps a deep queue; one request is in flight per node at a time."""
+Depths (docs/topics.md, "QoS and DDS settings"): RELIABLE is not lossless under bursts — with
+Jazzy's Fast DDS a keep-last depth of 1 delivered 10 of 1000 messages of a burst, depth 10
+delivered 16 — so data topics keep 10 with one request in flight per node at a time, the command
+and status topics 100, and the recorder and the coordinator subscribe with depth 1000."""
 from __future__ import annotations
 
 from cow_interfaces.topics import topic_spec

@@ -141,6 +141,8 @@ def add_args(p):
                    help="couple the 1D segments at every point (slower; < 1 %% difference)")
     p.add_argument("--transport", choices=("inprocess", "ros"), default="inprocess",
                    help="inprocess (default) or every point a full run over ROS 2")
+    p.add_argument("--over-ros", dest="transport", action="store_const", const="ros",
+                   help="the same as --transport ros (the earlier name)")
     p.add_argument("--quiet", action="store_true")
 
 
