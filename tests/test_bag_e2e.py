@@ -24,7 +24,7 @@ LONG = os.path.join(ROOT, "tests", "data", "long_run.yaml")
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory):
     out = str(tmp_path_factory.mktemp("bag") / "run")
-    proc = cow("run", SHORT, "--out", out, "--quiet")
+    proc = cow("run", SHORT, "--out", out, "--quiet", "--no-figures")
     assert proc.returncode == 0, proc.stderr
     return out, os.path.join(out, "run.mcap")
 
@@ -152,8 +152,8 @@ def live_run(tmp_path, monkeypatch):
     # that the other test worker happens to start meanwhile (the newest run wins)
     monkeypatch.setenv("COWSIM_RUNTIME_DIR", str(tmp_path / "runtime"))
     env = dict(os.environ, COWSIM_WORKSPACE=os.path.join(ROOT, "ros2_ws"))
-    proc = subprocess.Popen([COW, "run", LONG, "--out", out, "--quiet"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=env)
+    proc = subprocess.Popen([COW, "run", LONG, "--out", out, "--quiet", "--no-figures"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     deadline = time.time() + 60
     while time.time() < deadline:
         if os.path.exists(os.path.join(out, "logs", "network.log")):

@@ -25,7 +25,7 @@ PHYSICS = ("vessels", "zarrinkoob", "communicating", "territories", "J", "cam_it
 
 def test_concurrent_runs_are_isolated_and_identical(tmp_path):
     alone = str(tmp_path / "alone")
-    p = cow("run", "baseline", "--out", alone, "--quiet")
+    p = cow("run", "baseline", "--out", alone, "--quiet", "--no-figures")
     assert p.returncode == 0, p.stderr
     ref = load_summary(alone)
     env = dict(os.environ, COWSIM_WORKSPACE=os.path.join(ROOT, "ros2_ws"))
@@ -36,7 +36,8 @@ def test_concurrent_runs_are_isolated_and_identical(tmp_path):
         scen.write_text(f.read() + "timeouts: {heartbeat_s: 20}\n")
     outs = [str(tmp_path / f"run{i}") for i in range(RUNS)]
     t0 = time.monotonic()
-    procs = [subprocess.Popen([COW, "run", str(scen), "--out", o, "--quiet"], env=env,
+    procs = [subprocess.Popen([COW, "run", str(scen), "--out", o, "--quiet", "--no-figures"],
+                              env=env,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
              for o in outs]
     results = [p.communicate(timeout=900) for p in procs]

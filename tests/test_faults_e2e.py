@@ -30,7 +30,7 @@ def _rest_points_to_recording(lines):
 def _fault(tmp_path, node, sig):
     out = str(tmp_path / "run")
     env = dict(os.environ, COWSIM_WORKSPACE=os.path.join(ROOT, "ros2_ws"))
-    proc = subprocess.Popen([COW, "run", LONG_RUN, "--out", out, "--quiet"],
+    proc = subprocess.Popen([COW, "run", LONG_RUN, "--out", out, "--quiet", "--no-figures"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
         target = node_pid(proc.pid, node)
@@ -99,7 +99,8 @@ def test_cam_not_converging_stops_the_run_with_no_summary(tmp_path):
                     "cam:\n  max_iterations: 1\noned:\n  enabled: false\ninversion:\n"
                     "  enabled: false\n")
     out = str(tmp_path / "run")
-    p = subprocess.run([COW, "run", str(scen), "--out", out, "--quiet"], capture_output=True,
+    p = subprocess.run([COW, "run", str(scen), "--out", out, "--quiet", "--no-figures"],
+                       capture_output=True,
                        text=True, timeout=300)
     assert p.returncode == 1
     first = p.stderr.splitlines()[0]

@@ -74,7 +74,7 @@ FOREIGN = textwrap.dedent('''
 
 def test_foreign_bad_messages_are_rejected_and_the_run_completes(tmp_path):
     clean = str(tmp_path / "clean")
-    p = cow("run", "baseline", "--out", clean, "--quiet")
+    p = cow("run", "baseline", "--out", clean, "--quiet", "--no-figures")
     assert p.returncode == 0, p.stderr
     from domain_coordinator import domain_id
     with domain_id() as did:
@@ -87,8 +87,9 @@ def test_foreign_bad_messages_are_rejected_and_the_run_completes(tmp_path):
         # interpreter on a loaded machine can take as long to start
         assert intruder.stdout.readline().strip() == "ready", intruder.stderr.read()
         out = str(tmp_path / "attacked")
-        run = subprocess.run([COW, "run", "baseline", "--out", out, "--quiet", "--domain",
-                              str(did)], env=env, capture_output=True, text=True, timeout=600)
+        run = subprocess.run([COW, "run", "baseline", "--out", out, "--quiet", "--no-figures",
+                              "--domain", str(did)], env=env, capture_output=True, text=True,
+                             timeout=600)
         intruder.kill()
         sent = intruder.communicate()[0]
     assert run.returncode == 0, run.stderr

@@ -61,7 +61,7 @@ def two_hosts():
 def test_cam_on_another_host(two_hosts, tmp_path):
     (ns_a, ip_a, _), (ns_b, ip_b, dev_b) = two_hosts
     one = str(tmp_path / "one_host")
-    p = cow("run", "baseline", "--out", one, "--quiet")
+    p = cow("run", "baseline", "--out", one, "--quiet", "--no-figures")
     assert p.returncode == 0, p.stderr
     domain = "97"
     env = dict(os.environ, COWSIM_WORKSPACE=os.path.join(ROOT, "ros2_ws"))

@@ -35,7 +35,7 @@ def _checkpoint(manifest):
 @pytest.fixture(scope="module")
 def uninterrupted(tmp_path_factory):
     out = str(tmp_path_factory.mktemp("resume") / "whole")
-    p = cow("run", SCENARIO, "--out", out, "--quiet")
+    p = cow("run", SCENARIO, "--out", out, "--quiet", "--no-figures")
     assert p.returncode == 3, p.stderr                # not converged by design
     return load_summary(out)
 
@@ -44,7 +44,7 @@ def uninterrupted(tmp_path_factory):
 def test_killed_run_resumes_to_the_same_summary(tmp_path, uninterrupted, victim):
     out = str(tmp_path / "run")
     env = dict(os.environ, COWSIM_WORKSPACE=os.path.join(ROOT, "ros2_ws"))
-    proc = subprocess.Popen([COW, "run", SCENARIO, "--out", out, "--quiet"],
+    proc = subprocess.Popen([COW, "run", SCENARIO, "--out", out, "--quiet", "--no-figures"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     pid = proc.pid if victim == "coordinator" else node_pid(proc.pid, victim)
     # into the second condition, iteration 4: as soon as the checkpoint of its iteration 3 is

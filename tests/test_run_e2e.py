@@ -27,7 +27,7 @@ def baseline_runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("baseline")
     multi, single = str(base / "multi"), str(base / "single")
     p1 = cow("run", "baseline", "--out", multi, "--quiet")
-    p2 = cow("run", "baseline", "--out", single, "--quiet", "--single-process")
+    p2 = cow("run", "baseline", "--out", single, "--quiet", "--single-process", "--no-figures")
     return (multi, p1), (single, p2)
 
 
@@ -36,7 +36,8 @@ def test_spawned_node_processes_give_the_forked_runs_numbers(baseline_runs, tmp_
     # as a fresh `python -m cow_<pkg>.node` instead — the same run either way
     (multi, _), _ = baseline_runs
     spawned = str(tmp_path / "spawned")
-    p = cow("run", "baseline", "--out", spawned, "--quiet", env={"COWSIM_SPAWN": "1"})
+    p = cow("run", "baseline", "--out", spawned, "--quiet", "--no-figures",
+            env={"COWSIM_SPAWN": "1"})
     assert p.returncode == 0, p.stderr
     a, b = load_summary(multi), load_summary(spawned)
     nodes = ("heart", "network", "cam", "inversion", "recorder")
@@ -201,7 +202,7 @@ def _start(args, tmp):
 
 def test_ctrl_c_leaves_readable_mcap_and_no_processes(tmp_path):
     out = str(tmp_path / "interrupted")
-    proc = _start(["run", LONG_RUN, "--out", out, "--quiet"], tmp_path)
+    proc = _start(["run", LONG_RUN, "--out", out, "--quiet", "--no-figures"], tmp_path)
     deadline = time.time() + 60
     kids = []
     while time.time() < deadline:

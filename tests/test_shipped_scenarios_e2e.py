@@ -28,10 +28,10 @@ def shipped(tmp_path_factory):
     out = {}
     for name in SCENARIOS:
         d = {m: str(base / name / m) for m in MODES}
-        res = cowsim.simulate(name, out=d["in-process"])
+        res = cowsim.simulate(name, out=d["in-process"], figures=False)
         assert res.converged, (name, res.message)
         for mode, extra in (("single-process", ["--single-process"]), ("processes", [])):
-            p = cow("run", name, "--out", d[mode], "--quiet", *extra)
+            p = cow("run", name, "--out", d[mode], "--quiet", "--no-figures", *extra)
             assert p.returncode == 0, (name, mode, p.stderr)
         out[name] = {m: (d[m], load_summary(d[m])) for m in MODES}
     return out

@@ -25,7 +25,7 @@ def rp1_sweep(tmp_path_factory):
 @pytest.fixture(scope="module")
 def fetal(tmp_path_factory):
     out = str(tmp_path_factory.mktemp("fetal") / "run")
-    proc = cow("run", "fetal_pca", "--out", out, "--quiet")
+    proc = cow("run", "fetal_pca", "--out", out, "--quiet", "--no-figures")
     assert proc.returncode == 0, proc.stderr
     return load_summary(out)
 

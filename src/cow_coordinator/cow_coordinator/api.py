@@ -204,7 +204,7 @@ def simulate(scenario="baseline", transport="inprocess", out=None, single_proces
     else:
         from cow_coordinator.run import run_ros
         opts = {"single_process": single_process, "quiet": quiet, "on_progress": on_progress,
-                "baseline": baseline}
+                "baseline": baseline, "figures": figures}
         if out is None:
             with tempfile.TemporaryDirectory(prefix="cowsim-run-") as tmp:
                 outcome = run_ros(scen, tmp, **opts)

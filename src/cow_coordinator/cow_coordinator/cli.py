@@ -45,6 +45,8 @@ def parser():
     r.add_argument("--foxglove", nargs="?", const=8765, type=port, metavar="PORT",
                    help="serve the run live to Foxglove on 127.0.0.1:PORT (default 8765)")
     r.add_argument("--quiet", action="store_true", help="no progress line")
+    r.add_argument("--no-figures", action="store_true",
+                   help="write no figures/ (the numbers and the recording are the same)")
     r.add_argument("--remote", nargs="*", default=[], metavar="NODE",
                    help="nodes started on other hosts (`cow node run NODE --domain N`)")
 
@@ -149,7 +151,8 @@ def cmd_run(args):
     code, summ, error = run(args.scenario, args.out, single_process=args.single_process,
                             domain=args.domain, discovery=args.discovery, quiet=args.quiet,
                             foxglove=args.foxglove, remote=args.remote, on_error=announce,
-                            resume=bool(args.resume), on_start=started)
+                            resume=bool(args.resume), on_start=started,
+                            figures=not args.no_figures)
     if summ is not None:
         print_run(summ, args.out)
     if error and error not in announced:

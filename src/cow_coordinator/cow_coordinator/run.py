@@ -21,9 +21,10 @@ from cow_interfaces import topics as T
 from cow_interfaces.errors import ConfigError, CowError
 
 
-def network_document(scen):
+def network_document(scen, parsed=False):
     """(document, path naming it) of the scenario's network: the default, a file, or a
-    document given in memory (the Python API); validated now, before any node starts."""
+    document given in memory (the Python API); validated now, before any node starts.
+    ``parsed``: also the parsed Network (document, path, network)."""
     from cow_network.build import resolve_network
     from cow_network.loader import parse_network, read_document
 
@@ -33,16 +34,15 @@ def network_document(scen):
     else:
         path = resolve_network(scen.network_path)
         doc = read_document(path)
-    parse_network(doc, path)
-    return doc, path
+    net = parse_network(doc, path)
+    return (doc, path, net) if parsed else (doc, path)
 
 
-def _validate_edits(scen, doc, path):
-    from cow_network.loader import parse_network
+def _validate_edits(scen, base_net):
     from cow_network.model import NetworkModel, parse_stenoses
     from cow_network.variants import apply_variant
 
-    net = apply_variant(parse_network(doc, path), scen.variant, f"{scen.path}: variant")
+    net = apply_variant(base_net, scen.variant, f"{scen.path}: variant")
     NetworkModel(net, parse_stenoses(scen.stenosis, f"{scen.path}: stenosis"))
     from cow_cam.territories import outlet_beds
     outlet_beds([k.territory for k in net.sinks],
@@ -144,9 +144,9 @@ def prepare(scenario, baseline=None):
     ``baseline``: an earlier run's Result whose set-points Q_0 (and segment flows, for the
     direction changes) this run takes instead of ``cam.baseline``."""
     scen = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    doc, path = network_document(scen)
+    doc, path, base_net = network_document(scen, parsed=True)
     try:
-        net = _validate_edits(scen, doc, path)
+        net = _validate_edits(scen, base_net)
         plan, source, baseline_flows = build_plan(scen, doc, path, net, baseline)
     except ConfigError as exc:
         if scen.path in str(exc) or (path and path in str(exc)):
@@ -220,10 +220,11 @@ class Outcome:
 
 
 def run(scenario_name, out_dir, single_process=False, domain=None, discovery="localhost",
-        quiet=False, foxglove=None, remote=(), on_error=None, resume=False, on_start=None):
+        quiet=False, foxglove=None, remote=(), on_error=None, resume=False, on_start=None,
+        figures=True):
     """Run a scenario over ROS 2; returns (exit code, summary dict or None, error or None)."""
     o = run_ros(scenario_name, out_dir, single_process, domain, discovery, quiet, foxglove,
-                remote, on_error, resume, on_start=on_start)
+                remote, on_error, resume, on_start=on_start, figures=figures)
     return o.code, o.summary, o.error
 
 
@@ -286,7 +287,7 @@ STALE_OUTPUTS = ("run.mcap", "summary.json", "flows.csv", "paths.csv", "attribut
 
 def run_ros(scenario_name, out_dir, single_process=False, domain=None, discovery="localhost",
             quiet=False, foxglove=None, remote=(), on_error=None, resume=False,
-            on_progress=None, baseline=None, on_start=None) -> Outcome:
+            on_progress=None, baseline=None, on_start=None, figures=True) -> Outcome:
     """Run a scenario over ROS 2 topics (every node in its own process, or all in this one).
 
     ``on_error(message)`` is called as soon as the run fails, before the nodes are stopped;
@@ -408,7 +409,7 @@ def run_ros(scenario_name, out_dir, single_process=False, domain=None, discovery
                 # the nodes are done: they exit while the outputs are written (the finally block
                 # below collects their acknowledgements and exit codes)
                 coord.request_shutdown()
-                summ = write_outputs(rec, out_dir)
+                summ = write_outputs(rec, out_dir, figures=figures)
                 checkpoints.clear(out_dir)               # finished: nothing left to resume
                 if not rec.converged:
                     code, error = 3, _not_converged(plan, rec)

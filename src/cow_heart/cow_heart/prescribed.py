@@ -6,6 +6,7 @@ by periodic linear interpolation. ``mean_mmHg`` rescales it (P ← P·target/mea
 kept and the pressure stays positive (used by the autoregulation sweep)."""
 from __future__ import annotations
 
+import functools
 import os
 from importlib import resources
 
@@ -21,9 +22,17 @@ def default_waveform_path() -> str:
 
 
 def load_waveform(path: str):
-    """(t, p) arrays of a waveform CSV; one-line errors naming the file and row."""
+    """(t, p) arrays of a waveform CSV; one-line errors naming the file and row. A file is
+    read once per process while it is unchanged (runs of a study share it)."""
     if not os.path.isfile(path):
         raise ConfigError(f"{path}: waveform file not found")
+    st = os.stat(path)
+    t, p = _read_waveform(path, st.st_mtime_ns, st.st_size)
+    return t.copy(), p.copy()
+
+
+@functools.lru_cache(maxsize=32)
+def _read_waveform(path, mtime_ns, size):
     t, p = [], []
     header_seen = False
     with open(path, encoding="utf-8", errors="replace") as f:

@@ -5,7 +5,6 @@ command it answers, or null for unsolicited messages such as heartbeats)."""
 from __future__ import annotations
 
 import json
-import math
 
 from cow_interfaces.errors import ContractError
 from cow_interfaces.topics import PROTOCOL_VERSION, json_spec
@@ -13,24 +12,16 @@ from cow_interfaces.topics import PROTOCOL_VERSION, json_spec
 MAX_JSON_BYTES = 64 * 1024 * 1024
 
 
-def _finite(obj):
-    """Reject NaN/inf anywhere in a payload (JSON has no NaN; Python's json would emit it)."""
-    if isinstance(obj, float):
-        return math.isfinite(obj)
-    if isinstance(obj, dict):
-        return all(_finite(v) for v in obj.values())
-    if isinstance(obj, (list, tuple)):
-        return all(_finite(v) for v in obj)
-    return True
-
-
 def dumps(topic: str, payload: dict, request_id=None) -> str:
+    """The message text of ``payload``; NaN and inf anywhere are refused (JSON has none, and
+    Python's json would write them)."""
     if json_spec(topic) is None:
         raise ContractError(f"topic {topic}: not a JSON topic of the cowsim contract")
     body = {"version": PROTOCOL_VERSION, "request_id": request_id, **payload}
-    if not _finite(body):
-        raise ContractError(f"topic {topic}: payload contains NaN or inf")
-    return json.dumps(body, separators=(",", ":"), allow_nan=False)
+    try:
+        return json.dumps(body, separators=(",", ":"), allow_nan=False)
+    except ValueError:
+        raise ContractError(f"topic {topic}: payload contains NaN or inf") from None
 
 
 def to_msg(topic: str, payload: dict, request_id=None):
