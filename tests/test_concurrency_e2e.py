@@ -24,16 +24,20 @@ PHYSICS = ("vessels", "zarrinkoob", "communicating", "territories", "J", "cam_it
 
 
 def test_concurrent_runs_are_isolated_and_identical(tmp_path):
+    # the baseline with every node (closed-loop heart, CAM, inversion) but the 0D network
+    # only: the test is the messaging of 8 runs at once, not the 1D solver's compute. 8 runs x
+    # 6 processes on 2 cores can starve a node for longer than the default 3 s heartbeat
+    # timeout; the timeout is not physics
+    scen = tmp_path / "baseline_loaded.yaml"
+    with open(os.path.join(ROOT, "ros2_ws", "config", "scenarios", "baseline.yaml")) as f:
+        text = f.read().replace("oned:\n  enabled: true", "oned:\n  enabled: false")
+    assert "enabled: false" in text
+    scen.write_text(text + "timeouts: {heartbeat_s: 20}\n")
     alone = str(tmp_path / "alone")
-    p = cow("run", "baseline", "--out", alone, "--quiet", "--no-figures")
+    p = cow("run", str(scen), "--out", alone, "--quiet", "--no-figures")
     assert p.returncode == 0, p.stderr
     ref = load_summary(alone)
     env = dict(os.environ, COWSIM_WORKSPACE=os.path.join(ROOT, "ros2_ws"))
-    # 8 runs x 6 processes on 2 cores (plus the other test worker) can starve a node for
-    # longer than the default 3 s heartbeat timeout; the timeout is not physics
-    scen = tmp_path / "baseline_loaded.yaml"
-    with open(os.path.join(ROOT, "ros2_ws", "config", "scenarios", "baseline.yaml")) as f:
-        scen.write_text(f.read() + "timeouts: {heartbeat_s: 20}\n")
     outs = [str(tmp_path / f"run{i}") for i in range(RUNS)]
     t0 = time.monotonic()
     procs = [subprocess.Popen([COW, "run", str(scen), "--out", o, "--quiet", "--no-figures"],

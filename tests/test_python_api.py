@@ -9,6 +9,9 @@ import pytest
 import cowsim
 from cowtest import ROOT
 
+# one test runs over ROS 2: the module holds the machine-load lock (tests/conftest.py)
+pytestmark = pytest.mark.ros
+
 
 def _blocks():
     with open(os.path.join(ROOT, "docs", "python-api.md"), encoding="utf-8") as f:
@@ -78,3 +81,15 @@ def test_tables_and_waveforms_agree_with_the_summary(tmp_path):
     assert not os.path.exists(os.path.join(r.out, "run.mcap"))
     again = cowsim.simulate(os.path.join(r.out, "scenario.yaml"))
     assert again.summary["vessels"] == s["vessels"]     # the written scenario re-runs the run
+
+
+def test_simulate_over_ros_gives_the_in_process_numbers(tmp_path):
+    scen = cowsim.load_scenario("fetal_pca", oned={"enabled": False})
+    ros = cowsim.simulate(scen, transport="ros", out=str(tmp_path / "ros"), figures=False)
+    inproc = cowsim.simulate(scen)
+    assert ros.converged and ros.transport == "ros" and inproc.transport == "inprocess"
+    assert ros.summary["run"]["mode"] == "processes"
+    assert os.path.getsize(os.path.join(ros.out, "run.mcap")) > 0
+    for key in ("vessels", "territories", "communicating", "zarrinkoob", "attribution"):
+        assert ros.summary[key] == inproc.summary[key], key
+    assert np.array_equal(ros.waveforms.flow_ml_s, inproc.waveforms.flow_ml_s)

@@ -1,5 +1,7 @@
-"""`cow reproduce --quick`: every condition over ROS 2, one offline report whose numbers are the
-runs' own (issue 6)."""
+"""`cow reproduce --quick`: every condition, one offline report whose numbers are the runs' own
+(issue 6). The runs go through the in-process loop (`--transport inprocess`: the same numbers
+as over ROS 2, tests/test_shipped_scenarios_e2e.py; `cow reproduce` runs over ROS 2 by
+default)."""
 import csv
 import json
 import os
@@ -25,7 +27,7 @@ TABLES = ("zarrinkoob.csv", "communicating.csv", "attribution.csv", "claims.csv"
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     out = str(tmp_path_factory.mktemp("reproduce") / "rep")
-    proc = cow("reproduce", "--quick", "--out", out, timeout=1800)
+    proc = cow("reproduce", "--quick", "--out", out, "--transport", "inprocess", timeout=1800)
     assert proc.returncode == 0, proc.stderr
     with open(os.path.join(out, "report.html")) as f:
         page = f.read()
@@ -105,12 +107,13 @@ def test_report_numbers_are_the_runs_numbers(report):
     assert data["claims"][0]["measured"].startswith(f"{b['zarrinkoob']['passed']}/10")
 
 
-def test_runs_are_full_ros_runs(report):
-    out, _, _, _ = report
+def test_runs_are_full_model_runs(report):
+    out, _, data, _ = report
+    assert data["transport"] == "inprocess"
     for name in RUNS:
         s = load_summary(os.path.join(out, "runs", name))
         assert s["converged"] and s["oned"] and s["heart_mode"] == "model"
-        assert len(set(s["processes"].values())) == 6       # coordinator, 4 nodes, recorder
-        assert os.path.getsize(os.path.join(out, "runs", name, "run.mcap")) > 0
+        assert s["run"]["mode"] == "in-process" and s["model"]["inversion"]
+        assert os.path.getsize(os.path.join(out, "runs", name, "topology.json")) > 0
     ens = load_summary(os.path.join(out, "runs", "baseline"))["inversion"]["ensemble"]
     assert ens["members"] == 20                             # --quick

@@ -1,5 +1,7 @@
 """Files of a run directory (architecture.md, "Outputs of a run"): summary.json (schema
-cowsim.summary/1), flows.csv, paths.csv, attribution.csv and figures/*.png."""
+cowsim.summary/1), flows.csv, resistances.csv, paths.csv, attribution.csv, scenario.yaml (the
+scenario as run), topology.json (the solved network as /cow/network/topology carries it) and
+figures/*.png."""
 from __future__ import annotations
 
 import csv
@@ -266,6 +268,9 @@ def write_outputs(rec: RunRecord, out_dir: str, figures=True) -> dict:
     os.replace(tmp, _safe_join(out_dir, "summary.json"))
     write_flows_csv(rec, _safe_join(out_dir, "flows.csv"))
     write_scenario(rec.scenario, _safe_join(out_dir, "scenario.yaml"))
+    with open(_safe_join(out_dir, "topology.json"), "w") as f:
+        json.dump({k: v for k, v in rec.topology.items() if k not in ("version", "request_id")},
+                  f, indent=1)
     if rec.segment_resistance is not None:
         write_resistances_csv(rec, _safe_join(out_dir, "resistances.csv"))
     if rec.inversion is not None:

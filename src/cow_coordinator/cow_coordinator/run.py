@@ -282,7 +282,7 @@ def run_inprocess(scenario, out_dir=None, quiet=True, figures=True, on_progress=
 
 #: files of an earlier run in the same directory that a new run replaces
 STALE_OUTPUTS = ("run.mcap", "summary.json", "flows.csv", "paths.csv", "attribution.csv",
-                 "resistances.csv")
+                 "resistances.csv", "topology.json")
 
 
 def run_ros(scenario_name, out_dir, single_process=False, domain=None, discovery="localhost",

@@ -1,5 +1,6 @@
-"""`cow reproduce --out DIR [--quick]`: every condition of the paper, over ROS 2 with every node
-in its own process, and one offline report.
+"""`cow reproduce --out DIR [--quick] [--transport inprocess]`: every condition of the paper,
+over ROS 2 with every node in its own process (or in-process: the same loop and numbers), and
+one offline report.
 
 Runs (each its own directory under DIR/runs with scenario.yaml, run.mcap, summary.json):
 baseline, fetal_pca, hypoplastic_a1, each with and without CAM — the CAM runs with the Appendix B
@@ -99,12 +100,13 @@ class Progress:
         self.stream.flush()
 
 
-def _run(prog, scen, out_dir, baseline=None):
-    """One condition over ROS 2 (every node in its own process), recorded in runs/<name>."""
+def _run(prog, scen, out_dir, baseline=None, transport="ros"):
+    """One condition, in runs/<name>: over ROS 2 (every node in its own process, recorded) or
+    in-process."""
     d = os.path.join(out_dir, "runs", scen.name)
     t0 = time.monotonic()
     prog.start(scen.name)
-    res = simulate(scen, transport="ros", out=d, baseline=baseline,
+    res = simulate(scen, transport=transport, out=d, baseline=baseline,
                    on_progress=lambda m: prog.line(scen.name, progress_line(m, t0)))
     if not res.ok:
         from cow_interfaces.errors import ConfigError
@@ -113,7 +115,7 @@ def _run(prog, scen, out_dir, baseline=None):
     return res
 
 
-def run_all(out_dir, quick=False, stream=None):
+def run_all(out_dir, quick=False, stream=None, transport="ros"):
     from cow_studies.autoregulation import autoregulation_curve
     from cow_studies.sweep import sweep
 
@@ -124,14 +126,15 @@ def run_all(out_dir, quick=False, stream=None):
     for v in VARIANTS:
         base = results.get("baseline") if v != "baseline" else None   # baseline: its own Q_0
         scen = load_scenario(v, inversion={"enabled": True, "ensemble": {"members": members}})
-        results[v] = _run(prog, scen, out_dir, base)
-        results[v + "_nocam"] = _run(prog, load_scenario(v + "_nocam"), out_dir, base)
+        results[v] = _run(prog, scen, out_dir, base, transport)
+        results[v + "_nocam"] = _run(prog, load_scenario(v + "_nocam"), out_dir, base,
+                                     transport)
     summaries = {k: r.summary for k, r in results.items()}
     t0 = time.monotonic()
     prog.start("stenosis sweep RP1", len(levels) if quick else None,
                f"levels {levels}" + (" + bisection" if not quick else ""))
     sw = sweep("baseline", "RP1", levels, os.path.join(out_dir, "runs", "sweep_rp1"),
-               bisect=not quick, transport="ros", quiet=False, stream=prog.stream).doc
+               bisect=not quick, transport=transport, quiet=False, stream=prog.stream).doc
     prog.finished("stenosis sweep RP1", time.monotonic() - t0, single_run=False)
     t0 = time.monotonic()
     prog.start("autoregulation curve", None)
@@ -272,13 +275,9 @@ def claims(S, sw, auto):
 
 # ---------------------------------------------------------------------------- figures, tables
 def _topology(run_dir):
-    from cow_bag.mcap_io import deserialize, read_messages
-
-    topo = None
-    for t, typ, _, data in read_messages(os.path.join(run_dir, "run.mcap"),
-                                         ["/cow/network/topology"]):
-        topo = json.loads(deserialize(typ, data).data)      # the last condition's topology
-    return topo
+    """The solved network of a run (its last condition's topology)."""
+    with open(os.path.join(run_dir, "topology.json")) as f:
+        return json.load(f)
 
 
 def _flows(run_dir):
@@ -488,11 +487,11 @@ full ROS 2 run with each node in its own process (run directories under runs/).<
         f.write(doc)
 
 
-def reproduce(out_dir, quick=False, stream=None):
+def reproduce(out_dir, quick=False, stream=None, transport="ros"):
     out_dir = os.path.abspath(out_dir)
     os.makedirs(out_dir, exist_ok=True)
     t0 = time.monotonic()
-    S, sw, auto = run_all(out_dir, quick, stream)
+    S, sw, auto = run_all(out_dir, quick, stream, transport)
     claim_rows = claims(S, sw, auto)
     made = figures(out_dir, S, sw, auto)
     tabs = tables(out_dir, S, sw, claim_rows)
@@ -501,7 +500,8 @@ def reproduce(out_dir, quick=False, stream=None):
                               if key in v} for k, v in S.items()},
             "sweep": sw, "autoregulation": {k: auto[k] for k in ("plateau_mmHg_cam",
                                                                   "plateau_mmHg_nocam")},
-            "claims": claim_rows, "wall_s": time.monotonic() - t0, "quick": quick}
+            "claims": claim_rows, "wall_s": time.monotonic() - t0, "quick": quick,
+            "transport": transport}
     with open(os.path.join(out_dir, "report.json"), "w") as f:
         json.dump(data, f, indent=1)
     report_html(out_dir, made, tabs, claim_rows, data, quick)
@@ -512,10 +512,13 @@ def add_args(p):
     p.add_argument("--out", required=True)
     p.add_argument("--quick", action="store_true",
                    help="20 ensemble members, stenosis levels 0/80, no bisection")
+    p.add_argument("--transport", choices=("ros", "inprocess"), default="ros",
+                   help="ros (default): every run over ROS 2, each node in its own process, "
+                        "recorded; inprocess: the same loop and numbers, no processes")
 
 
 def cmd(args):
-    data = reproduce(args.out, args.quick)
+    data = reproduce(args.out, args.quick, transport=args.transport)
     print(f"reproduced in {data['wall_s']:.0f} s: {claim_count(data['claims'])}")
     for c in data["claims"]:
         print(f"  {c['id']:4} {verdict(c):7}  {c['claim']}: {c['measured']}")
