@@ -13,8 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from cow_cam.autoregulation import Autoregulation, Eq6Iteration
-from cow_cam.conversions import bed_array, outlets_from_topology
-from cow_cam.territories import outlet_beds
+from cow_cam.conversions import bed_array, beds_from_topology, outlets_from_topology
 from cow_interfaces import topics as T
 from cow_interfaces.adapter import Adapter, Reply, need
 from cow_interfaces.errors import ConfigError, ContractError
@@ -35,9 +34,9 @@ class CamAdapter(Adapter):
 
     def on_configure(self, p, inputs):
         topo = need(inputs, T.TOPOLOGY.name, "cam", "configure")
-        self.nodes, terr, radii = outlets_from_topology(topo)
+        self.nodes, _, _ = outlets_from_topology(topo)
         self.n_outlets = len(self.nodes)
-        self.beds = outlet_beds(terr, radii, p.get("territories"), "cam")
+        self.beds = beds_from_topology(topo, p.get("territories"), "cam")
         setpoints = p.get("setpoints")
         self.enabled = bool(p.get("enabled", True)) and setpoints is not None
         reply = Reply()

@@ -17,7 +17,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from cow_interfaces.errors import ConfigError
-from cow_interfaces.labels import TERRITORIES
+from cow_interfaces.labels import ALL_TERRITORIES
 
 P_V = 5.0      # venous pressure, mmHg (Table A2)
 P_IC = 10.0    # intracranial pressure, mmHg (Table A2)
@@ -57,16 +57,33 @@ TABLE_A2 = {
                          R_sa0=46.31, R_v=17.30),
 }
 
+#: the Table A2 row and the demand (bed conductance relative to that row) of each territory
+#: type. Table A2 has the ACA, MCA and PCA beds only:
+#: * CER (cerebellum: SCA, AICA, PICA outlets): the PCA row at 0.83 of its conductance — the
+#:   vertebrals carry about 200 mL/min and the two P2s 108 mL/min (Zarrinkoob et al. 2015), so
+#:   the cerebellum takes about 90 mL/min, 45 per side, 0.83 of a PCA territory's 54;
+#: * OPH (the ophthalmic artery's bed): the ACA row at 0.15 of its conductance, about 10 mL/min
+#:   at the baseline pressure — an assumption of the order of ophthalmic flows, to be calibrated
+#:   against a subject's measurement (cow calibrate, territory_demand).
+TERRITORY_TYPES = {"ACA": ("ACA", 1.0), "MCA": ("MCA", 1.0), "PCA": ("PCA", 1.0),
+                   "CER": ("PCA", 0.83), "OPH": ("ACA", 0.15)}
+
 OVERRIDABLE = ("V_sa0", "G_q", "C_a0", "dC_plus", "dC_minus", "R_sa0", "R_v", "P_v", "P_ic",
                "impaired")
 
 
 def territory_parameters(territory: str, overrides: dict | None = None,
-                         where: str = "cam") -> BedParameters:
-    """Table A2 row of a territory (RACA → ACA, …) with validated scenario overrides."""
-    if territory not in TERRITORIES:
+                         where: str = "cam", demand: float = 1.0) -> BedParameters:
+    """The bed of a territory: its type's Table A2 row (RACA → ACA, …; TERRITORY_TYPES) at
+    the type's demand times ``demand`` (the network file's), with validated scenario
+    overrides."""
+    if territory not in ALL_TERRITORIES:
         raise ConfigError(f"{where}: unknown territory {territory!r}")
-    base = TABLE_A2[territory[1:]]
+    row, type_demand = TERRITORY_TYPES[territory[1:]]
+    base = TABLE_A2[row]
+    d = type_demand * demand
+    if d != 1.0:
+        base = base.scaled(d)
     if not overrides:
         return base
     if not isinstance(overrides, dict):
@@ -137,26 +154,50 @@ class OutletBeds:
         return len(self.weight)
 
 
-def outlet_beds(territories, radii, overrides: dict | None = None,
-                where: str = "cam") -> OutletBeds:
-    """Split each territory's Table A2 bed over its outlets (weights ∝ r³ within a territory)."""
+def outlet_beds(territories, radii, overrides: dict | None = None, where: str = "cam",
+                weights=None, demand: dict | None = None, models=None) -> OutletBeds:
+    """Split each territory's bed over its outlets: by the weights the network file gives
+    (``weights[j]``; all of a territory's outlets, or none), else w_j ∝ r_j³ (Murray).
+    ``demand``: the network file's conductance scale per territory. ``models[j]``: an outlet's
+    model other than the CAM bed — {"kind": "resistance", "R", "P_v"} or {"kind":
+    "windkessel", "R1", "C", "R2", "P_v"} (mmHg·s/mL, mL/mmHg, mmHg): a fixed, not
+    autoregulated bed R (or R1 + R2 for the cycle mean) to P_v."""
     territories = list(territories)
     radii = np.asarray(radii, dtype=float)
     overrides = overrides or {}
+    demand = demand or {}
+    weights = list(weights) if weights is not None else [None] * len(territories)
+    models = list(models) if models is not None else [None] * len(territories)
     if not isinstance(overrides, dict):
         raise ConfigError(f"{where}.territories: must be a mapping territory → parameters")
     for key in overrides:
-        if key not in TERRITORIES:
+        if key not in ALL_TERRITORIES:
             raise ConfigError(f"{where}.territories: unknown territory {key!r}")
     rows = [None] * len(territories)
-    weights = np.zeros(len(territories))
+    split = np.zeros(len(territories))
     for terr in sorted(set(territories)):
         idx = [i for i, t in enumerate(territories) if t == terr]
-        w = split_weights(radii[idx])
-        params = territory_parameters(terr, overrides.get(terr), where)
+        given = [weights[i] for i in idx]
+        if all(g is None for g in given):
+            w = split_weights(radii[idx])
+        elif any(g is None for g in given):
+            raise ConfigError(f"{where}: territory {terr}: give a weight for every one of its "
+                              f"outlets or for none")
+        else:
+            w = np.asarray(given, float) / float(np.sum(given))
+        params = territory_parameters(terr, overrides.get(terr), where,
+                                      float(demand.get(terr, 1.0)))
         for i, wi in zip(idx, w):
-            rows[i] = params.scaled(wi)
-            weights[i] = wi
+            rows[i] = params.scaled(wi) if models[i] is None else fixed_bed(models[i], params)
+            split[i] = wi
     cols = {f.name: np.array([getattr(r, f.name) for r in rows])
             for f in fields(BedParameters)}
-    return OutletBeds(territory=np.array(territories), weight=weights, **cols)
+    return OutletBeds(territory=np.array(territories), weight=split, **cols)
+
+
+def fixed_bed(model: dict, params: BedParameters) -> BedParameters:
+    """A not autoregulated outlet: the fixed resistance R (a three-element Windkessel: R1 +
+    R2, its cycle-mean resistance) to P_v, as a bed whose R_sa0 + R_v is that resistance."""
+    r = model["R"] if model["kind"] == "resistance" else model["R1"] + model["R2"]
+    return replace(params, V_sa0=1.0, G_q=0.0, C_a0=0.0, dC_plus=0.0, dC_minus=0.0,
+                   R_sa0=float(r), R_v=0.0, P_v=float(model.get("P_v", P_V)), impaired=True)

@@ -64,6 +64,19 @@ def parser():
     g.add_argument("--min-length-mm", type=float, default=0.0,
                    help="minimum tree segment length (default: pure Murray lengths)")
     g.add_argument("--out", required=True)
+    m = nsub.add_parser("import", help="segmented anatomy (VTK centerlines or a CSV pair) to a "
+                                       "network file (docs/own-anatomy.md)")
+    m.add_argument("file", nargs="+", help="centerlines .vtp/.vtk, or nodes.csv segments.csv")
+    m.add_argument("--out", required=True, help="network file to write (.json)")
+    m.add_argument("--units", default="mm", help="length unit of the input (default mm)")
+    m.add_argument("--radius-array", default="MaximumInscribedSphereRadius",
+                   help="point-data radius array of the centerlines")
+    m.add_argument("--label-array", help="cell-data array of canonical vessel labels")
+    m.add_argument("--sources", help="CSV x_mm,y_mm,z_mm,label of the inflow ends")
+    m.add_argument("--sinks", help="CSV x_mm,y_mm,z_mm,territory of the outlets")
+    m.add_argument("--tolerance-mm", type=float,
+                   help="how far a --sources/--sinks point may be from its end point")
+    m.add_argument("--name", help="network name (default: the file's)")
 
     for name, (help_text, add_args, _) in plugin_commands().items():
         add_args(sub.add_parser(name, help=help_text))
@@ -180,6 +193,8 @@ def cmd_network(args):
             from cow_network.describe import format_info
             print(format_info(info))
         return 0
+    if args.ncmd == "import":
+        return cmd_import(args)
     if args.ncmd == "generate":
         from cow_network.generate import write_generated
         path, net = write_generated(args.outlets, args.seed, args.out, args.min_length_mm)
@@ -191,6 +206,43 @@ def cmd_network(args):
 
 if __name__ == "__main__":
     raise SystemExit(main())
+
+
+def cmd_import(args):
+    from cow_network import importer
+    from cow_network.loader import parse_network
+
+    files = args.file
+    if any(f.endswith((".vtp", ".vtk")) for f in files):
+        if len(files) != 1:
+            raise ConfigError("network import: one centerline file at a time")
+        doc = importer.import_centerlines(files[0], args.units, args.radius_array,
+                                          args.label_array, args.sources, args.sinks,
+                                          args.tolerance_mm, args.name)
+    elif len(files) == 2 and all(f.endswith(".csv") for f in files):
+        doc = importer.import_csv(files, args.units, args.sources, args.sinks,
+                                  args.tolerance_mm, args.name)
+    else:
+        raise ConfigError("network import: give a .vtp/.vtk centerline file or a nodes.csv "
+                          "and a segments.csv")
+    out = os.path.abspath(args.out)
+    tmp = f"{out}.tmp-{os.getpid()}"          # never a partial output file
+    try:
+        with open(tmp, "w") as f:
+            json.dump(doc, f, indent=1)
+            f.write("\n")
+        os.replace(tmp, out)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    net = parse_network(doc, out)
+    n1d = sum(1 for s in net.segments if s.model == "1d")
+    tapered = sum(1 for s in net.segments if s.radii)
+    sources = ", ".join(net.segment(s).name for s in net.sources)
+    print(f"{out}: network '{net.name}': {len(net.nodes)} nodes, {len(net.segments)} segments "
+          f"({n1d} 1D, {tapered} tapered), sources {sources}, {len(net.sinks)} outlets in "
+          f"{', '.join(sorted({k.territory for k in net.sinks}))}")
+    return 0
 
 
 def coordinator_main(argv=None):

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cow_coordinator import zarrinkoob
-from cow_interfaces.labels import COMMUNICATING, SEGMENTS, SOURCES, TERRITORIES, direction
+from cow_interfaces.labels import ALL_TERRITORIES, COMMUNICATING, SEGMENTS, direction
 
 SCHEMA = "cowsim.summary/1"
 
@@ -143,12 +143,11 @@ def boundary_conditions(rec: RunRecord) -> dict:
     (docs/model.md, "Reproducing a run elsewhere"): the inlet (aortic node, heart), each
     outlet's bed (its share of the territory's Table A2 bed, venous and intracranial pressure,
     set-point, the final bed law) and the file with the final segment resistances."""
-    from cow_cam.territories import outlet_beds
+    from cow_cam.conversions import beds_from_topology
 
     scen, topo = rec.scenario, rec.topology
     sinks = topo["sinks"]
-    beds = outlet_beds([k["territory"] for k in sinks],
-                       [float(k["radius_mm"]) * 1e-3 for k in sinks], scen.cam.territories)
+    beds = beds_from_topology(topo, scen.cam.territories)
     inlet = {"aortic_node": topo["aortic_node"], "heart": scen.heart.mode,
              "period_s": float(rec.period), "samples_per_cycle": scen.samples_per_cycle,
              "sources": [s["label"] for s in topo["sources"]]}
@@ -198,7 +197,7 @@ def territory_flows(rec: RunRecord) -> dict:
     terr = {}
     for k, q in zip(rec.topology["sinks"], rec.outlet_flow):
         terr[k["territory"]] = terr.get(k["territory"], 0.0) + float(q)
-    return {t: {"mean_flow_ml_s": terr[t]} for t in TERRITORIES if t in terr}
+    return {t: {"mean_flow_ml_s": terr[t]} for t in ALL_TERRITORIES if t in terr}
 
 
 def mass_residual(rec: RunRecord) -> float:
@@ -252,11 +251,12 @@ def write_inversion_csvs(rec: RunRecord, out_dir: str):
                         f"{x:.9g}"])
     with open(_safe_join(out_dir, "attribution.csv"), "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["level", "name", "territory", *SOURCES])
+        src = [s["label"] for s in rec.topology["sources"]]     # θ's columns, in this order
+        w.writerow(["level", "name", "territory", *src])
         for k, row in zip(rec.topology["sinks"], inv["attribution"]):
             w.writerow(["sink", k["node"], k["territory"], *[f"{v:.9g}" for v in row]])
         for t, d in inv["territory_attribution"].items():
-            w.writerow(["territory", t, t, *[f"{d[s]:.9g}" for s in SOURCES]])
+            w.writerow(["territory", t, t, *[f"{d.get(s, 0.0):.9g}" for s in src]])
 
 
 def write_outputs(rec: RunRecord, out_dir: str, figures=True) -> dict:

@@ -44,10 +44,9 @@ def _validate_edits(scen, base_net):
 
     net = apply_variant(base_net, scen.variant, f"{scen.path}: variant")
     NetworkModel(net, parse_stenoses(scen.stenosis, f"{scen.path}: stenosis"))
-    from cow_cam.territories import outlet_beds
-    outlet_beds([k.territory for k in net.sinks],
-                [net.terminal_segment(k.node).radius for k in net.sinks],
-                scen.cam.territories, f"{scen.path}: cam")
+    from cow_cam.conversions import beds_from_topology
+    from cow_network.conversions import outlets
+    beds_from_topology(outlets(net), scen.cam.territories, f"{scen.path}: cam")
     if scen.heart.mode == "model":
         from cow_heart.build import build_heart
         build_heart(scen.data["heart"], scen.samples_per_cycle)

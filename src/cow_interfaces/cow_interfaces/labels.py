@@ -7,6 +7,13 @@ SEGMENTS = ("RICA", "LICA", "RVA", "LVA", "BA", "RA1", "LA1", "ACoA", "RA2", "LA
             "RMCA", "LMCA", "RPCoA", "LPCoA", "RP1", "LP1", "RP2", "LP2")
 SOURCES = ("RICA", "LICA", "RVA", "LVA")
 TERRITORIES = ("RACA", "LACA", "RMCA", "LMCA", "RPCA", "LPCA")
+#: territories beyond the paper's six (network files cowsim.network/2): the cerebellum (SCA,
+#: AICA, PICA outlets) and the ophthalmic artery's bed, each side
+EXTRA_TERRITORIES = ("RCER", "LCER", "ROPH", "LOPH")
+ALL_TERRITORIES = TERRITORIES + EXTRA_TERRITORIES
+#: the territory of the six an extra one counts as in comparisons (None: none); a network file
+#: may map its own (``territories: {RCER: {maps_to: null}}``)
+DEFAULT_MAPS_TO = {"RCER": "RPCA", "LCER": "LPCA", "ROPH": None, "LOPH": None}
 COMMUNICATING = ("ACoA", "RPCoA", "LPCoA")
 
 #: what a positive mean flow means in each communicating artery

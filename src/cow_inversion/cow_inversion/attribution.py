@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cow_interfaces.labels import SOURCES, TERRITORIES
+from cow_interfaces.labels import ALL_TERRITORIES, SOURCES
 
 
 def sink_source_flows(paths, x, n_sinks, n_sources) -> np.ndarray:
@@ -24,15 +24,17 @@ def theta(flows: np.ndarray) -> np.ndarray:
 
 
 def territory_attribution(flows, topology) -> dict:
+    """θ per territory (the six first, then any other, in canonical order) and source: the four
+    canonical sources always (0 where a network has no such source), then the network's own
+    sources of other names."""
     terr = [k["territory"] for k in topology["sinks"]]
     src = [s["label"] for s in topology["sources"]]
+    names = list(SOURCES) + [s for s in src if s not in SOURCES]
     out = {}
-    for t in TERRITORIES:
+    for t in [t for t in ALL_TERRITORIES if t in terr]:
         rows = [i for i, tt in enumerate(terr) if tt == t]
-        if not rows:
-            continue
         f = flows[rows].sum(axis=0)
         total = f.sum()
         out[t] = {s: float(f[src.index(s)] / total) if (s in src and total > 0) else 0.0
-                  for s in SOURCES}
+                  for s in names}
     return out

@@ -91,7 +91,7 @@ class NetworkAdapter(Adapter):
         self._require_model()
         p_ao, bed = self._bc(inputs)
         mean = self.model.solve_mean(float(p_ao.values.mean()), bed)
-        cyc = self.model.solve_cycle(p_ao.values, bed, mean)
+        cyc = self.model.solve_cycle(p_ao.values, bed, mean, p_ao.period)
         self.cycle, self.period = cyc, p_ao.period
         return (Reply({"inflow_ml_s": float(cyc.inflow.mean()), "residual": cyc.residual,
                        "stenosis_iterations": mean.stenosis_iterations})

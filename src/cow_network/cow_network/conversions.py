@@ -26,12 +26,34 @@ def topology_payload(model, condition: str = "") -> dict:
         "segments": segs,
         "sources": [{"segment": sid, "label": by_id[sid].name, "node": by_id[sid].a}
                     for sid in net.sources],
-        "sinks": [{"node": k.node, "territory": k.territory, "label": k.label,
-                   "radius_mm": net.terminal_segment(k.node).radius * 1e3} for k in net.sinks],
+        "sinks": sinks_payload(net),
+        "territories": net.territory_info(),
         "labels": net.label_map(),
         "stenoses": [{"segment": net.segments[i].id, "a": a, "b": b}
                      for i, a, b in model.stenoses],
     }
+
+
+def sinks_payload(net) -> list:
+    """The outlets as the topology carries them: node, territory, label, the radius of the
+    feeding segment at the outlet (mm; Murray's r³ split), and the file's weight and outlet
+    model where it gives them."""
+    out = []
+    for k in net.sinks:
+        d = {"node": k.node, "territory": k.territory, "label": k.label,
+             "radius_mm": net.outlet_radius(k) * 1e3}
+        if k.weight is not None:
+            d["weight"] = k.weight
+        if k.model is not None:
+            d["model"] = k.model
+        out.append(d)
+    return out
+
+
+def outlets(net) -> dict:
+    """The topology's outlet part of a network (what the CAM's beds are built from:
+    cow_cam.conversions.beds_from_topology)."""
+    return {"sinks": sinks_payload(net), "territories": net.territory_info()}
 
 
 def bed_law(p_out_msg, bed_msg, n_outlets: int) -> BedLaw:

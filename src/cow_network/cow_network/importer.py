@@ -11,8 +11,9 @@ Inputs:
 From the centerlines a graph of points is built (coincident points merged); the network's
 nodes are the points where the graph branches, ends, or the label changes; every chain of
 points between two nodes is one segment, whose length is the length of its polyline and whose
-radius profile is kept (``radii``: a tapered segment). Chains of one vessel that continue each
-other at a point of degree 2 are one segment (they are merged).
+radius profile is kept (``radii``: a tapered segment; at a branch point a chain takes the
+radius of its next point, the centerline's radius there being the junction's). Chains of one
+vessel that continue each other at a point of degree 2 are one segment (they are merged).
 
 Sources (the inflow arteries) and sinks (outlets and their territories) come from CSV files of
 points (``--sources``: x_mm,y_mm,z_mm,label; ``--sinks``: x_mm,y_mm,z_mm,territory), each
@@ -36,7 +37,7 @@ import numpy as np
 
 from cow_interfaces.errors import ConfigError
 from cow_interfaces.labels import SOURCES
-from cow_network.loader import FORMAT, LENGTH_UNITS, parse_network
+from cow_network.loader import FORMAT_2, LENGTH_UNITS, parse_network
 
 DEFAULT_RADIUS_ARRAY = "MaximumInscribedSphereRadius"
 #: where an imported outlet belongs when the centerlines are labelled: the territory of the
@@ -293,12 +294,21 @@ def centerline_graph(path, pts, lines, radii, labels, scale):
     return chains, nodes, nbrs
 
 
-def _chain_geometry(pts, radii, chain, scale):
-    """(length m, [(s m, r m)]) of a chain of points; scale: file unit → m."""
+def _chain_geometry(pts, radii, chain, scale, branch_points=()):
+    """(length m, [(s m, r m)]) of a chain of points; scale: file unit → m. At a branch point
+    the centerline's radius is that of the junction (vmtk's inscribed sphere spans the
+    bifurcation, or the point belongs to the parent vessel): a chain ending there takes the
+    radius of its next point instead."""
     xyz = pts[chain] * scale
     ds = np.linalg.norm(np.diff(xyz, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(ds)])
-    return float(s[-1]), [(float(a), float(r) * scale) for a, r in zip(s, radii[chain])]
+    r = np.array(radii[chain], dtype=float)
+    if len(chain) >= 3:
+        if chain[0] in branch_points:
+            r[0] = r[1]
+        if chain[-1] in branch_points:
+            r[-1] = r[-2]
+    return float(s[-1]), [(float(a), float(b) * scale) for a, b in zip(s, r)]
 
 
 # ---------------------------------------------------------------------------- assembly
@@ -388,7 +398,7 @@ def build_document(name, nodes_mm, segments, source_of_end, sink_of_end, provena
         seg["from"] = starts[lab]
         seg["label"] = lab
         sources.append(seg["id"])
-    doc = {"format": FORMAT, "name": name, "description": description,
+    doc = {"format": FORMAT_2, "name": name, "description": description,
            "units": {"length": "mm", "radius": "mm", "coordinates": "mm",
                      "youngs_modulus": "MPa", "pressure": "mmHg"},
            "defaults": {"youngs_modulus": 1.6, "wall_thickness_ratio": 0.25},
@@ -418,19 +428,21 @@ def import_centerlines(path, units="mm", radius_array=DEFAULT_RADIUS_ARRAY,
     scale = LENGTH_UNITS[units]                            # file unit → m
     pts, lines, radii, labels = read_polydata(path, radius_array, label_array)
     chains, nodes, nbrs = centerline_graph(path, pts, lines, radii, labels, scale)
-    ends = {p: pts[p] * scale * 1e3 for p in nodes if len(nbrs[p]) == 1}      # mm
-    tol = tol_mm if tol_mm is not None else _default_tolerance(radii, scale)
     node_id = {p: f"n{p}" for p in nodes}
+    ends = {node_id[p]: pts[p] * scale * 1e3 for p in nodes if len(nbrs[p]) == 1}     # mm
+    tol = tol_mm if tol_mm is not None else _default_tolerance(radii, scale)
     segs, label_count = [], defaultdict(int)
+    branch_points = {p for p in nodes if len(nbrs[p]) >= 3}
     for k, (chain, lab) in enumerate(chains):
-        length, prof = _chain_geometry(pts, radii, chain, scale)
+        length, prof = _chain_geometry(pts, radii, chain, scale, branch_points)
         if length <= 0:
             raise ImportFailed(f"{path}: a line between points {chain[0]} and {chain[-1]} "
                                f"has zero length")
         s = {"id": f"s{k}", "from": node_id[chain[0]], "to": node_id[chain[-1]],
              "length": round(length * 1e3, 6), "radius": round(prof[0][1] * 1e3, 6)}
         rr = [r for _, r in prof]
-        if max(rr) - min(rr) > 1e-6 * max(rr):
+        if max(rr) - min(rr) > 1e-6 * max(rr):            # a taper: the profile, no radius
+            del s["radius"]
             s["radii"] = [[round(a * 1e3, 6), round(r * 1e3, 6)] for a, r in prof]
         if lab:
             label_count[lab] += 1

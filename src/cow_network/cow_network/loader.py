@@ -11,20 +11,28 @@ import os
 from collections import defaultdict, deque
 
 from cow_interfaces.errors import ConfigError
-from cow_interfaces.labels import TERRITORIES
+from cow_interfaces.labels import ALL_TERRITORIES, TERRITORIES
 from cow_interfaces.units import MMHG_PA, RES_MMHG_S_ML
 from cow_network.network import Network, Segment, Sink
+from cow_network.taper import equivalent_radius
 
 FORMAT = "cowsim.network/1"
+#: version 2 adds tapered segments (radius_to, radii), per-sink weights and outlet models, and
+#: a territories mapping (demand, maps_to; territories beyond the six); version 1 files load
+#: as they are
+FORMAT_2 = "cowsim.network/2"
+FORMATS = (FORMAT, FORMAT_2)
 MAX_FILE_BYTES = 50 * 1024 * 1024
 
 LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6}
 MODULUS_UNITS = {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6}
 PRESSURE_UNITS = {"Pa": 1.0, "kPa": 1e3, "mmHg": MMHG_PA}
 RESISTANCE_UNITS = {"mmHg*s/mL": 1.0, "Pa*s/m^3": 1.0 / RES_MMHG_S_ML}
+COMPLIANCE_UNITS = {"mL/mmHg": 1.0, "m^3/Pa": MMHG_PA * 1e6}
 UNIT_TABLES = {"length": LENGTH_UNITS, "radius": LENGTH_UNITS, "coordinates": LENGTH_UNITS,
                "wall_thickness": LENGTH_UNITS, "youngs_modulus": MODULUS_UNITS,
-               "pressure": PRESSURE_UNITS, "resistance": RESISTANCE_UNITS}
+               "pressure": PRESSURE_UNITS, "resistance": RESISTANCE_UNITS,
+               "compliance": COMPLIANCE_UNITS}
 REQUIRED_UNITS = ("length", "radius", "pressure")
 
 # plausible ranges after conversion to SI: a value outside means a unit mistake
@@ -37,6 +45,11 @@ SEGMENT_KEYS = {"id", "from", "to", "length", "radius", "label", "model", "young
                 "wall_thickness", "resistance", "note"}
 NODE_KEYS = {"id", "xyz", "note"}
 SINK_KEYS = {"node", "territory", "label"}
+V2_SEGMENT_KEYS = {"radius_to", "radii"}
+V2_SINK_KEYS = {"weight", "model"}
+V2_TOP_KEYS = {"territories"}
+OUTLET_MODELS = {"cam": (), "resistance": ("R",), "windkessel": ("R1", "C", "R2")}
+TERRITORY_KEYS = {"maps_to", "demand"}
 
 
 class NetworkFileError(ConfigError):
@@ -114,9 +127,13 @@ def parse_network(doc, where: str = "<network>") -> Network:
     ctx = _Ctx(where)
     if not isinstance(doc, dict):
         ctx.fail("", "top level must be a mapping (object)")
-    if doc.get("format") != FORMAT:
-        ctx.fail("", f"field 'format' must be '{FORMAT}' (got {doc.get('format')!r})")
-    unknown = set(doc) - TOP_KEYS
+    if doc.get("format") not in FORMATS:
+        ctx.fail("", f"field 'format' must be one of {', '.join(FORMATS)} "
+                     f"(got {doc.get('format')!r})")
+    v2 = doc.get("format") == FORMAT_2
+    unknown = set(doc) - TOP_KEYS - (V2_TOP_KEYS if v2 else set())
+    if not v2 and set(doc) & V2_TOP_KEYS:
+        ctx.fail("", f"field 'territories' needs format {FORMAT_2}")
     if unknown:
         ctx.fail("", f"unknown top-level field(s) {', '.join(sorted(map(str, unknown)))}")
     for key in ("name", "units", "aortic_node", "nodes", "segments", "sources", "sinks"):
@@ -144,6 +161,7 @@ def parse_network(doc, where: str = "<network>") -> Network:
     scale.setdefault("wall_thickness", scale["radius"])
     scale.setdefault("youngs_modulus", None)
     scale.setdefault("resistance", 1.0)
+    scale.setdefault("compliance", 1.0)
 
     blood = doc.get("blood", {}) or {}
     if not isinstance(blood, dict):
@@ -212,15 +230,19 @@ def parse_network(doc, where: str = "<network>") -> Network:
         if not isinstance(sid, str) or not sid:
             ctx.fail(el, f"field 'id' must be a non-empty string (got {sid!r})")
         el = f"segment '{sid}'"
-        unknown = set(sd) - SEGMENT_KEYS
+        unknown = set(sd) - SEGMENT_KEYS - (V2_SEGMENT_KEYS if v2 else set())
         if unknown:
-            ctx.fail(el, f"unknown field(s) {', '.join(sorted(map(str, unknown)))}")
+            extra = (f" ({', '.join(sorted(unknown & V2_SEGMENT_KEYS))} need format "
+                     f"{FORMAT_2})") if unknown & V2_SEGMENT_KEYS else ""
+            ctx.fail(el, f"unknown field(s) {', '.join(sorted(map(str, unknown)))}{extra}")
         if sid in seen:
             ctx.fail(el, "duplicate segment id")
         seen.add(sid)
-        for key in ("from", "to", "length", "radius"):
+        for key in ("from", "to", "length"):
             if key not in sd:
                 ctx.fail(el, f"missing field '{key}'")
+        if "radius" not in sd and "radii" not in sd:
+            ctx.fail(el, "missing field 'radius'")
         a, b = sd["from"], sd["to"]
         for key, nid in (("from", a), ("to", b)):
             if not isinstance(nid, str) or nid not in nodes:
@@ -228,7 +250,9 @@ def parse_network(doc, where: str = "<network>") -> Network:
         if a == b:
             ctx.fail(el, f"'from' and 'to' are the same node {a!r}")
         length = _number(ctx, el, "length", sd["length"]) * scale["length"]
-        radius = _number(ctx, el, "radius", sd["radius"]) * scale["radius"]
+        knots = _taper(ctx, el, sd, length, scale)
+        radius = (_number(ctx, el, "radius", sd["radius"]) * scale["radius"]
+                  if knots is None else equivalent_radius(knots))
         for key, val in (("length", length), ("radius", radius)):
             lo, hi = RANGES[key]
             if not lo <= val <= hi:
@@ -265,7 +289,9 @@ def parse_network(doc, where: str = "<network>") -> Network:
         res = None
         if sd.get("resistance") is not None:
             res = _number(ctx, el, "resistance", sd["resistance"]) * scale["resistance"]
-        segments.append(Segment(sid, a, b, length, radius, model, label, e_mod, h, res))
+        if knots is not None and "wall_thickness" not in sd:
+            h = default_h_ratio * radius
+        segments.append(Segment(sid, a, b, length, radius, model, label, e_mod, h, res, knots))
     label_to_id = {s.label: s.id for s in segments if s.label}
     by_id = {s.id: s for s in segments}
 
@@ -290,9 +316,11 @@ def parse_network(doc, where: str = "<network>") -> Network:
         el = f"sinks[{i}]"
         if not isinstance(kd, dict):
             ctx.fail(el, "must be a mapping with 'node' and 'territory'")
-        unknown = set(kd) - SINK_KEYS
+        unknown = set(kd) - SINK_KEYS - (V2_SINK_KEYS if v2 else set())
         if unknown:
-            ctx.fail(el, f"unknown field(s) {', '.join(sorted(map(str, unknown)))}")
+            extra = (f" ({', '.join(sorted(unknown & V2_SINK_KEYS))} need format "
+                     f"{FORMAT_2})") if unknown & V2_SINK_KEYS else ""
+            ctx.fail(el, f"unknown field(s) {', '.join(sorted(map(str, unknown)))}{extra}")
         node = kd.get("node")
         if not isinstance(node, str) or node not in nodes:
             ctx.fail(el, f"field 'node' names unknown node {node!r}")
@@ -303,16 +331,109 @@ def parse_network(doc, where: str = "<network>") -> Network:
         terr = kd.get("territory")
         if terr is None:
             ctx.fail(el, "sink without territory (field 'territory')")
-        if terr not in TERRITORIES:
-            ctx.fail(el, f"territory {terr!r} is not one of {', '.join(TERRITORIES)}")
-        sinks.append(Sink(node, terr, kd.get("label")))
+        known = ALL_TERRITORIES if v2 else TERRITORIES
+        if terr not in known:
+            ctx.fail(el, f"territory {terr!r} is not one of {', '.join(known)}"
+                     + ("" if v2 or terr not in ALL_TERRITORIES else f" (it needs format "
+                                                                      f"{FORMAT_2})"))
+        weight = None
+        if "weight" in kd:
+            weight = _number(ctx, el, "weight", kd["weight"])
+        sinks.append(Sink(node, terr, kd.get("label"), weight,
+                          _outlet_model(ctx, el, kd.get("model"), scale)))
 
+    territories = _territories(ctx, doc.get("territories"), {k.territory for k in sinks})
     net = Network(name=name, nodes=nodes, segments=segments, aortic_node=aortic,
                   sources=sources, sinks=sinks, density=density, viscosity=viscosity,
                   reference_pressure=p_ref, description=str(doc.get("description", "")),
-                  provenance=doc.get("provenance", {}) or {}, source_file=where)
+                  provenance=doc.get("provenance", {}) or {}, source_file=where,
+                  territories=territories)
     check_topology(net, where)
     return net
+
+
+def _taper(ctx, el, sd, length, scale):
+    """The radius profile [(s m, r m)] of a tapered segment (radius_to: linear from radius;
+    radii: [[s, r], …] along it, s from 0 to its length), or None for a uniform one."""
+    if "radii" in sd:
+        pts = sd["radii"]
+        if not isinstance(pts, list) or len(pts) < 2 or not all(
+                isinstance(p, list) and len(p) == 2 for p in pts):
+            ctx.fail(el, "field 'radii' must be a list of at least two [s, r] pairs")
+        knots = [(_number(ctx, el, "radii", p[0], allow_zero=True) * scale["length"],
+                  _number(ctx, el, "radii", p[1]) * scale["radius"]) for p in pts]
+        s = [k[0] for k in knots]
+        if s[0] != 0.0 or any(b <= a for a, b in zip(s, s[1:])):
+            ctx.fail(el, "field 'radii': positions s must start at 0 and increase")
+        if abs(s[-1] - length) > 1e-6 * length:
+            ctx.fail(el, f"field 'radii': the last position {s[-1] / scale['length']:g} is not "
+                         f"the segment's length {length / scale['length']:g}")
+        knots[-1] = (length, knots[-1][1])
+        if "radius" in sd and abs(_number(ctx, el, "radius", sd["radius"]) * scale["radius"]
+                                  - knots[0][1]) > 1e-9 * knots[0][1]:
+            ctx.fail(el, "field 'radius' differs from the first radius of 'radii'")
+        return knots
+    if "radius_to" in sd:
+        r0 = _number(ctx, el, "radius", sd["radius"]) * scale["radius"]
+        r1 = _number(ctx, el, "radius_to", sd["radius_to"]) * scale["radius"]
+        return [(0.0, r0), (length, r1)]
+    return None
+
+
+def _outlet_model(ctx, el, model, scale):
+    """An outlet's model from the file (None: the CAM bed), in mmHg·s/mL, mL/mmHg, mmHg."""
+    if model is None:
+        return None
+    if not isinstance(model, dict) or model.get("kind") not in OUTLET_MODELS:
+        ctx.fail(el, f"field 'model' must be a mapping with kind one of "
+                     f"{', '.join(OUTLET_MODELS)}")
+    kind = model["kind"]
+    if kind == "cam":
+        if set(model) - {"kind"}:
+            ctx.fail(el, "model kind 'cam' takes no parameters (Table A2 and the scenario's cam)")
+        return None
+    need = OUTLET_MODELS[kind]
+    unknown = set(model) - {"kind", "P_v", *need}
+    if unknown:
+        ctx.fail(el, f"model {kind}: unknown field(s) {', '.join(sorted(map(str, unknown)))} "
+                     f"(it takes {', '.join(need)}, P_v)")
+    out = {"kind": kind}
+    for key in need:
+        if key not in model:
+            ctx.fail(el, f"model {kind}: missing field '{key}'")
+        unit = scale["resistance"] if key.startswith("R") else scale["compliance"]
+        out[key] = _number(ctx, el, f"model.{key}", model[key]) * unit
+    out["P_v"] = 5.0                          # mmHg, Table A2's venous pressure
+    if "P_v" in model:
+        out["P_v"] = (_number(ctx, el, "model.P_v", model["P_v"], allow_zero=True)
+                      * scale["pressure"] / MMHG_PA)
+    return out
+
+
+def _territories(ctx, given, used):
+    """The file's territories mapping: per territory maps_to (one of the six or null) and
+    demand (the bed's conductance scale)."""
+    if given is None:
+        return {}
+    if not isinstance(given, dict):
+        ctx.fail("territories", "must be a mapping territory → {maps_to, demand}")
+    out = {}
+    for t, v in given.items():
+        el = f"territories.{t}"
+        if t not in ALL_TERRITORIES:
+            ctx.fail(el, f"unknown territory (one of {', '.join(ALL_TERRITORIES)})")
+        if not isinstance(v, dict) or set(v) - TERRITORY_KEYS:
+            ctx.fail(el, "must be a mapping with maps_to and/or demand")
+        d = {}
+        if "maps_to" in v:
+            if v["maps_to"] is not None and v["maps_to"] not in TERRITORIES:
+                ctx.fail(el, f"maps_to must be one of {', '.join(TERRITORIES)} or null "
+                             f"(got {v['maps_to']!r})")
+            d["maps_to"] = v["maps_to"]
+        if "demand" in v:
+            d["demand"] = _number(ctx, el, "demand", v["demand"])
+        out[t] = d
+    return out
 
 
 def check_topology(net: Network, where: str = "<network>"):
@@ -371,9 +492,14 @@ def check_topology(net: Network, where: str = "<network>"):
 def to_document(net: Network) -> dict:
     """The network as a file document (mm, MPa, mmHg), the inverse of :func:`parse_network`."""
     segs = []
+    v2 = bool(net.territories) or any(s.radii for s in net.segments) or any(
+        k.weight is not None or k.model is not None for k in net.sinks)
     for s in net.segments:
-        d = {"id": s.id, "from": s.a, "to": s.b, "length": round(s.length * 1e3, 6),
-             "radius": round(s.radius * 1e3, 6)}
+        d = {"id": s.id, "from": s.a, "to": s.b, "length": round(s.length * 1e3, 6)}
+        if s.radii is None:
+            d["radius"] = round(s.radius * 1e3, 6)
+        else:
+            d["radii"] = [[round(a * 1e3, 6), round(r * 1e3, 6)] for a, r in s.radii]
         if s.label:
             d["label"] = s.label
         if s.model != "1d":
@@ -383,17 +509,30 @@ def to_document(net: Network) -> dict:
         if s.resistance is not None:
             d["resistance"] = s.resistance
         segs.append(d)
-    return {
-        "format": FORMAT, "name": net.name, "description": net.description,
+    sinks = []
+    for k in net.sinks:
+        d = {"node": k.node, "territory": k.territory}
+        if k.label:
+            d["label"] = k.label
+        if k.weight is not None:
+            d["weight"] = k.weight
+        if k.model is not None:
+            d["model"] = dict(k.model)
+        sinks.append(d)
+    doc = {
+        "format": FORMAT_2 if v2 else FORMAT, "name": net.name, "description": net.description,
         "units": {"length": "mm", "radius": "mm", "coordinates": "mm", "wall_thickness": "mm",
-                  "youngs_modulus": "MPa", "pressure": "mmHg", "resistance": "mmHg*s/mL"},
+                  "youngs_modulus": "MPa", "pressure": "mmHg", "resistance": "mmHg*s/mL",
+                  **({"compliance": "mL/mmHg"} if v2 else {})},
         "blood": {"density": net.density, "viscosity": net.viscosity},
         "reference_pressure": net.reference_pressure / MMHG_PA,
         "aortic_node": net.aortic_node,
         "nodes": [{"id": n, "xyz": [round(v, 4) for v in xyz]} for n, xyz in net.nodes.items()],
         "segments": segs,
         "sources": list(net.sources),
-        "sinks": [{"node": k.node, "territory": k.territory, **({"label": k.label} if k.label
-                                                                  else {})} for k in net.sinks],
+        "sinks": sinks,
         "provenance": net.provenance,
     }
+    if net.territories:
+        doc["territories"] = {t: dict(v) for t, v in net.territories.items()}
+    return doc

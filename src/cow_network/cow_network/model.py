@@ -23,7 +23,8 @@ import numpy as np
 
 from cow_interfaces.errors import ConfigError, NumericalError
 from cow_network.stenosis import Stenosis, excess_coefficients
-from cow_network.zerod import ZeroDNetwork, segment_resistances
+from cow_network.zerod import (ZeroDNetwork, segment_resistances, solve_periodic,
+                               windkessel_impedance)
 
 
 @dataclass
@@ -71,6 +72,9 @@ class NetworkModel:
         self.resistance = self.base_resistance.copy()          # updated by Eq 9
         self.seg_index = net.segment_index
         self.sink_nodes = np.array([net.node_index[k.node] for k in net.sinks])
+        #: (outlet index, model) of the outlets with a three-element Windkessel
+        self.windkessels = [(j, k.model) for j, k in enumerate(net.sinks)
+                            if k.model is not None and k.model["kind"] == "windkessel"]
         self.stenoses = []
         for st in stenoses:
             if not net.has_segment(st.segment):
@@ -126,12 +130,26 @@ class NetworkModel:
                          sol.pressure[self.sink_nodes, 0], float(sol.inflow[0]), r_eff, it,
                          sol.residual)
 
-    def solve_cycle(self, p_aortic: np.ndarray, bed: BedLaw, mean: MeanState) -> CycleState:
-        """Pulsatile solve of all samples at once, consistent with ``mean``."""
+    def solve_cycle(self, p_aortic: np.ndarray, bed: BedLaw, mean: MeanState,
+                    period: float | None = None) -> CycleState:
+        """Pulsatile solve of all samples at once, consistent with ``mean``. Outlets with a
+        three-element Windkessel (the network file's outlet model) make the beds frequency
+        dependent: the cycle is then solved harmonic by harmonic (zerod.solve_periodic; the
+        mean is the same), which needs the cardiac ``period`` (s)."""
         r_bed = np.asarray(bed.resistance, float)
         intercept = mean.outlet_pressure - r_bed * mean.outlet_flow
-        self.zerod.factor(mean.resistance, r_bed)
-        sol = self.zerod.solve(p_aortic, intercept)
+        if self.windkessels:
+            if not period:
+                raise ConfigError("network: Windkessel outlets need the cycle's period")
+            nt = len(p_aortic)
+            omega = 2.0 * np.pi * np.fft.rfftfreq(nt, d=period / nt)
+            z = np.repeat(r_bed[:, None].astype(complex), len(omega), axis=1)
+            for j, m in self.windkessels:
+                z[j] = windkessel_impedance(m["R1"], m["C"], m["R2"], omega)
+            sol = solve_periodic(self.zerod, mean.resistance, p_aortic, z, intercept)
+        else:
+            self.zerod.factor(mean.resistance, r_bed)
+            sol = self.zerod.solve(p_aortic, intercept)
         return CycleState(sol.flow, sol.pressure, sol.outlet_flow, sol.inflow, sol.residual)
 
     def update_resistance(self, r_eff_1d, gamma, mask=None):

@@ -25,10 +25,22 @@ class Segment:
     youngs_modulus: float = 1.6e6   # Pa
     wall_thickness: float | None = None  # m
     resistance: float | None = None  # explicit 0D resistance, mmHg·s/mL (overrides Eq 1)
+    radii: list | None = None   # a taper: [(s m, r m)] along the segment (cow_network.taper);
+    #                             ``radius`` is then its equivalent radius (the same Eq 1 R)
 
     @property
     def name(self) -> str:
         return self.label or self.id
+
+    @property
+    def radius_from(self) -> float:
+        """Radius at the 'from' end, m."""
+        return self.radius if self.radii is None else self.radii[0][1]
+
+    @property
+    def radius_to(self) -> float:
+        """Radius at the 'to' end, m."""
+        return self.radius if self.radii is None else self.radii[-1][1]
 
 
 @dataclass
@@ -36,6 +48,8 @@ class Sink:
     node: str
     territory: str
     label: str | None = None
+    weight: float | None = None     # share of its territory's bed (None: ∝ r³ of the outlet)
+    model: dict | None = None       # outlet model other than the CAM bed (cow_cam.territories)
 
 
 @dataclass
@@ -52,6 +66,7 @@ class Network:
     description: str = ""
     provenance: dict = field(default_factory=dict)
     source_file: str = "<memory>"
+    territories: dict = field(default_factory=dict)   # territory → {maps_to, demand} (file's)
 
     # --- index helpers -----------------------------------------------------------------
     @property
@@ -138,6 +153,24 @@ class Network:
         out.segments = [copy.copy(s) for s in self.segments]
         out.sources = list(self.sources)
         out.sinks = [copy.copy(k) for k in self.sinks]
+        out.territories = copy.deepcopy(self.territories)
+        return out
+
+    def outlet_radius(self, sink) -> float:
+        """The radius of the segment feeding a sink, at the sink, m (Murray's r³ split)."""
+        seg = self.terminal_segment(sink.node)
+        return seg.radius_to if seg.b == sink.node else seg.radius_from
+
+    def territory_info(self) -> dict:
+        """Every territory of the sinks → {maps_to, demand}: the file's, else the defaults
+        (the six map to themselves; cow_interfaces.labels.DEFAULT_MAPS_TO; demand 1)."""
+        from cow_interfaces.labels import DEFAULT_MAPS_TO
+
+        out = {}
+        for t in dict.fromkeys(k.territory for k in self.sinks):
+            given = self.territories.get(t, {})
+            out[t] = {"maps_to": given.get("maps_to", DEFAULT_MAPS_TO.get(t, t)),
+                      "demand": float(given.get("demand", 1.0))}
         return out
 
     def wall_thickness(self, seg: Segment) -> float:

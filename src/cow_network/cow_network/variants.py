@@ -5,6 +5,7 @@ An edit list is applied in order to a copy of the network:
 * ``{remove: LABEL}``                       a missing vessel (fetal-type PCA = P1 absent, absent A1)
 * ``{hypoplastic: LABEL}``                  radius set to 0.35 mm (diameter 0.7 mm < 0.8 mm,
                                             Krabbe-Hartkamp 1998) unless ``radius_mm`` is given
+  (on a tapered segment the radius is its equivalent radius, and the taper is scaled)
 * ``{set_radius: {segment: LABEL, radius_mm: R}}``
 * ``{scale_radius: {segment: LABEL, factor: F}}``
 
@@ -17,6 +18,17 @@ from cow_network.loader import NetworkFileError, check_topology
 HYPOPLASTIC_RADIUS_M = 0.35e-3
 HYPOPLASTIC_LIMIT_DIAMETER_M = 0.8e-3
 EDIT_KINDS = ("remove", "hypoplastic", "set_radius", "scale_radius")
+#: the fields of the edits that take a mapping
+EDIT_FIELDS = {"hypoplastic": {"segment", "radius_mm"}, "set_radius": {"segment", "radius_mm"},
+               "scale_radius": {"segment", "factor"}}
+
+
+def _set_radius(seg, r):
+    """A new (equivalent) radius; a tapered segment's profile is scaled with it."""
+    if seg.radii is not None:
+        f = r / seg.radius
+        seg.radii = [(a, b * f) for a, b in seg.radii]
+    seg.radius = r
 
 
 def _target(net, where, key):
@@ -45,6 +57,12 @@ def apply_variant(net, edits, where="variant"):
             raise ConfigError(f"{w}: each edit is a mapping with one key of "
                               f"{', '.join(EDIT_KINDS)}")
         (kind, arg), = edit.items()
+        if isinstance(arg, dict) and kind in EDIT_FIELDS:
+            unknown = set(arg) - EDIT_FIELDS[kind]
+            if unknown:
+                raise ConfigError(f"{w}: {kind}: unknown field(s) "
+                                  f"{', '.join(sorted(map(str, unknown)))} (it takes "
+                                  f"{', '.join(sorted(EDIT_FIELDS[kind]))})")
         if kind == "remove":
             seg = _target(out, w, arg)
             if seg.id in out.sources:
@@ -61,7 +79,7 @@ def apply_variant(net, edits, where="variant"):
             else:
                 seg = _target(out, w, arg)
                 r = HYPOPLASTIC_RADIUS_M
-            seg.radius = r
+            _set_radius(seg, r)
             seg.wall_thickness = 0.25 * r
         elif kind == "set_radius":
             if not isinstance(arg, dict):
@@ -69,14 +87,15 @@ def apply_variant(net, edits, where="variant"):
             seg = _target(out, w, arg.get("segment"))
             r = _positive(w, "radius_mm", arg.get("radius_mm"), 0.0, 50.0) * 1e-3
             ratio = out.wall_thickness(seg) / seg.radius
-            seg.radius, seg.wall_thickness = r, ratio * r
+            _set_radius(seg, r)
+            seg.wall_thickness = ratio * r
         elif kind == "scale_radius":
             if not isinstance(arg, dict):
                 raise ConfigError(f"{w}: scale_radius needs {{segment, factor}}")
             seg = _target(out, w, arg.get("segment"))
             f = _positive(w, "factor", arg.get("factor"), 0.0, 10.0)
             ratio = out.wall_thickness(seg) / seg.radius
-            seg.radius *= f
+            _set_radius(seg, seg.radius * f)
             seg.wall_thickness = ratio * seg.radius
         else:
             raise ConfigError(f"{w}: unknown edit '{kind}' (use one of {', '.join(EDIT_KINDS)})")

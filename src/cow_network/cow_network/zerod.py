@@ -169,3 +169,62 @@ class ZeroDNetwork:
         scale = max(np.max(np.abs(q)), 1e-300)
         residual = float(np.max(np.abs(net_out)) / scale)
         return ZeroDSolution(p, q, q_out, inflow, residual)
+
+
+def windkessel_impedance(R1, C, R2, omega):
+    """Input impedance of a three-element Windkessel, Z(ω) = R1 + R2 / (1 + iωR2C)
+    (mmHg·s/mL, mL/mmHg, rad/s)."""
+    return R1 + R2 / (1.0 + 1j * omega * R2 * C)
+
+
+def solve_periodic(zd: ZeroDNetwork, resistance, p_aortic, impedance, intercept):
+    """The pulsatile problem with frequency-dependent outlet beds: per harmonic k of the
+    periodic aortic pressure (rfft of the nt samples), Eq 2 with the outlet law
+    P_j(ω_k) = a_j δ_k0 + Z_j(ω_k) Q_j(ω_k) — the mean (k = 0) law P = a + Z_j(0) Q, an
+    impedance Z_j(ω) for the oscillating part — solved as complex sparse systems, then
+    transformed back to the samples. ``impedance``: (outlets × nt//2+1) complex; its k = 0
+    column must be real (the beds' cycle-mean resistances). Returns a ZeroDSolution."""
+    p_ao = np.asarray(p_aortic, dtype=float)
+    nt = p_ao.shape[0]
+    ph = np.fft.rfft(p_ao)
+    z = np.asarray(impedance, dtype=complex)
+    n_k = ph.shape[0]
+    g = 1.0 / np.asarray(resistance, dtype=float)
+    base = (zd.A.T @ sp.diags(g) @ zd.A).tocsc()
+    P = np.zeros((zd.n_nodes, n_k), dtype=complex)
+    free = zd.free
+    for k in range(n_k):
+        d = np.zeros(zd.n_nodes, dtype=complex)
+        d[zd.sink_idx] = 1.0 / z[:, k]
+        L = (base + sp.diags(d)).tocsc()
+        L_ff = L[free][:, free]
+        L_fd = L[free][:, [zd.aortic]].toarray()[:, 0]
+        rhs = -L_fd * ph[k]
+        if k == 0:
+            rhs = rhs + _sink_rhs(zd, np.asarray(intercept, float) / z[:, 0].real * nt)[free]
+        try:
+            P[free, k] = spla.splu(L_ff).solve(rhs)
+        except RuntimeError as exc:
+            raise NumericalError(f"0D solve: singular network matrix at harmonic {k} "
+                                 f"({exc})") from None
+        P[zd.aortic, k] = ph[k]
+    p = np.fft.irfft(P, n=nt, axis=1)
+    if not np.all(np.isfinite(p)):
+        raise NumericalError("0D solve: non-finite nodal pressure")
+    q = g[:, None] * (zd.A @ p)                                  # Eq 7
+    # outlet flows from the beds' laws, harmonic by harmonic
+    qh = (P[zd.sink_idx] - np.where(np.arange(n_k)[None, :] == 0,
+                                    np.asarray(intercept, float)[:, None] * nt, 0.0)) / z
+    q_out = np.fft.irfft(qh, n=nt, axis=1)
+    net_out = zd.A.T @ q
+    net_out[zd.sink_idx] += q_out
+    inflow = net_out[zd.aortic].copy()
+    net_out[zd.aortic] = 0.0
+    scale = max(np.max(np.abs(q)), 1e-300)
+    return ZeroDSolution(p, q, q_out, inflow, float(np.max(np.abs(net_out)) / scale))
+
+
+def _sink_rhs(zd, values):
+    out = np.zeros(zd.n_nodes, dtype=complex)
+    out[zd.sink_idx] = values
+    return out

@@ -34,3 +34,9 @@ def test_remove_and_hypoplastic(net):
 def test_bad_edits(net, edits, problem):
     with pytest.raises(ConfigError, match=problem):
         apply_variant(net, edits, "scenario.yaml: variant")
+
+
+def test_unknown_fields_of_an_edit_are_named(net):
+    with pytest.raises(ConfigError, match=r"variant\[0\]: scale_radius: unknown field\(s\) "
+                                          r"typo \(it takes factor, segment\)"):
+        apply_variant(net, [{"scale_radius": {"segment": "RPCoA", "factor": 1.4, "typo": 1}}])
