@@ -106,8 +106,8 @@ def main(argv=None):
         return _dispatch(args)
     except CowError as exc:
         sys.stderr.write(f"cow: error: {exc}\n")
-        return EXIT_BAD_INPUT if exc.__class__.__name__ in (
-            "ConfigError", "NetworkFileError", "ContractError") else 1
+        from cow_interfaces.errors import ContractError
+        return EXIT_BAD_INPUT if isinstance(exc, (ConfigError, ContractError)) else 1
     except KeyboardInterrupt:
         sys.stderr.write("cow: interrupted\n")
         return 130

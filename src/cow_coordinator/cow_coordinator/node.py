@@ -35,8 +35,8 @@ class CoordinatorNode(Node, Transport):
         self.timing = defaultdict(float)    # node -> compute seconds
         self.transport_s = 0.0
         self.bad_inputs = []
-        self.commands_sent = 0
         self._acks = {}                     # request id -> status body
+        self._awaiting = None               # the request id of the round trip under way
         self._cmd_pub = self.create_publisher(String, COMMAND.name, qos.profile(COMMAND.name))
         self._status_pub = self.create_publisher(String, STATUS.name, qos.profile(STATUS.name))
         # the run's status again every second, so a monitor that joins while a node is busy
@@ -75,6 +75,10 @@ class CoordinatorNode(Node, Transport):
             self._acks.setdefault(rid, body)
         elif body.get("state") == "error" and body.get("error"):
             self.bad_inputs.append(f"{name}: {body['error']}")
+        # a heartbeat repeats the node's last acknowledgement: the one awaited may have been lost
+        last = body.get("last_ack")
+        if isinstance(last, dict) and last.get("request_id") == self._awaiting:
+            self._acks.setdefault(self._awaiting, last)
 
     def _on_array(self, topic, msg):
         try:
@@ -97,7 +101,6 @@ class CoordinatorNode(Node, Transport):
     def send(self, request):
         self._cmd_pub.publish(jsonmsg.to_msg(COMMAND.name, request.command(), request.request_id))
         self._issued.add(request.request_id)
-        self.commands_sent += 1
 
     def publish_status(self, machine, progress=None, error=None):
         self._last_status = (machine, progress, error)
@@ -146,7 +149,13 @@ class CoordinatorNode(Node, Transport):
     def round_trip(self, req, machine):
         return self._round_trip(req, self.spin, machine)
 
+    #: seconds between the coordinator's checks of a request that takes long: is an input the
+    #: target waits for lost (ask its producer again), was the command itself lost (send it
+    #: again: nodes ignore a request id they already have), is announced data missing?
+    NUDGE_S = 1.0
+
     def _round_trip(self, req, spin, machine):
+        self._awaiting = req.request_id
         self.send(req)
         t0 = time.monotonic()
         deadline = t0 + req.timeout_s
@@ -159,8 +168,14 @@ class CoordinatorNode(Node, Transport):
                 if ack.get("state") == "error":
                     raise RunFailed(f"phase {machine.phase.value}: {req.target} node failed: "
                                     f"{ack.get('error')}")
+                asked = time.monotonic()
                 while not all(self.store.has(t, req.request_id) for t in req.expects):
                     spin(0.005)
+                    if time.monotonic() - asked > self.NUDGE_S:
+                        asked = time.monotonic()           # a data message lost on the way
+                        for t in req.expects:
+                            if not self.store.has(t, req.request_id):
+                                self._republish(req.target, t, req.request_id)
                     if time.monotonic() > deadline:
                         lost = [t for t in req.expects if not self.store.has(t, req.request_id)]
                         raise RunFailed(f"phase {machine.phase.value}: {req.target} node "
@@ -177,9 +192,9 @@ class CoordinatorNode(Node, Transport):
                 raise RunFailed(f"phase {machine.phase.value}: {req.target} node did not answer "
                                 f"'{req.phase}' (request {req.request_id}) within "
                                 f"{req.timeout_s:g} s")
-            if now - nudged > 1.0:
+            if now - nudged > self.NUDGE_S:
                 nudged = now
-                self._nudge(req)
+                self._nudge(req, t0)
 
     #: how long the coordinator reads what has already arrived before it names a node whose
     #: heartbeat looks stale: a coordinator descheduled for a while must not blame a node for
@@ -203,15 +218,26 @@ class CoordinatorNode(Node, Transport):
             raise RunFailed(f"phase {machine.phase.value}: {n} node stopped responding "
                             f"(no heartbeat for {now - self.last_seen[n]:.1f} s)")
 
-    def _nudge(self, req):
-        """A target waiting for an input that was lost: ask its producer to send it again."""
-        waiting = (self.status.get(req.target) or {}).get("waiting_for") or {}
+    def _nudge(self, req, sent):
+        """A request unanswered for a while: if the target waits for an input that was lost,
+        ask its producer to send it again; if the target's heartbeats since show neither the
+        request pending nor running (the command was lost on the way), send the command
+        again (a node runs a request id once)."""
+        st = self.status.get(req.target) or {}
+        waiting = st.get("waiting_for") or {}
         for topic, rid in waiting.items():
             producer = registry.producer(topic)
             if producer in self.nodes:
-                self._cmd_pub.publish(jsonmsg.to_msg(COMMAND.name, {
-                    "target": producer, "phase": "republish", "inputs": {},
-                    "params": {"topic": topic, "request_id": rid}}, 10 ** 9 + rid))
+                self._republish(producer, topic, rid)
+        seen = self.last_seen.get(req.target, 0.0)
+        if (seen > sent + self.NUDGE_S and req.request_id not in (st.get("pending") or ())
+                and st.get("request_id") != req.request_id):
+            self.send(req)
+
+    def _republish(self, producer, topic, rid):
+        self._cmd_pub.publish(jsonmsg.to_msg(COMMAND.name, {
+            "target": producer, "phase": "republish", "inputs": {},
+            "params": {"topic": topic, "request_id": rid}}, 10 ** 9 + rid))
 
     SHUTDOWN_RID = 10 ** 9 - 1
 
@@ -243,7 +269,7 @@ class CoordinatorNode(Node, Transport):
 
     def flush_recorder(self, spin, machine, timeout_s=10.0):
         counts = self.store.counts
-        counts[COMMAND.name] = self.commands_sent
+        counts[COMMAND.name] = len(self._issued)      # distinct commands (a resend is a copy)
         req = machine._req(Phase.FINALIZE, "recorder", "flush",
                            params={"counts": counts, "timeout_s": timeout_s})[0]
         req.timeout_s = timeout_s + 5.0

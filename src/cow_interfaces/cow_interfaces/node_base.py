@@ -57,6 +57,7 @@ class CowNode(Node):
         self._warm_up = None
         self.started = time.time()
         self._pending = OrderedDict()        # request_id -> command
+        self._last_ack = None                # the last acknowledgement (heartbeats repeat it)
         self._done = set()
         self._cache = {t: OrderedDict() for t in self.inputs}
         self._last_out = {}
@@ -104,7 +105,15 @@ class CowNode(Node):
                 "inputs_matched": {t: self.count_publishers(t) for t in self.inputs},
                 "command_matched": self.count_publishers(COMMAND.name),
                 "waiting_for": self._waiting_for(),
+                "pending": list(self._pending),
+                "last_ack": self._last_ack,
                 "uptime_s": round(time.time() - self.started, 3)}
+        if state in ("done", "error") and request_id is not None and (
+                timing is not None or state == "error" or (info or {}).get("phase")):
+            # an acknowledgement: every heartbeat repeats it until the next one, so a lost
+            # acknowledgement is recovered by the coordinator (cow_coordinator.node)
+            self._last_ack = {"node": self.cow_name, "state": state, "request_id": request_id,
+                              "error": error, "info": info, "timing_s": timing}
         self._status_pub.publish(jsonmsg.to_msg(node_status_topic(self.cow_name), body,
                                                 request_id))
 

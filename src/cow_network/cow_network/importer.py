@@ -221,7 +221,7 @@ def centerline_graph(path, pts, lines, radii, labels, scale):
     used = sorted({p for ln in lines for p in ln})
     bad = [b for b in bad if b in set(used)]
     if bad:
-        raise ImportFailed(f"{path}: point {bad[0]}: radius {radii[bad[0]]!r} must be a "
+        raise ImportFailed(f"{path}: point {bad[0]}: radius {float(radii[bad[0]])!r} must be a "
                            f"finite number > 0")
     # coincident points (within 1e-6 of the model's size) are one point
     size = float(np.ptp(pts[used], axis=0).max()) or 1.0

@@ -1,0 +1,203 @@
+"""Bringing your own anatomy (issue 16): VTK centerlines and CSV pairs imported into network
+files that validate and run as they are; bad input named in one line, no partial output."""
+import csv
+import json
+import os
+
+import numpy as np
+import pytest
+
+import anatomy
+import cowsim
+from cowtest import cow
+
+
+@pytest.fixture(scope="module")
+def centerlines(tmp_path_factory):
+    d = tmp_path_factory.mktemp("anatomy")
+    pts, cells, radius, labels = anatomy.geometry()
+    return str(d), anatomy.write_vtp(str(d / "cow.vtp"), pts, cells, radius, labels), \
+        (pts, cells, radius, labels)
+
+
+@pytest.fixture(scope="module")
+def imported(centerlines):
+    d, vtp, _ = centerlines
+    out = os.path.join(d, "net.json")
+    p = cow("network", "import", vtp, "--out", out, "--label-array", "CanonicalLabel")
+    assert p.returncode == 0, p.stderr
+    with open(out) as f:
+        return out, json.load(f), p.stdout
+
+
+def test_import_splits_at_bifurcations_merges_continuations_and_keeps_tapers(imported):
+    out, doc, stdout = imported
+    assert doc["format"] == "cowsim.network/2" and "4 sources" not in stdout
+    segs = {s.get("label") or s["id"]: s for s in doc["segments"]}
+    # every canonical vessel is one segment (the two-cell ICAs merged), none duplicated
+    for v in anatomy.VESSELS:
+        assert v[0] in segs, v[0]
+    assert not any(k.startswith("RICA_") for k in segs)
+    # the ICA follows its polyline: longer than the straight path between its ends
+    a, m, b = (np.array(anatomy.NODES[n]) for n in ("rica0", "rmid", "ricat"))
+    chord = np.linalg.norm(m - a) + np.linalg.norm(b - m)
+    assert chord < segs["RICA"]["length"] < 1.05 * chord
+    # tapers kept: 2.2 → 2.0 mm along the ICA
+    r = [k[1] for k in segs["RICA"]["radii"]]
+    assert r[0] > r[-1] and 2.0 <= min(r) and max(r) <= 2.2
+    # orientation: from the sources downstream; the sources start at the aortic coupling
+    assert [doc["segments"][i]["id"] for i in range(6)] == ["AoArch", "RArm", "RCCA", "LCCA",
+                                                            "RSUB", "LSUB"]
+    assert segs["RMCA"]["from"] == segs["RA1"]["from"]          # both leave the ICA terminus
+    # outlets: every free end but the inlets, territories from the labelled vessels upstream
+    terr = {}
+    for k in doc["sinks"]:
+        terr[k["territory"]] = terr.get(k["territory"], 0) + 1
+    assert terr == {"RMCA": 4, "LMCA": 4, "RACA": 2, "LACA": 2, "RPCA": 1, "LPCA": 1}
+    p = cow("network", "validate", out)
+    assert p.returncode == 0 and "valid network" in p.stdout
+
+
+def test_the_imported_network_runs_as_it_is(imported):
+    out, _, _ = imported
+    zerod = cowsim.simulate("baseline", network=out, oned={"enabled": False})
+    assert zerod.converged, zerod.message
+    full = cowsim.simulate("baseline", network=out)
+    assert full.converged and full.summary["model"]["oned"], full.message
+    s = full.summary
+    assert set(s["zarrinkoob"]["rows"]) >= {"RICA", "LICA", "RVA", "LVA", "RMCA", "LMCA"}
+    inflow = sum(s["vessels"][v]["mean_flow_ml_s"] for v in ("RICA", "LICA", "RVA", "LVA"))
+    assert inflow == pytest.approx(s["total_cerebral_flow_ml_s"], rel=1e-9)
+    assert all(v["mean_flow_ml_s"] > 0 for v in s["territories"].values())
+    assert abs(sum(s["attribution"]["RMCA"].values()) - 1) < 1e-9
+    # the 1D correction changes the 0D flows little (Eq 9 on a resistive network)
+    for t, v in s["territories"].items():
+        assert v["mean_flow_ml_s"] == pytest.approx(
+            zerod.summary["territories"][t]["mean_flow_ml_s"], rel=0.03)
+
+
+def _ends(doc):
+    used = {}
+    for s in doc["segments"]:
+        used[s["from"]] = used.get(s["from"], 0) + 1
+        used[s["to"]] = used.get(s["to"], 0) + 1
+    return used
+
+
+def test_import_with_source_and_sink_files_and_no_labels(centerlines, imported, tmp_path):
+    d, _, (pts, cells, radius, labels) = centerlines
+    bare = anatomy.write_vtp(str(tmp_path / "bare.vtp"), pts, cells, radius, None)
+    _, doc, _ = imported
+    xyz = {n["id"]: n["xyz"] for n in doc["nodes"]}
+    src = tmp_path / "sources.csv"
+    with open(src, "w") as f:
+        f.write("x_mm,y_mm,z_mm,label\n")
+        for lab, node in (("RICA", "rica0"), ("LICA", "lica0"), ("RVA", "rva0"),
+                          ("LVA", "lva0")):
+            x, y, z = anatomy.NODES[node]
+            f.write(f"{x + 0.3},{y},{z},{lab}\n")              # within the tolerance
+    snk = tmp_path / "sinks.csv"
+    with open(snk, "w") as f:
+        f.write("x_mm,y_mm,z_mm,territory\n")
+        for k in doc["sinks"]:
+            x, y, z = xyz[k["node"]]
+            f.write(f"{x},{y},{z},{k['territory']}\n")
+    out = str(tmp_path / "bare.json")
+    p = cow("network", "import", bare, "--out", out, "--sources", str(src), "--sinks", str(snk))
+    assert p.returncode == 0, p.stderr
+    with open(out) as f:
+        doc2 = json.load(f)
+    assert sorted(k["territory"] for k in doc2["sinks"]) == sorted(
+        k["territory"] for k in doc["sinks"])
+    r = cowsim.simulate("baseline", network=out, oned={"enabled": False})
+    assert r.converged
+    # a point that matches no end is named
+    with open(snk, "a") as f:
+        f.write("500,500,500,RMCA\n")
+    p = cow("network", "import", bare, "--out", str(tmp_path / "x.json"), "--sources",
+            str(src), "--sinks", str(snk))
+    assert p.returncode == 2 and "sink 'RMCA' at (500, 500, 500) mm matches no end" in p.stderr
+    assert not os.path.exists(str(tmp_path / "x.json"))
+
+
+def test_csv_pair_import(tmp_path):
+    nodes = tmp_path / "nodes.csv"
+    segs = tmp_path / "segments.csv"
+    nodes.write_text("id,x,y,z\n" + "\n".join(f"{n},{x},{y},{z}" for n, (x, y, z) in [
+        ("a", (-15, 0, -50)), ("b", (15, 0, -50)), ("j", (0, 10, 0)), ("m", (-25, 15, 5)),
+        ("n", (25, 15, 5)), ("p", (0, 40, 20))]) + "\n")
+    segs.write_text("id,from,to,radius,radius_to,length,label\n"
+                    "ra,a,j,2.0,1.9,55,RICA\nla,b,j,2.0,,55,LICA\n"
+                    "rm,j,m,1.4,1.3,30,RMCA\nlm,j,n,1.4,1.3,30,LMCA\naca,j,p,1.0,,40,RA2\n")
+    out = str(tmp_path / "net.json")
+    p = cow("network", "import", str(nodes), str(segs), "--out", out)
+    assert p.returncode == 0, p.stderr
+    with open(out) as f:
+        doc = json.load(f)
+    ra = next(s for s in doc["segments"] if s["id"] == "ra")
+    assert ra["radius"] == 2.0 and ra["radius_to"] == 1.9
+    assert {k["territory"] for k in doc["sinks"]} == {"RMCA", "LMCA", "RACA"}
+    r = cowsim.simulate("baseline", network=out, oned={"enabled": False},
+                        inversion={"enabled": False})
+    assert r.converged, r.message
+
+
+def _bad_files(tmp_path, geom):
+    import vtk
+    pts, cells, radius, labels = geom
+    out = {}
+    ug = vtk.vtkUnstructuredGrid()
+    p = vtk.vtkPoints()
+    p.InsertNextPoint(0, 0, 0)
+    ug.SetPoints(p)
+    w = vtk.vtkUnstructuredGridWriter()
+    out["ugrid"] = str(tmp_path / "grid.vtk")
+    w.SetFileName(out["ugrid"])
+    w.SetInputData(ug)
+    w.Write()
+    out["noradius"] = anatomy.write_vtp(str(tmp_path / "norad.vtp"), pts, cells, None, labels)
+    out["nolines"] = anatomy.write_vtp(str(tmp_path / "nolines.vtp"), pts, [], radius, [])
+    nan = radius.copy()
+    nan[5] = np.nan
+    out["nan"] = anatomy.write_vtp(str(tmp_path / "nan.vtp"), pts, cells, nan, labels)
+    neg = radius.copy()
+    neg[7] = -1.0
+    out["negative"] = anatomy.write_vtp(str(tmp_path / "neg.vtp"), pts, cells, neg, labels)
+    far = np.vstack([pts, pts[:3] + 1000.0])
+    n = len(pts)
+    out["disconnected"] = anatomy.write_vtp(str(tmp_path / "disc.vtp"), far,
+                                            cells + [[n, n + 1, n + 2]],
+                                            np.concatenate([radius, radius[:3]]),
+                                            labels + ["RP2"])
+    out["legacy"] = anatomy.write_vtp(str(tmp_path / "ok.vtk"), pts, cells, radius, labels,
+                                      legacy=True)
+    return out
+
+
+@pytest.mark.parametrize("case, problem", [
+    ("ugrid", "a vtkUnstructuredGrid, expected vtkPolyData"),
+    ("noradius", "no point-data radius array 'MaximumInscribedSphereRadius'"),
+    ("nolines", "no lines (polyline cells)"),
+    ("nan", "point 5: radius nan must be a finite number > 0"),
+    ("negative", "point 7: radius -1.0 must be a finite number > 0"),
+    ("disconnected", "disconnected pieces"),
+])
+def test_bad_vtk_input_is_one_line_and_writes_nothing(centerlines, tmp_path, case, problem):
+    files = _bad_files(tmp_path, centerlines[2])
+    out = str(tmp_path / "out.json")
+    p = cow("network", "import", files[case], "--out", out, "--label-array", "CanonicalLabel")
+    assert p.returncode == 2, p.stderr
+    assert problem in p.stderr and p.stderr.count("\n") == 1 and "Traceback" not in p.stderr
+    assert files[case] in p.stderr                              # the file is named
+    assert not os.path.exists(out)
+
+
+def test_legacy_vtk_imports_like_vtp(centerlines, imported, tmp_path):
+    files = _bad_files(tmp_path, centerlines[2])
+    out = str(tmp_path / "legacy.json")
+    p = cow("network", "import", files["legacy"], "--out", out, "--label-array",
+            "CanonicalLabel")
+    assert p.returncode == 0, p.stderr
+    with open(out) as f:
+        legacy = json.load(f)
+    assert [s["id"] for s in legacy["segments"]] == [s["id"] for s in imported[1]["segments"]]
