@@ -108,3 +108,360 @@ def read_targets(path, known_segments, known_territories):
     if not out:
         raise CalibrationError(f"{path}: no targets")
     return out
+
+
+# ---------------------------------------------------------------------------- parameters
+@dataclass
+class Parameter:
+    name: str            # e.g. territory_demand:RMCA
+    family: str
+    key: str             # the source, territory or segment label it acts on
+    initial: float
+    lower: float
+    upper: float
+    unit: str
+    log: bool = True     # fitted in log space (positive quantities)
+
+
+def distal_tree(doc, territory):
+    """Segment ids of a territory's distal tree: the 1D segments without a canonical label
+    all of whose downstream outlets belong to the territory."""
+    from cow_interfaces.labels import SEGMENTS
+
+    terr = {k["node"]: k["territory"] for k in doc["sinks"]}
+    out_of = {}
+    for s in doc["segments"]:
+        out_of.setdefault(s["from"], []).append(s)
+    memo = {}
+
+    def below(node):
+        if node not in memo:
+            memo[node] = set()
+            found = {terr[node]} if node in terr else set()
+            for s in out_of.get(node, ()):
+                found |= below(s["to"])
+            memo[node] = found
+        return memo[node]
+    return [s["id"] for s in doc["segments"]
+            if s.get("model", "1d") == "1d" and s.get("label") not in SEGMENTS
+            and below(s["to"]) == {territory}]
+
+
+def parameters(specs, doc):
+    """The parameters named by ``specs`` (a family name expands to one per source or
+    territory) for the network document ``doc``; one-line errors for unknown names."""
+    sources = [_segment(doc, s).get("label") or s for s in doc["sources"]]
+    territories = list(dict.fromkeys(k["territory"] for k in doc["sinks"]))
+    out = []
+    for spec in specs:
+        family, _, key = spec.partition(":")
+        if family not in FAMILIES:
+            known = ", ".join(f"{f}[:KEY]" if f != "radius" else "radius:LABEL" for f in FAMILIES)
+            raise CalibrationError(f"--params: unknown parameter {spec!r} (known: {known})")
+        if family == "radius":
+            if not key:
+                raise CalibrationError("--params: radius needs a segment label (radius:LABEL)")
+            seg = _segment(doc, key)
+            r = seg.get("radius", seg["radii"][0][1] if "radii" in seg else None)
+            out.append(Parameter(spec, family, key, float(_equivalent_mm(seg, r)),
+                                 0.2 * float(_equivalent_mm(seg, r)),
+                                 5.0 * float(_equivalent_mm(seg, r)), "mm"))
+            continue
+        keys = [key] if key else (sources if family == "inlet_resistance" else territories)
+        for k in keys:
+            name = f"{family}:{k}"
+            if family == "inlet_resistance":
+                if k not in sources:
+                    raise CalibrationError(f"--params {name}: {k!r} is not a source of the "
+                                           f"network ({', '.join(sources)})")
+                out.append(Parameter(name, family, k, 0.01, 1e-5, 100.0, "mmHg*s/mL"))
+            else:
+                if k not in territories:
+                    raise CalibrationError(f"--params {name}: {k!r} is not a territory of the "
+                                           f"network ({', '.join(territories)})")
+                if family == "distal_length_ratio" and not distal_tree(doc, k):
+                    raise CalibrationError(f"--params {name}: territory {k} has no distal "
+                                           f"tree (no unlabelled segments that feed only it)")
+                init = float((doc.get("territories") or {}).get(k, {}).get("demand", 1.0)) \
+                    if family == "territory_demand" else 1.0
+                out.append(Parameter(name, family, k, init, 0.05, 20.0, "1"))
+    names = [p.name for p in out]
+    dup = next((n for n in names if names.count(n) > 1), None)
+    if dup:
+        raise CalibrationError(f"--params: {dup} is given twice")
+    if not out:
+        raise CalibrationError("--params: no parameters")
+    return out
+
+
+def _segment(doc, key):
+    for s in doc["segments"]:
+        if s["id"] == key or s.get("label") == key:
+            return s
+    raise CalibrationError(f"--params: segment {key!r} is not in network '{doc['name']}'")
+
+
+def _equivalent_mm(seg, r):
+    if "radii" not in seg:
+        return r
+    from cow_network.taper import equivalent_radius
+    return equivalent_radius(seg["radii"])
+
+
+def apply(doc, params, values):
+    """The network document with the parameters at ``values`` (a new document)."""
+    from cow_network.loader import FORMAT_2
+
+    out = copy.deepcopy(doc)
+    for p, v in zip(params, values):
+        v = float(v)
+        if p.family == "territory_demand":
+            out["format"] = FORMAT_2
+            out.setdefault("territories", {}).setdefault(p.key, {})["demand"] = v
+        elif p.family == "distal_length_ratio":
+            base = {s["id"]: s for s in doc["segments"]}
+            ids = set(distal_tree(doc, p.key))
+            for s in out["segments"]:
+                if s["id"] in ids:
+                    s["length"] = base[s["id"]]["length"] * v
+                    if "radii" in s:
+                        s["radii"] = [[a * v, r] for a, r in base[s["id"]]["radii"]]
+        elif p.family == "radius":
+            s = _segment(out, p.key)
+            if "radii" in s:
+                f = v / _equivalent_mm(s, None)
+                s["radii"] = [[a, r * f] for a, r in s["radii"]]
+            else:
+                if "radius_to" in s:
+                    s["radius_to"] *= v / s["radius"]
+                s["radius"] = v
+        elif p.family == "inlet_resistance":
+            src = next(s for s in out["segments"] if s["id"] in out["sources"]
+                       and (s.get("label") or s["id"]) == p.key)
+            prox = f"prox_{p.key}"
+            node = f"{src['from']}_{prox}"
+            seg = next((s for s in out["segments"] if s["id"] == prox), None)
+            if seg is None:
+                xyz = next(n.get("xyz", [0, 0, 0]) for n in out["nodes"]
+                           if n["id"] == src["from"])
+                out["nodes"].append({"id": node, "xyz": list(xyz)})
+                seg = {"id": prox, "from": src["from"], "to": node, "length": 1.0,
+                       "radius": 5.0, "model": "0d",
+                       "note": "proximal inlet resistance (cow calibrate)"}
+                out["segments"].insert(out["segments"].index(src), seg)
+                src["from"] = node
+            seg["resistance"] = v
+    return out
+
+
+# ---------------------------------------------------------------------------- the fit
+@dataclass
+class Calibration:
+    """The result of :func:`calibrate`: the fitted parameters (values, standard errors),
+    every target's model value and residual z, the calibrated network document and scenario,
+    the condition number of the Jacobian, warnings (unidentifiable parameters), and
+    least_squares' status and message."""
+
+    parameters: list
+    values: np.ndarray
+    se: np.ndarray
+    targets: list
+    initial_model: np.ndarray
+    model: np.ndarray
+    network: dict
+    scenario: object
+    condition_number: float
+    identifiable: list
+    warnings: list = field(default_factory=list)
+    cost: float = 0.0
+    evaluations: int = 0
+    status: int = 0
+    message: str = ""
+
+    @property
+    def z(self):
+        return (self.model - np.array([t.value for t in self.targets])) / np.array(
+            [t.sd for t in self.targets])
+
+    def table(self):
+        import pandas as pd
+
+        return pd.DataFrame([{"parameter": p.name, "initial": p.initial, "value": v, "se": e,
+                              "lower": p.lower, "upper": p.upper, "unit": p.unit,
+                              "identifiable": ok}
+                             for p, v, e, ok in zip(self.parameters, self.values, self.se,
+                                                    self.identifiable)]).set_index("parameter")
+
+
+def _evaluate(scen, doc, params, targets, values):
+    from cow_coordinator.api import simulate
+
+    res = simulate(scen.replace(network=apply(doc, params, values)), figures=False)
+    if not res.ok:
+        at = ", ".join(f"{p.name}={v:.4g}" for p, v in zip(params, values))
+        raise CalibrationError(f"calibrate: the run at {at} {res.status}: {res.message}")
+    flows = {s: q for s, q in zip(res.segments["label"], res.segments["mean_flow_ml_s"]) if s}
+    flows.update(zip(res.segments.index, res.segments["mean_flow_ml_s"]))
+    summ = dict(res.summary)
+    summ["_sources"] = [s["label"] for s in res.record.topology["sources"]]
+    return np.array([t.model(summ, flows) for t in targets])
+
+
+def calibrate(scenario, targets_csv, specs, max_evaluations=400, stream=None) -> Calibration:
+    """Fit the parameters ``specs`` of ``scenario`` (a Scenario, name or path) to the targets
+    of ``targets_csv``; see the module docstring."""
+    import scipy.optimize as so
+
+    from cow_coordinator.run import network_document
+    from cow_coordinator.scenario import load_scenario
+    from cow_network.loader import to_document
+
+    scen = load_scenario(scenario)
+    _, path, net = network_document(scen, parsed=True)
+    doc = to_document(net)                    # mm, mmHg·s/mL: what the parameters act on
+    known = {s.label for s in net.segments if s.label} | {s.id for s in net.segments}
+    targets = read_targets(targets_csv, known, {k.territory for k in net.sinks})
+    params = parameters(specs, doc)
+    x0 = np.array([math.log(p.initial) if p.log else p.initial for p in params])
+    lo = np.array([math.log(p.lower) if p.log else p.lower for p in params])
+    hi = np.array([math.log(p.upper) if p.log else p.upper for p in params])
+    value = np.array([t.value for t in targets])
+    sd = np.array([t.sd for t in targets])
+    to_values = lambda x: np.array([math.exp(v) if p.log else v      # noqa: E731
+                                    for p, v in zip(params, x)])
+    calls = [0]
+
+    def residual(x):
+        calls[0] += 1
+        m = _evaluate(scen, doc, params, targets, to_values(x))
+        if stream is not None and calls[0] % 10 == 1:
+            stream.write(f"  calibrate: evaluation {calls[0]}, cost "
+                         f"{0.5 * float(np.sum(((m - value) / sd) ** 2)):.4g}\n")
+            stream.flush()
+        return (m - value) / sd
+
+    r0 = residual(x0)
+    initial_model = r0 * sd + value
+    fit = so.least_squares(residual, x0, bounds=(lo, hi), x_scale=1.0, diff_step=1e-4,
+                           max_nfev=max_evaluations, method="trf")
+    x = fit.x
+    values = to_values(x)
+    J = fit.jac
+    sv = np.linalg.svd(J, compute_uv=False) if J.size else np.array([0.0])
+    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+    cov = np.linalg.pinv(J.T @ J)
+    se_fit = np.sqrt(np.clip(np.diag(cov), 0, None))
+    se = np.array([v * s if p.log else s for p, v, s in zip(params, values, se_fit)])
+    identifiable, warnings = _identifiability(J, params)
+    model = fit.fun * sd + value
+    out_doc = apply(doc, params, values)
+    cal = Calibration(params, values, se, targets, initial_model, model, out_doc,
+                      scen.replace(network=out_doc), cond, identifiable, warnings,
+                      float(fit.cost), calls[0], int(fit.status), str(fit.message))
+    return cal
+
+
+#: a parameter whose column of J is below this share of the largest, or that makes up most of
+#: a direction of J whose singular value is below this share of the largest, cannot be
+#: identified from the targets
+IDENTIFIABILITY = 1e-6
+
+
+def _identifiability(J, params):
+    """(identifiable per parameter, warnings naming the others)."""
+    norms = np.linalg.norm(J, axis=0)
+    ok = [True] * len(params)
+    warnings = []
+    top = float(norms.max()) if norms.size else 0.0
+    for k, p in enumerate(params):
+        if top == 0.0 or norms[k] <= IDENTIFIABILITY * top:
+            ok[k] = False
+            warnings.append(f"{p.name} cannot be identified from these targets: they do not "
+                            f"depend on it (sensitivity {norms[k]:.2g} against {top:.2g})")
+    _, s, vt = np.linalg.svd(J, full_matrices=True)
+    s = np.concatenate([s, np.zeros(vt.shape[0] - len(s))])
+    for i in np.flatnonzero(s <= IDENTIFIABILITY * (s[0] if s.size else 0.0)):
+        load = np.abs(vt[i])                     # the parameters in a direction J misses
+        members = [k for k in np.flatnonzero(load >= 0.1) if ok[k]]
+        for k in members:
+            ok[k] = False
+        if len(members) >= 2:
+            warnings.append(f"{', '.join(params[k].name for k in members)} cannot be told "
+                            f"apart by these targets (they move the model together)")
+        elif members:
+            warnings.append(f"{params[members[0]].name} cannot be identified from these "
+                            f"targets")
+    return ok, warnings
+
+
+# ---------------------------------------------------------------------------- outputs, CLI
+def write(cal: Calibration, out_dir: str):
+    """DIR/network.json, DIR/scenario.yaml (runs as it is), DIR/parameters.csv,
+    DIR/targets.csv, DIR/calibration.json — each written whole or not at all."""
+    import yaml
+
+    os.makedirs(out_dir, exist_ok=True)
+    net_path = os.path.join(out_dir, "network.json")
+    scen = cal.scenario
+    data = {"name": f"{scen.name}_calibrated", **scen.data, "network": "network.json"}
+    files = {
+        "network.json": json.dumps(cal.network, indent=1) + "\n",
+        "scenario.yaml": "# calibrated by cow calibrate (calibration.json)\n"
+                         + yaml.safe_dump(data, sort_keys=False),
+        "parameters.csv": cal.table().to_csv(),
+        "targets.csv": _targets_csv(cal),
+        "calibration.json": json.dumps({
+            "scenario": scen.name, "status": cal.status, "message": cal.message,
+            "cost": cal.cost, "evaluations": cal.evaluations,
+            "condition_number": cal.condition_number, "warnings": cal.warnings,
+            "parameters": [{"name": p.name, "initial": p.initial, "value": float(v),
+                            "se": float(e), "unit": p.unit, "identifiable": ok}
+                           for p, v, e, ok in zip(cal.parameters, cal.values, cal.se,
+                                                  cal.identifiable)],
+            "targets": [{"target": t.name, "unit": t.unit, "value": t.value, "sd": t.sd,
+                         "model_initial": float(a), "model": float(b), "z": float(z)}
+                        for t, a, b, z in zip(cal.targets, cal.initial_model, cal.model,
+                                              cal.z)]}, indent=1) + "\n"}
+    for name, text in files.items():
+        tmp = os.path.join(out_dir, f".{name}.tmp-{os.getpid()}")
+        with open(tmp, "w") as f:
+            f.write(text)
+        os.replace(tmp, os.path.join(out_dir, name))
+    return net_path
+
+
+def _targets_csv(cal):
+    rows = ["target,unit,value,sd,model_initial,model,z"]
+    for t, a, b, z in zip(cal.targets, cal.initial_model, cal.model, cal.z):
+        rows.append(f"{t.name},{t.unit},{t.value:g},{t.sd:g},{a:.6g},{b:.6g},{z:.4g}")
+    return "\n".join(rows) + "\n"
+
+
+def add_args(p):
+    p.add_argument("scenario", help="scenario name or YAML path (its network is calibrated)")
+    p.add_argument("--targets", required=True, help="CSV target,value,sd,unit")
+    p.add_argument("--params", required=True,
+                   help="comma-separated: inlet_resistance[:SOURCE], territory_demand[:T], "
+                        "distal_length_ratio[:T], radius:LABEL")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--max-evaluations", type=int, default=400)
+    p.add_argument("--quiet", action="store_true")
+
+
+def cmd(args):
+    import sys
+
+    specs = [s.strip() for s in args.params.split(",") if s.strip()]
+    cal = calibrate(args.scenario, args.targets, specs, args.max_evaluations,
+                    None if args.quiet else sys.stderr)
+    write(cal, args.out)
+    print(f"calibrated {len(cal.parameters)} parameters to {len(cal.targets)} targets in "
+          f"{cal.evaluations} runs: cost {cal.cost:.4g}, condition number "
+          f"{cal.condition_number:.3g}")
+    print(cal.table()[["value", "se", "unit", "identifiable"]].to_string())
+    for w in cal.warnings:
+        print(f"warning: {w}")
+    print(f"outputs: {os.path.abspath(args.out)}/ (scenario.yaml, network.json, parameters.csv, "
+          f"targets.csv, calibration.json); run it: cow run "
+          f"{os.path.join(args.out, 'scenario.yaml')} --out DIR")
+    return 0

@@ -19,7 +19,11 @@ COMMANDS = {
                        _lazy("cow_studies.autoregulation", "add_args"),
                        _lazy("cow_studies.autoregulation", "cmd")),
     "reproduce": ("run every condition of the paper and write report.html",
-                  _lazy("cow_studies.reproduce", "add_args"), _lazy("cow_studies.reproduce", "cmd")),
+                  _lazy("cow_studies.reproduce", "add_args"),
+                  _lazy("cow_studies.reproduce", "cmd")),
+    "calibrate": ("fit a network's parameters to measured flows (docs/own-anatomy.md)",
+                  _lazy("cow_studies.calibrate", "add_args"),
+                  _lazy("cow_studies.calibrate", "cmd")),
     "bench": ("measure the models and the whole system (benchmarks/results)",
               _lazy("cow_studies.bench", "add_args"), _lazy("cow_studies.bench", "cmd")),
 }

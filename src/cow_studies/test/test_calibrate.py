@@ -1,0 +1,99 @@
+"""Calibration (issue 16.3): targets made by the model from known parameters are recovered to
+< 1 %; a deliberately unidentifiable parameter is reported; bad targets and parameters are
+one-line errors; the written scenario runs as it is."""
+import os
+
+import numpy as np
+import pytest
+
+from cow_coordinator.api import simulate
+from cow_coordinator.run import network_document
+from cow_coordinator.scenario import load_scenario
+from cow_network.loader import to_document
+from cow_studies import calibrate as C
+
+TRUTH = {"territory_demand:RMCA": 1.25, "territory_demand:LACA": 0.85,
+         "inlet_resistance:RVA": 0.8, "radius:RP1": 1.1}
+
+
+@pytest.fixture(scope="module")
+def scen():
+    return load_scenario("baseline", oned={"enabled": False}, inversion={"enabled": False})
+
+
+@pytest.fixture(scope="module")
+def targets(scen, tmp_path_factory):
+    """Flows of the model at TRUTH (mL/min and shares), SD 1 %."""
+    _, _, net = network_document(scen, parsed=True)
+    doc = to_document(net)
+    params = C.parameters(list(TRUTH), doc)
+    res = simulate(scen.replace(network=C.apply(doc, params, list(TRUTH.values()))))
+    flows = {s: q for s, q in zip(res.segments["label"], res.segments["mean_flow_ml_s"]) if s}
+    summ = dict(res.summary, _sources=["RICA", "LICA", "RVA", "LVA"])
+    path = tmp_path_factory.mktemp("cal") / "targets.csv"
+    rows = [("RICA", "mL/min"), ("LICA", "mL/min"), ("RVA", "%"), ("LVA", "%"),
+            ("RMCA", "mL/min"), ("LMCA", "mL/min"), ("RA2", "mL/min"), ("LA2", "mL/min"),
+            ("RP1", "mL/s"), ("LACA", "%"), ("tCBF", "mL/min")]
+    with open(path, "w") as f:
+        f.write("target,value,sd,unit\n")
+        for name, unit in rows:
+            v = C.Target(name, 0, 1, unit).model(summ, flows)
+            f.write(f"{name},{v:.12g},{0.01 * abs(v):.6g},{unit}\n")
+    return str(path)
+
+
+def test_known_parameters_are_recovered(scen, targets, tmp_path):
+    cal = C.calibrate(scen, targets, list(TRUTH))
+    for p, v in zip(cal.parameters, cal.values):
+        assert v == pytest.approx(TRUTH[p.name], rel=0.01), p.name
+    assert all(cal.identifiable) and not cal.warnings
+    assert np.all(np.abs(cal.z) < 0.05) and np.all(cal.se > 0)
+    assert 1 <= cal.condition_number < 1e4
+    C.write(cal, str(tmp_path))
+    for name in ("scenario.yaml", "network.json", "parameters.csv", "targets.csv",
+                 "calibration.json"):
+        assert os.path.getsize(tmp_path / name) > 0, name
+    # the calibrated scenario runs as it is and gives the targets' flows
+    again = simulate(str(tmp_path / "scenario.yaml"))
+    assert again.converged
+    assert again.vessels.loc["RMCA", "mean_flow_ml_s"] * 60 == pytest.approx(
+        float(open(targets).read().split("RMCA,")[1].split(",")[0]), rel=1e-3)
+
+
+def test_an_unidentifiable_parameter_is_named(scen, targets):
+    # the A2 radius and the ACA tree's length act in series: the targets see their sum only
+    cal = C.calibrate(scen, targets, ["territory_demand:RMCA", "radius:RA2",
+                                      "distal_length_ratio:RACA"], max_evaluations=40)
+    ok = dict(zip([p.name for p in cal.parameters], cal.identifiable))
+    assert ok == {"territory_demand:RMCA": True, "radius:RA2": False,
+                  "distal_length_ratio:RACA": False}
+    assert any("radius:RA2, distal_length_ratio:RACA cannot be told apart" in w
+               for w in cal.warnings)
+    assert cal.condition_number > 1e5
+
+
+@pytest.mark.parametrize("content, problem", [
+    ("target,value,sd,unit\nNOSUCH,1,1,mL/min\n", "target 'NOSUCH' is neither a segment"),
+    ("target,value,sd,unit\nRMCA,1,1,L/h\n", "unit 'L/h' not one of"),
+    ("target,value,sd,unit\nRMCA,1,0,mL/min\n", "sd > 0"),
+    ("target,value,sd,unit\ntCBF,1,1,%\n", "tCBF has no share"),
+    ("name,value\nRMCA,1\n", "header must be target,value,sd,unit"),
+])
+def test_bad_targets_are_named(scen, tmp_path, content, problem):
+    f = tmp_path / "t.csv"
+    f.write_text(content)
+    with pytest.raises(C.CalibrationError, match=problem) as err:
+        C.calibrate(scen, str(f), ["territory_demand:RMCA"])
+    assert str(err.value).startswith(str(f))
+
+
+@pytest.mark.parametrize("spec, problem", [
+    ("speed_of_light", "unknown parameter 'speed_of_light'"),
+    ("radius:NOSUCH", "segment 'NOSUCH' is not in network"),
+    ("territory_demand:RFOO", "'RFOO' is not a territory of the network"),
+    ("inlet_resistance:BA", "'BA' is not a source"),
+    ("radius", "radius needs a segment label"),
+])
+def test_bad_parameters_are_named(scen, targets, spec, problem):
+    with pytest.raises(C.CalibrationError, match=problem):
+        C.calibrate(scen, targets, [spec])
