@@ -1,94 +1,114 @@
-"""Calibrate and write the default network (src/cow_network/cow_network/data/default_network.json).
+"""Calibrate and write the default network (src/cow_network/cow_network/data/default_network.json)
+— a call of `cow calibrate` (cow_studies.calibrate) on the builder's network.
 
-The calibrated quantities are the length/radius ratios λ of the distal trees per territory type
-(cow_network.anatomy.DEFAULT_TREE) and the vertebral artery radius (Alastruey 2007: 1.36 mm;
-reported VA diameters are ~3–4 mm). Calibration uses the baseline only (complete CoW, no
-stenosis, cycle-mean 0D with the Table A2 beds at the default prescribed aortic pressure): it
-minimises Σ z² of the 10 Zarrinkoob rows, z = (model − mean)/SD, subject to the autoregulation
-plateau (every territory flow within ±14.5 % of its baseline at mean aortic pressure 60 and
-120 mmHg with CAM — the ±15 % requirement with a 0.5 % margin). The variants are not looked at.
+The geometry is cow_network.anatomy.build_default_network (Alastruey 2007 circle, Padmos 2022
+M1/A2/SCA, the seeded Murray distal trees with the length/radius ratios of DEFAULT_TREE). The
+calibration uses the baseline only (complete circle, no stenosis), as the shipped baseline
+scenario runs it but with the 0D network alone (the closed-loop heart, the Table A2 beds; the
+1D correction changes the flows by < 1 %): weighted least squares of each territory's demand
+(its bed conductance against Table A2; one for both sides) and the vertebral radius (both
+sides) against Zarrinkoob et al.
+2015 — the ten relative rows of the complete circle (% of the inlets' and of the outlet
+vessels' sums) and the absolute flows (tCBF, ICA, VA, BA, M1, A1, P2; mL/min), each with its
+SD. The variants are not looked at. The plateau of autoregulation is a constraint (every
+territory within ±15 % of its baseline at mean aortic pressure 60 and 120 mmHg with CAM): the
+anterior cerebral trees, the longest (λ = 80) and so the first to lose it when the beds draw
+more, are shortened by a factor from a short list, longest first, until the calibrated network
+keeps the plateau.
 
-    .venv/bin/python tools/calibrate_default_network.py [--quick]
+    .venv/bin/python tools/calibrate_default_network.py [--out DIR]
 """
 import argparse
-import itertools
 import json
 import os
 import sys
-
-import numpy as np
+import tempfile
 
 import cowsim
-from cow_heart.prescribed import PrescribedHeart
-from cow_network.anatomy import (DEFAULT_SEED, DEFAULT_TREE, DEFAULT_VA_RADIUS_MM,
-                                 build_default_network)
+from cow_coordinator import zarrinkoob
+from cow_network.anatomy import DEFAULT_SEED, DEFAULT_TREE, DEFAULT_VA_RADIUS_MM, \
+    build_default_network
 from cow_network.build import default_network_path
 from cow_network.loader import parse_network, to_document
+from cow_studies import calibrate as C
+from cow_studies.autoregulation import BAND, autoregulation_curve
 
-GRID = {"MCA": [10, 20], "ACA": [40, 60, 70, 80, 90, 100], "PCA": [10, 20, 40],
-        "VA": [1.36, 1.45, 1.55, 1.65, 1.75, 1.85]}
-PLATEAU = (60.0, 120.0)
-LIMIT = 0.145
-
-
-#: the cycle-mean 0D model with the Table A2 beds at a prescribed aortic pressure (the loop of
-#: every run, in-process, CAM converged to 1e-6 mmHg, no 1D, no inversion)
-ZEROD = {"heart": {"mode": "prescribed"}, "oned": {"enabled": False},
-         "inversion": {"enabled": False}, "cam": {"tolerance_mmHg": 1e-6}}
+PARAMS = ["territory_demand:RACA+LACA", "territory_demand:RMCA+LMCA",
+          "territory_demand:RPCA+LPCA", "radius:RVA+LVA"]
+ACA_TREE_FACTORS = (1.0, 0.85, 0.7, 0.55, 0.4)
 
 
-def evaluate(tree, p_mean, va):
-    net = build_default_network(tree, va_radius_mm=va)
-    scen = cowsim.Scenario(name="calibration").replace(network=to_document(net), **ZEROD)
-    base = cowsim.simulate(scen).raise_for_status()
-    block = base.summary["zarrinkoob"]
-    z2 = sum(((r["model_pct"] - r["mean_pct"]) / r["sd_pct"]) ** 2 for r in block["rows"].values())
-    t0 = base.territories["mean_flow_ml_s"]
-    worst = 0.0
-    for p in PLATEAU:
-        res = cowsim.simulate(scen, baseline=base, heart={"mode": "prescribed", "mean_mmHg": p})
-        tf = res.raise_for_status().territories["mean_flow_ml_s"]
-        worst = max(worst, max(abs(tf[t] / t0[t] - 1.0) for t in t0.index))
-    return z2, worst, block
+def targets_csv(path):
+    """The Zarrinkoob 2015 targets: the complete circle's relative rows and the absolute
+    flows, each with its SD."""
+    ref = zarrinkoob.absolute_reference()
+    labels = zarrinkoob.vessel_labels("complete", "R")
+    with open(path, "w") as f:
+        f.write("# Zarrinkoob et al. 2015 (cow_coordinator/data): relative rows of the complete "
+                "circle, absolute flows\ntarget,value,sd,unit\n")
+        for row, (mean, sd) in zarrinkoob.reference()["complete"].items():
+            f.write(f"{labels[row]},{mean},{sd},%\n")
+        for name, (_, quantity) in zarrinkoob.ABSOLUTE_ROWS.items():
+            mean, sd, _ = ref[quantity]
+            f.write(f"{name},{mean},{sd},mL/min\n")
+    return path
+
+
+def _calibrate(doc):
+    """(calibration, plateau deviation, relative block, absolute block) of a network."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "built.json")
+        with open(path, "w") as f:
+            json.dump(doc, f)
+        scen = cowsim.load_scenario("baseline", network=path, oned={"enabled": False},
+                                    inversion={"enabled": False})
+        cal = C.calibrate(scen, targets_csv(os.path.join(tmp, "targets.csv")), PARAMS)
+    curve = autoregulation_curve(cal.scenario, pressures=(60, 120))
+    worst = max(abs(v - 1.0) for row in curve.rows for k, v in row.items()
+                if k.endswith("_cam"))
+    res = cowsim.simulate(cal.scenario).raise_for_status()
+    return cal, worst, res.summary["zarrinkoob"], res.summary["zarrinkoob_absolute"]
 
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--quick", action="store_true",
-                    help="evaluate (and write) the builder's DEFAULT_TREE only")
+    ap.add_argument("--out", default=None, help="also write the calibration's files here")
     args = ap.parse_args()
-    p_mean = float(PrescribedHeart(None, 1.0, 100).p_ao.mean())
-    best = None
-    combos = [(*[DEFAULT_TREE[k]["lam"] for k in ("MCA", "ACA", "PCA")], DEFAULT_VA_RADIUS_MM)] \
-        if args.quick else itertools.product(GRID["MCA"], GRID["ACA"], GRID["PCA"], GRID["VA"])
-    for lm, la, lp, va in combos:
-        tree = {"MCA": {"lam": lm}, "ACA": {"lam": la, "generations": 3}, "PCA": {"lam": lp}}
-        z2, worst, block = evaluate(tree, p_mean, va)
-        ok = worst <= LIMIT
-        print(f"lambda MCA {lm:4} ACA {la:4} PCA {lp:4} VA r {va:.2f} mm  z2 {z2:7.3f}  "
-              f"plateau dev {worst:.3f}  {'ok' if ok else 'violates'}  baseline "
-              f"{block['passed']}/10", flush=True)
-        if ok and (best is None or z2 < best[0]):
-            best = (z2, worst, tree, block, va)
-    if best is None:
-        sys.exit("no grid point satisfies the plateau constraint")
-    z2, worst, tree, block, va = best
-    net = build_default_network(tree, va_radius_mm=va)
-    net.provenance["calibration"] = {
-        "tool": "tools/calibrate_default_network.py", "objective": "sum z^2, 10 baseline rows",
-        "constraint": f"territory flow within +/-{LIMIT:.0%} at mean P_ao {PLATEAU} mmHg with CAM",
-        "result": {"z2": round(z2, 4), "plateau_max_deviation": round(worst, 4),
-                   "baseline_rows_within": block["passed"]},
-        "mean_aortic_pressure_mmHg": round(p_mean, 3)}
-    doc = to_document(net)
+    net = build_default_network(DEFAULT_TREE, va_radius_mm=DEFAULT_VA_RADIUS_MM)
+    built = to_document(net)
+    tree = C.parameters(["distal_length_ratio:RACA", "distal_length_ratio:LACA"], built)
+    for factor in ACA_TREE_FACTORS:
+        cal, worst, rel, absolute = _calibrate(C.apply(built, tree, [factor, factor]))
+        print(f"ACA trees x{factor}: relative rows {rel['passed']}/10, absolute rows "
+              f"{absolute['passed']}/{absolute['total']} within mean ± SD; plateau deviation "
+              f"at 60/120 mmHg {worst:.3f} (limit {BAND})", flush=True)
+        if worst <= BAND and rel["passed"] == 10:
+            break
+    else:
+        sys.exit("no ACA tree length keeps the plateau and the relative rows")
+    if args.out:
+        C.write(cal, args.out)
+    print(cal.table()[["value", "se", "unit"]].to_string())
+    doc = cal.network
+    doc["name"] = net.name
+    doc["provenance"] = dict(net.provenance)
+    doc["provenance"]["calibration"] = {
+        "tool": "tools/calibrate_default_network.py (cow calibrate)",
+        "objective": "weighted least squares: Zarrinkoob 2015 relative rows (complete) and "
+                     "absolute flows, baseline only",
+        "aca_tree_length_factor": factor,
+        "parameters": {p.name: round(float(v), 6) for p, v in zip(cal.parameters, cal.values)},
+        "result": {"cost": round(cal.cost, 4), "relative_within": rel["passed"],
+                   "absolute_within": absolute["passed"], "absolute_rows": absolute["total"],
+                   "plateau_max_deviation_60_120": round(worst, 4),
+                   "condition_number": round(cal.condition_number, 2)}}
     parse_network(doc, "calibrated")       # must load
     path = default_network_path()
     with open(path, "w") as f:
         json.dump(doc, f, indent=1)
         f.write("\n")
-    print(f"best: {tree} VA radius {va} mm  z2 {z2:.3f}  plateau {worst:.3f}  -> "
-          f"{os.path.relpath(path)}")
-    print(f"seed {DEFAULT_SEED}, {len(net.segments)} segments, {len(net.sinks)} outlets")
+    print(f"-> {os.path.relpath(path)} (seed {DEFAULT_SEED}, {len(doc['segments'])} segments, "
+          f"{len(doc['sinks'])} outlets)")
 
 
 if __name__ == "__main__":

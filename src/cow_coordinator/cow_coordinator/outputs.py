@@ -100,6 +100,7 @@ def summary(rec: RunRecord) -> dict:
         "J": [float(j) for j in rec.J],
         "vessels": vessels,
         "zarrinkoob": zarrinkoob.compare(flows, scen.condition, ipsi),
+        "zarrinkoob_absolute": zarrinkoob.compare_absolute(flows),
         "communicating": comm,
         "total_cerebral_flow_ml_s": float(np.sum(rec.outlet_flow)),
         "territories": territory_flows(rec),

@@ -27,6 +27,15 @@ def flow_table(summ) -> str:
                          f"{'yes' if r['within'] else 'NO'}")
     lines.append(f"Zarrinkoob comparison ({z['condition']}): {z['passed']}/{z['total']} within "
                  f"mean ± SD")
+    a = summ.get("zarrinkoob_absolute")
+    if a and a["rows"]:
+        lines.append(f"{'absolute':7} {'model':>10}  {'Zarrinkoob 2015':>18}  within  (confidence)")
+        for label, r in a["rows"].items():
+            lines.append(f"{label:7} {r['model_ml_min']:6.0f} mL/min  {r['mean_ml_min']:7.0f} ± "
+                         f"{r['sd_ml_min']:3.0f} mL/min  {'yes' if r['within'] else 'NO':3}     "
+                         f"({r['confidence']})")
+        lines.append(f"absolute flows: {a['passed']}/{a['total']} within mean ± SD (confidence "
+                     f"B: two secondary sources agree, C: back-derived; data/zarrinkoob2015.csv)")
     comm = ", ".join(f"{k} {v['mean_flow_ml_s']:+.3f} mL/s ({v['direction'].replace('_', ' ')})"
                      for k, v in summ["communicating"].items())
     lines.append(f"communicating arteries: {comm}")

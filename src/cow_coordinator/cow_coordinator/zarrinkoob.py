@@ -55,3 +55,47 @@ def compare(mean_flow: dict, condition: str, ipsi: str = "R") -> dict:
                            "within": bool(abs(pct - mean) <= sd + 1e-9)}
     return {"condition": condition, "ipsilateral": ipsi, "rows": rows,
             "passed": sum(v["within"] for v in rows.values()), "total": len(rows)}
+
+
+#: the absolute rows (Zarrinkoob et al. 2015, data/zarrinkoob2015.csv; per side where the
+#: paper gives one value for each side): summary row → (label(s) read, csv quantity)
+ABSOLUTE_ROWS = {
+    "tCBF": (("RICA", "LICA", "RVA", "LVA"), "tCBF (sum ICA+VA)"),
+    "RICA": (("RICA",), "ICA (per side)"), "LICA": (("LICA",), "ICA (per side)"),
+    "RVA": (("RVA",), "VA (per side)"), "LVA": (("LVA",), "VA (per side)"),
+    "BA": (("BA",), "BA"),
+    "RMCA": (("RMCA",), "MCA (per side; M1)"), "LMCA": (("LMCA",), "MCA (per side; M1)"),
+    "RA1": (("RA1",), "ACA (per side; A1)"), "LA1": (("LA1",), "ACA (per side; A1)"),
+    "RP2": (("RP2",), "PCA (per side; P2)"), "LP2": (("LP2",), "PCA (per side; P2)"),
+}
+
+
+def absolute_reference():
+    """{quantity: (mean, sd, confidence)} of the absolute flows (mL/min, group 'all')."""
+    path = resources.files("cow_coordinator").joinpath("data", "zarrinkoob2015.csv")
+    with open(str(path), encoding="utf-8") as f:
+        lines = [line for line in f if not line.startswith("#")]
+    out = {}
+    for row in csv.DictReader(lines):
+        if row["group"] == "all" and row["unit"] == "mL/min" and row["mean"] and row["sd"]:
+            out[row["quantity"]] = (float(row["mean"]), float(row["sd"]),
+                                    row["confidence"].split()[0])
+    return out
+
+
+def compare_absolute(mean_flow: dict) -> dict:
+    """The summary's ``zarrinkoob_absolute`` block from {label: mean flow mL/s}: per row the
+    model's flow in mL/min against the population mean ± SD, and the literature value's
+    confidence (A stated, B two sources agree, C back-derived: data/zarrinkoob2015.csv)."""
+    ref = absolute_reference()
+    rows = {}
+    for name, (labels, quantity) in ABSOLUTE_ROWS.items():
+        if not all(lab in mean_flow for lab in labels):
+            continue
+        q = 60.0 * sum(float(mean_flow[lab]) for lab in labels)
+        mean, sd, conf = ref[quantity]
+        rows[name] = {"row": quantity, "model_ml_min": q, "mean_ml_min": mean,
+                      "sd_ml_min": sd, "within": bool(abs(q - mean) <= sd + 1e-9),
+                      "confidence": conf}
+    return {"rows": rows, "passed": sum(r["within"] for r in rows.values()),
+            "total": len(rows)}

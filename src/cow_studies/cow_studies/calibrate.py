@@ -24,6 +24,9 @@ Parameters (``--params``; a family name means one per source or territory):
 * ``distal_length_ratio[:TERRITORY]`` — the scale of the lengths of a territory's distal tree
   (the unlabelled segments whose outlets all belong to it);
 * ``radius:LABEL`` — a segment's radius, mm (a taper is scaled with it).
+
+Keys joined by ``+`` make one parameter that acts on each of them (``territory_demand:RACA+LACA``:
+one demand for both anterior territories; ``radius:RVA+LVA``: one radius for both vertebrals).
 """
 from __future__ import annotations
 
@@ -115,7 +118,7 @@ def read_targets(path, known_segments, known_territories):
 class Parameter:
     name: str            # e.g. territory_demand:RMCA
     family: str
-    key: str             # the source, territory or segment label it acts on
+    key: str             # the source, territory or segment label it acts on ("A+B": each)
     initial: float
     lower: float
     upper: float
@@ -161,28 +164,21 @@ def parameters(specs, doc):
         if family == "radius":
             if not key:
                 raise CalibrationError("--params: radius needs a segment label (radius:LABEL)")
-            seg = _segment(doc, key)
-            r = seg.get("radius", seg["radii"][0][1] if "radii" in seg else None)
-            out.append(Parameter(spec, family, key, float(_equivalent_mm(seg, r)),
-                                 0.2 * float(_equivalent_mm(seg, r)),
-                                 5.0 * float(_equivalent_mm(seg, r)), "mm"))
+            r = [float(_equivalent_mm(_segment(doc, k), _segment(doc, k).get("radius")))
+                 for k in key.split("+")]
+            r0 = float(np.mean(r))
+            out.append(Parameter(spec, family, key, r0, 0.2 * r0, 5.0 * r0, "mm"))
             continue
         keys = [key] if key else (sources if family == "inlet_resistance" else territories)
         for k in keys:
             name = f"{family}:{k}"
+            for part in k.split("+"):
+                _check_key(family, name, part, doc, sources, territories)
             if family == "inlet_resistance":
-                if k not in sources:
-                    raise CalibrationError(f"--params {name}: {k!r} is not a source of the "
-                                           f"network ({', '.join(sources)})")
                 out.append(Parameter(name, family, k, 0.01, 1e-5, 100.0, "mmHg*s/mL"))
             else:
-                if k not in territories:
-                    raise CalibrationError(f"--params {name}: {k!r} is not a territory of the "
-                                           f"network ({', '.join(territories)})")
-                if family == "distal_length_ratio" and not distal_tree(doc, k):
-                    raise CalibrationError(f"--params {name}: territory {k} has no distal "
-                                           f"tree (no unlabelled segments that feed only it)")
-                init = float((doc.get("territories") or {}).get(k, {}).get("demand", 1.0)) \
+                init = float(np.mean([float((doc.get("territories") or {}).get(t, {}).get(
+                    "demand", 1.0)) for t in k.split("+")])) \
                     if family == "territory_demand" else 1.0
                 out.append(Parameter(name, family, k, init, 0.05, 20.0, "1"))
     names = [p.name for p in out]
@@ -192,6 +188,20 @@ def parameters(specs, doc):
     if not out:
         raise CalibrationError("--params: no parameters")
     return out
+
+
+def _check_key(family, name, key, doc, sources, territories):
+    if family == "inlet_resistance":
+        if key not in sources:
+            raise CalibrationError(f"--params {name}: {key!r} is not a source of the "
+                                   f"network ({', '.join(sources)})")
+        return
+    if key not in territories:
+        raise CalibrationError(f"--params {name}: {key!r} is not a territory of the network "
+                               f"({', '.join(territories)})")
+    if family == "distal_length_ratio" and not distal_tree(doc, key):
+        raise CalibrationError(f"--params {name}: territory {key} has no distal tree (no "
+                               f"unlabelled segments that feed only it)")
 
 
 def _segment(doc, key):
@@ -210,48 +220,50 @@ def _equivalent_mm(seg, r):
 
 def apply(doc, params, values):
     """The network document with the parameters at ``values`` (a new document)."""
-    from cow_network.loader import FORMAT_2
-
     out = copy.deepcopy(doc)
     for p, v in zip(params, values):
-        v = float(v)
-        if p.family == "territory_demand":
-            out["format"] = FORMAT_2
-            out.setdefault("territories", {}).setdefault(p.key, {})["demand"] = v
-        elif p.family == "distal_length_ratio":
-            base = {s["id"]: s for s in doc["segments"]}
-            ids = set(distal_tree(doc, p.key))
-            for s in out["segments"]:
-                if s["id"] in ids:
-                    s["length"] = base[s["id"]]["length"] * v
-                    if "radii" in s:
-                        s["radii"] = [[a * v, r] for a, r in base[s["id"]]["radii"]]
-        elif p.family == "radius":
-            s = _segment(out, p.key)
-            if "radii" in s:
-                f = v / _equivalent_mm(s, None)
-                s["radii"] = [[a, r * f] for a, r in s["radii"]]
-            else:
-                if "radius_to" in s:
-                    s["radius_to"] *= v / s["radius"]
-                s["radius"] = v
-        elif p.family == "inlet_resistance":
-            src = next(s for s in out["segments"] if s["id"] in out["sources"]
-                       and (s.get("label") or s["id"]) == p.key)
-            prox = f"prox_{p.key}"
-            node = f"{src['from']}_{prox}"
-            seg = next((s for s in out["segments"] if s["id"] == prox), None)
-            if seg is None:
-                xyz = next(n.get("xyz", [0, 0, 0]) for n in out["nodes"]
-                           if n["id"] == src["from"])
-                out["nodes"].append({"id": node, "xyz": list(xyz)})
-                seg = {"id": prox, "from": src["from"], "to": node, "length": 1.0,
-                       "radius": 5.0, "model": "0d",
-                       "note": "proximal inlet resistance (cow calibrate)"}
-                out["segments"].insert(out["segments"].index(src), seg)
-                src["from"] = node
-            seg["resistance"] = v
+        for key in p.key.split("+"):
+            _apply_one(doc, out, p.family, key, float(v))
     return out
+
+
+def _apply_one(doc, out, family, key, v):
+    from cow_network.loader import FORMAT_2
+
+    if family == "territory_demand":
+        out["format"] = FORMAT_2
+        out.setdefault("territories", {}).setdefault(key, {})["demand"] = v
+    elif family == "distal_length_ratio":
+        base = {s["id"]: s for s in doc["segments"]}
+        ids = set(distal_tree(doc, key))
+        for s in out["segments"]:
+            if s["id"] in ids:
+                s["length"] = base[s["id"]]["length"] * v
+                if "radii" in s:
+                    s["radii"] = [[a * v, r] for a, r in base[s["id"]]["radii"]]
+    elif family == "radius":
+        s = _segment(out, key)
+        if "radii" in s:
+            f = v / _equivalent_mm(s, None)
+            s["radii"] = [[a, r * f] for a, r in s["radii"]]
+        else:
+            if "radius_to" in s:
+                s["radius_to"] *= v / s["radius"]
+            s["radius"] = v
+    elif family == "inlet_resistance":
+        src = next(s for s in out["segments"] if s["id"] in out["sources"]
+                   and (s.get("label") or s["id"]) == key)
+        prox = f"prox_{key}"
+        node = f"{src['from']}_{prox}"
+        seg = next((s for s in out["segments"] if s["id"] == prox), None)
+        if seg is None:
+            xyz = next(n.get("xyz", [0, 0, 0]) for n in out["nodes"] if n["id"] == src["from"])
+            out["nodes"].append({"id": node, "xyz": list(xyz)})
+            seg = {"id": prox, "from": src["from"], "to": node, "length": 1.0, "radius": 5.0,
+                   "model": "0d", "note": "proximal inlet resistance (cow calibrate)"}
+            out["segments"].insert(out["segments"].index(src), seg)
+            src["from"] = node
+        seg["resistance"] = v
 
 
 # ---------------------------------------------------------------------------- the fit
