@@ -62,11 +62,12 @@ TABLE_A2 = {
 #: * CER (cerebellum: SCA, AICA, PICA outlets): the PCA row at 0.83 of its conductance — the
 #:   vertebrals carry about 200 mL/min and the two P2s 108 mL/min (Zarrinkoob et al. 2015), so
 #:   the cerebellum takes about 90 mL/min, 45 per side, 0.83 of a PCA territory's 54;
-#: * OPH (the ophthalmic artery's bed): the ACA row at 0.15 of its conductance, about 10 mL/min
-#:   at the baseline pressure — an assumption of the order of ophthalmic flows, to be calibrated
-#:   against a subject's measurement (cow calibrate, territory_demand).
+#: * OPH (the ophthalmic artery's bed): the ACA row at 0.20 of its conductance — Zarrinkoob et
+#:   al. 2015 measured the ophthalmic artery at 2 % of tCBF per side (14 mL/min), about 0.2 of
+#:   an A1's 82 mL/min; the bed is an ACA-type bed scaled to it (calibrate a subject's with
+#:   cow calibrate, territory_demand).
 TERRITORY_TYPES = {"ACA": ("ACA", 1.0), "MCA": ("MCA", 1.0), "PCA": ("PCA", 1.0),
-                   "CER": ("PCA", 0.83), "OPH": ("ACA", 0.15)}
+                   "CER": ("PCA", 0.83), "OPH": ("ACA", 0.20)}
 
 OVERRIDABLE = ("V_sa0", "G_q", "C_a0", "dC_plus", "dC_minus", "R_sa0", "R_v", "P_v", "P_ic",
                "impaired")
