@@ -11,6 +11,7 @@ import pytest
 
 from cowtest import COW, ROOT, alive as _alive, children_of as _children_of, cow, load_summary
 from cow_bag.mcap_io import bag_info, deserialize, read_messages
+from cow_heart.parameters import EF_RANGE
 from cow_interfaces import arrays
 from cow_interfaces.labels import COMMUNICATING, SEGMENTS
 
@@ -69,7 +70,8 @@ def test_baseline_multiprocess_summary(baseline_runs):
     assert 4.5 <= h["cardiac_output_l_min"] <= 6.0
     assert 105 <= h["aortic_systolic_mmHg"] <= 135 and 65 <= h["aortic_diastolic_mmHg"] <= 90
     assert h["aortic_diastolic_mmHg"] < h["aortic_mean_mmHg"] < h["aortic_systolic_mmHg"]
-    assert 0.55 <= h["lv_ejection_fraction"] <= 0.65 and h["cycles_to_periodic"] <= 15
+    assert EF_RANGE[0] <= h["lv_ejection_fraction"] <= EF_RANGE[1]
+    assert h["cycles_to_periodic"] <= 15
     assert os.path.getsize(os.path.join(out, "figures", "heart.png")) > 10000
     # the inversion ran after convergence: attributions per territory sum to one
     assert set(s["attribution"]) == {"RACA", "LACA", "RMCA", "LMCA", "RPCA", "LPCA"}

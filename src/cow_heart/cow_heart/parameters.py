@@ -3,8 +3,9 @@
 * Chambers: Table A1 of the paper (Liang et al. 2009): active/passive elastances, activation
   timings for τ = 1 s (scaled with the period), viscoelasticity S_v = 0.0005·P. Dead volumes:
   Korakianitis & Shi 2006 (LV 5, RV 10, LA 4, RA 4 mL; shared/ref/liang2009_heart.yaml). The
-  paper takes V₀ = 0, which with Table A1 gives an LV ejection fraction of 0.67, above the
-  physiological 0.55–0.65; with the K&S dead volumes it is 0.646 (docs/model.md).
+  paper takes V₀ = 0, which with Table A1 gives an LV ejection fraction of 0.67; with the K&S
+  dead volumes it is 0.646 at an 8 mL/s cerebral load (0.651 at the default network's 10.8),
+  both inside the normal range EF_RANGE (docs/model.md).
 * Valves (Eq 3): no values in the paper; the geometric estimates of shared/ref/liang2009_heart.yaml
   (B = ρ/2A², L = ρl/A with l = 1 cm) and a small viscous resistance 0.005 mmHg·s/mL.
 * Systemic and pulmonary loops: Korakianitis & Shi 2006 (as checked in
@@ -22,6 +23,10 @@ from __future__ import annotations
 import copy
 
 from cow_interfaces.errors import ConfigError
+
+#: normal LV ejection fraction, 52–72 % (Lang et al. 2015, ASE/EACVI chamber quantification,
+#: men; 54–74 % women): the validation range of the heart's tests
+EF_RANGE = (0.52, 0.72)
 
 DEFAULTS = {
     "chambers": {   # E_A (active), E_B (passive) mmHg/mL; V0 mL

@@ -6,7 +6,7 @@ import pytest
 from cow_heart.build import build_heart
 from cow_heart.closed_loop import ClosedLoopHeart
 from cow_heart.elastance import e_atrium, e_ventricle
-from cow_heart.parameters import heart_parameters
+from cow_heart.parameters import EF_RANGE, heart_parameters
 from cow_interfaces.errors import ConfigError
 
 Q_CER = np.full(100, 8.0)
@@ -24,7 +24,7 @@ def test_physiology_at_rest(periodic_heart):
     assert 4.5 <= m["cardiac_output_l_min"] <= 6.0
     assert 105 <= m["aortic_systolic_mmHg"] <= 135
     assert 65 <= m["aortic_diastolic_mmHg"] <= 90
-    assert 0.55 <= m["lv_ejection_fraction"] <= 0.65
+    assert EF_RANGE[0] <= m["lv_ejection_fraction"] <= EF_RANGE[1]
     assert m["valve_openings_last_cycle"] == [1, 1, 1, 1]        # no chattering
 
 
