@@ -201,3 +201,48 @@ def test_legacy_vtk_imports_like_vtp(centerlines, imported, tmp_path):
     with open(out) as f:
         legacy = json.load(f)
     assert [s["id"] for s in legacy["segments"]] == [s["id"] for s in imported[1]["segments"]]
+
+
+def test_import_with_prescribed_inflows(centerlines, tmp_path):
+    """--inflow gives a source a measured waveform instead of the heart: no coupling for it;
+    with every source prescribed, no aortic node at all."""
+    _, vtp, _ = centerlines
+    t = np.arange(20) / 20
+    q = 240 + 80 * np.sin(2 * np.pi * t)                       # mL/min, mean 240
+    with open(tmp_path / "ica.csv", "w") as f:
+        f.write("t_s,q_ml_min\n" + "".join(f"{a * 0.85:.4f},{b:.4f}\n" for a, b in zip(t, q)))
+    with open(tmp_path / "va.csv", "w") as f:
+        f.write("t_s,p_mmhg\n0,90\n0.5,100\n")
+    out = str(tmp_path / "mixed.json")
+    p = cow("network", "import", vtp, "--out", out, "--label-array", "CanonicalLabel",
+            "--inflow", f"RICA={tmp_path / 'ica.csv'}",
+            "--inflow", f"LVA={tmp_path / 'va.csv'}:20")
+    assert p.returncode == 0, p.stderr
+    for kind in ("RICA (flow)", "LVA (pressure)", "LICA (heart)"):
+        assert kind in p.stdout
+    with open(out) as f:
+        doc = json.load(f)
+    assert doc["aortic_node"] == "AO"
+    assert "RCCA" not in {s["id"] for s in doc["segments"]}          # no coupling for RICA
+    r = cowsim.simulate("baseline", network=out, oned={"enabled": False},
+                        inversion={"enabled": False}).raise_for_status()
+    assert r.vessels["mean_flow_ml_s"]["RICA"] == pytest.approx(4.0, rel=1e-9)
+
+    every = [a for s in ("RICA", "LICA", "RVA", "LVA")
+             for a in ("--inflow", f"{s}={tmp_path / 'ica.csv'}")]
+    out = str(tmp_path / "all.json")
+    p = cow("network", "import", vtp, "--out", out, "--label-array", "CanonicalLabel", *every)
+    assert p.returncode == 0, p.stderr
+    with open(out) as f:
+        doc = json.load(f)
+    assert doc["aortic_node"] is None
+    assert not any(s.get("model") == "0d" for s in doc["segments"])
+    r = cowsim.simulate("baseline", network=out, oned={"enabled": False},
+                        inversion={"enabled": False}).raise_for_status()
+    assert r.summary["total_cerebral_flow_ml_s"] == pytest.approx(16.0, rel=1e-9)
+
+    bad = str(tmp_path / "bad.json")
+    p = cow("network", "import", vtp, "--out", bad, "--label-array", "CanonicalLabel",
+            "--inflow", f"RPCA={tmp_path / 'ica.csv'}")
+    assert p.returncode == 2 and "--inflow: RPCA is not a source" in p.stderr
+    assert p.stderr.count("\n") == 1 and not os.path.exists(bad)

@@ -77,6 +77,10 @@ def parser():
     m.add_argument("--tolerance-mm", type=float,
                    help="how far a --sources/--sinks point may be from its end point")
     m.add_argument("--name", help="network name (default: the file's)")
+    m.add_argument("--inflow", action="append", default=[], metavar="LABEL=FILE[:R_P]",
+                   help="a source's prescribed inflow instead of the heart: a flow waveform "
+                        "CSV (t_s,q_ml_s|q_ml_min), or a pressure waveform (t_s,p_mmhg|p_kpa) "
+                        "behind R_P mmHg*s/mL; repeat per source")
 
     for name, (help_text, add_args, _) in plugin_commands().items():
         add_args(sub.add_parser(name, help=help_text))
@@ -159,7 +163,9 @@ def cmd_run(args):
 
     def started(scen):              # every input checked: the run starts
         if not args.quiet:
-            sys.stderr.write(f"cowsim run '{scen.name}': {scen.model_description()}\n")
+            from cow_coordinator.run import inflow_kinds
+            sys.stderr.write(f"cowsim run '{scen.name}': "
+                             f"{scen.model_description(inflow_kinds(scen))}\n")
 
     code, summ, error = run(args.scenario, args.out, single_process=args.single_process,
                             domain=args.domain, discovery=args.discovery, quiet=args.quiet,
@@ -213,15 +219,16 @@ def cmd_import(args):
     from cow_network.loader import parse_network
 
     files = args.file
+    inflow = dict(importer.inflow_option(t) for t in args.inflow)
     if any(f.endswith((".vtp", ".vtk")) for f in files):
         if len(files) != 1:
             raise ConfigError("network import: one centerline file at a time")
         doc = importer.import_centerlines(files[0], args.units, args.radius_array,
                                           args.label_array, args.sources, args.sinks,
-                                          args.tolerance_mm, args.name)
+                                          args.tolerance_mm, args.name, inflow)
     elif len(files) == 2 and all(f.endswith(".csv") for f in files):
         doc = importer.import_csv(files, args.units, args.sources, args.sinks,
-                                  args.tolerance_mm, args.name)
+                                  args.tolerance_mm, args.name, inflow)
     else:
         raise ConfigError("network import: give a .vtp/.vtk centerline file or a nodes.csv "
                           "and a segments.csv")
@@ -238,7 +245,7 @@ def cmd_import(args):
     net = parse_network(doc, out)
     n1d = sum(1 for s in net.segments if s.model == "1d")
     tapered = sum(1 for s in net.segments if s.radii)
-    sources = ", ".join(net.segment(s).name for s in net.sources)
+    sources = ", ".join(f"{k} ({v})" for k, v in net.inflow_kinds().items())
     print(f"{out}: network '{net.name}': {len(net.nodes)} nodes, {len(net.segments)} segments "
           f"({n1d} 1D, {tapered} tapered), sources {sources}, {len(net.sinks)} outlets in "
           f"{', '.join(sorted({k.territory for k in net.sinks}))}")

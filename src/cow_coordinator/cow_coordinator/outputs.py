@@ -89,7 +89,9 @@ def summary(rec: RunRecord) -> dict:
         "status": "converged" if rec.converged else "not_converged",
         "message": "" if rec.converged else
         f"not converged in {rec.outer_iterations} outer iterations",
-        "model": {"description": scen.model_description(), "heart": scen.heart.mode,
+        "model": {"description": scen.model_description(
+            {s["label"]: s.get("inflow", {}).get("kind", "heart")
+             for s in rec.topology["sources"]}), "heart": scen.heart.mode,
                   "cam": bool(scen.cam.enabled), "oned": bool(scen.oned.enabled),
                   "inversion": bool(scen.inversion.enabled)},
         "cam": bool(scen.cam.enabled),
@@ -141,7 +143,8 @@ SPLIT_RULE = ("each territory's Table A2 bed is split over its outlets with weig
 
 def boundary_conditions(rec: RunRecord) -> dict:
     """Every boundary condition the run used, so that another solver can rebuild it
-    (docs/model.md, "Reproducing a run elsewhere"): the inlet (aortic node, heart), each
+    (docs/model.md, "Reproducing a run elsewhere"): the inlet (aortic node, heart, each
+    source's inflow condition), each
     outlet's bed (its share of the territory's Table A2 bed, venous and intracranial pressure,
     set-point, the final bed law) and the file with the final segment resistances."""
     from cow_cam.conversions import beds_from_topology
@@ -151,7 +154,8 @@ def boundary_conditions(rec: RunRecord) -> dict:
     beds = beds_from_topology(topo, scen.cam.territories)
     inlet = {"aortic_node": topo["aortic_node"], "heart": scen.heart.mode,
              "period_s": float(rec.period), "samples_per_cycle": scen.samples_per_cycle,
-             "sources": [s["label"] for s in topo["sources"]]}
+             "sources": [s["label"] for s in topo["sources"]],
+             "inflow": {s["label"]: s.get("inflow", {"kind": "heart"}) for s in topo["sources"]}}
     if scen.heart.mode == "prescribed":
         from cow_heart.prescribed import default_waveform_path
         inlet["waveform"] = scen.heart.waveform or default_waveform_path()
@@ -209,7 +213,11 @@ def mass_residual(rec: RunRecord) -> float:
     for i, s in enumerate(topo["segments"]):
         bal[idx[s["from"]]] -= rec.segment_flow[i]
         bal[idx[s["to"]]] += rec.segment_flow[i]
-    skip = {idx[topo["aortic_node"]]} | {idx[k["node"]] for k in topo["sinks"]}
+    skip = {idx[k["node"]] for k in topo["sinks"]} | {
+        idx[s["node"]] for s in topo["sources"] if s.get("inflow", {}).get("kind", "heart")
+        != "heart"}
+    if topo["aortic_node"] is not None:
+        skip.add(idx[topo["aortic_node"]])
     keep = [i for i in range(len(idx)) if i not in skip]
     scale = max(np.max(np.abs(rec.segment_flow)), 1e-300)
     return float(np.max(np.abs(bal[keep])) / scale) if keep else 0.0

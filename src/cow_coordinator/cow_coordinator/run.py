@@ -26,7 +26,7 @@ def network_document(scen, parsed=False):
     document given in memory (the Python API); validated now, before any node starts.
     ``parsed``: also the parsed Network (document, path, network)."""
     from cow_network.build import resolve_network
-    from cow_network.loader import parse_network, read_document
+    from cow_network.loader import parse_network, read_document, self_contained
 
     if isinstance(scen.network, dict):
         path = f"{scen.path}: network"
@@ -35,7 +35,13 @@ def network_document(scen, parsed=False):
         path = resolve_network(scen.network_path)
         doc = read_document(path)
     net = parse_network(doc, path)
+    doc = self_contained(doc, net)
     return (doc, path, net) if parsed else (doc, path)
+
+
+def inflow_kinds(scen) -> dict:
+    """Source label → its inflow kind (heart, flow, pressure) in the scenario's network."""
+    return network_document(scen, parsed=True)[2].inflow_kinds()
 
 
 def _validate_edits(scen, base_net):

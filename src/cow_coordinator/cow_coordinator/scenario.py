@@ -213,10 +213,16 @@ class Scenario:
     def is_baseline_anatomy(self) -> bool:
         return not self.variant and not self.stenosis
 
-    def model_description(self) -> str:
-        """Which model runs, in words (the first line of `cow run`)."""
+    def model_description(self, inflow: dict | None = None) -> str:
+        """Which model runs, in words (the first line of `cow run`); ``inflow``: source label →
+        its inflow kind (heart, flow, pressure; cow_network.inlets), when known."""
         heart = ("closed-loop heart" if self.heart.mode == "model" else
                  "prescribed aortic pressure")
+        own = {k: v for k, v in (inflow or {}).items() if v != "heart"}
+        if own:
+            at = ", ".join(f"{k} ({v})" for k, v in own.items())
+            heart = (f"{heart}, prescribed inflow at {at}" if len(own) < len(inflow) else
+                     f"prescribed inflow at every source: {at} ({heart} not coupled)")
         return (f"{self.condition}, CAM {'on' if self.cam.enabled else 'off'}, 1D "
                 f"{'on' if self.oned.enabled else 'off'}, {heart}, inversion "
                 f"{'on' if self.inversion.enabled else 'off'}")

@@ -81,7 +81,7 @@ class NetworkAdapter(Adapter):
     def on_solve_mean(self, p, inputs):
         self._require_model()
         p_ao, bed = self._bc(inputs)
-        mean = self.model.solve_mean(float(p_ao.values.mean()), bed)
+        mean = self.model.solve_mean(float(p_ao.values.mean()), bed, nt=len(p_ao.values))
         self.mean = mean
         state = np.column_stack([mean.outlet_flow, mean.outlet_pressure])
         return Reply({"inflow_ml_s": mean.inflow, "stenosis_iterations": mean.stenosis_iterations,
@@ -90,7 +90,7 @@ class NetworkAdapter(Adapter):
     def on_solve_cycle(self, p, inputs):
         self._require_model()
         p_ao, bed = self._bc(inputs)
-        mean = self.model.solve_mean(float(p_ao.values.mean()), bed)
+        mean = self.model.solve_mean(float(p_ao.values.mean()), bed, nt=len(p_ao.values))
         cyc = self.model.solve_cycle(p_ao.values, bed, mean, p_ao.period)
         self.cycle, self.period = cyc, p_ao.period
         return (Reply({"inflow_ml_s": float(cyc.inflow.mean()), "residual": cyc.residual,

@@ -24,14 +24,22 @@ def topology_payload(model, condition: str = "") -> dict:
         "aortic_node": net.aortic_node,
         "nodes": [{"id": n, "xyz": list(xyz)} for n, xyz in net.nodes.items()],
         "segments": segs,
-        "sources": [{"segment": sid, "label": by_id[sid].name, "node": by_id[sid].a}
-                    for sid in net.sources],
+        "sources": [{"segment": sid, "label": by_id[sid].name, "node": by_id[sid].a,
+                     "inflow": inflow_payload(net.inflow.get(sid))} for sid in net.sources],
         "sinks": sinks_payload(net),
         "territories": net.territory_info(),
         "labels": net.label_map(),
         "stenoses": [{"segment": net.segments[i].id, "a": a, "b": b}
                      for i, a, b in model.stenoses],
     }
+
+
+def inflow_payload(cond) -> dict:
+    """A source's inflow condition as the topology carries it: {kind: heart}, or the
+    prescribed waveform (cow_network.inlets, inline samples) with its cycle mean."""
+    if cond is None:
+        return {"kind": "heart"}
+    return {**cond.to_document(), "mean": cond.mean(), "origin": cond.origin}
 
 
 def sinks_payload(net) -> list:

@@ -22,6 +22,7 @@ def describe(net) -> dict:
         "resistance_mmHg_s_per_mL": [float(r.min()), float(r.max())],
         "aortic_node": net.aortic_node,
         "sources": [net.segment(s).name for s in net.sources],
+        "inflow": net.inflow_kinds(),
         "sinks": len(net.sinks),
         "sinks_per_territory": dict(sorted(Counter(k.territory for k in net.sinks).items())),
         "canonical_labels_present": [lab for lab in SEGMENTS if net.has_segment(lab)],
@@ -38,7 +39,8 @@ def format_info(info: dict) -> str:
              f"  radius {info['radius_mm'][0]:.3g}-{info['radius_mm'][1]:.3g} mm, resistance "
              f"{info['resistance_mmHg_s_per_mL'][0]:.3g}-{info['resistance_mmHg_s_per_mL'][1]:.3g}"
              f" mmHg*s/mL",
-             f"  aortic node {info['aortic_node']}; sources {', '.join(info['sources'])}",
+             f"  aortic node {info['aortic_node']}; sources "
+             + ", ".join(f"{s} ({info['inflow'][s]})" for s in info["sources"]),
              f"  sinks {info['sinks']}: " + ", ".join(f"{t} {n}" for t, n in
                                                        info["sinks_per_territory"].items())]
     if info["canonical_labels_missing"]:

@@ -37,6 +37,7 @@ import numpy as np
 
 from cow_interfaces.errors import ConfigError
 from cow_interfaces.labels import SOURCES
+from cow_network.inlets import InflowError, parse_inflow, waveform_kind
 from cow_network.loader import FORMAT_2, LENGTH_UNITS, parse_network
 
 DEFAULT_RADIUS_ARRAY = "MaximumInscribedSphereRadius"
@@ -356,11 +357,13 @@ def _match(path, points, ends, tol_mm, what):
 
 
 def build_document(name, nodes_mm, segments, source_of_end, sink_of_end, provenance,
-                   description=""):
-    """A cowsim.network/1 document from nodes (id → xyz mm) and segments (dicts with id, from,
+                   description="", inflow=None):
+    """A cowsim.network/2 document from nodes (id → xyz mm) and segments (dicts with id, from,
     to, length mm, radius mm[, radius_to | radii], label) oriented so that flow runs from the
     sources to the sinks; ``source_of_end`` {end node: source label}, ``sink_of_end`` {end
-    node: territory}."""
+    node: territory}; ``inflow`` {source label: its inflow condition mapping} for the sources
+    that take a prescribed inflow instead of the heart (no coupling for them; none at all, and no
+    aortic node, when every source has one)."""
     # orient every segment downstream: breadth-first from the sources' ends
     adj = defaultdict(list)
     for s in segments:
@@ -380,8 +383,9 @@ def build_document(name, nodes_mm, segments, source_of_end, sink_of_end, provena
     for s in segments:
         if order.get(s["to"], 0) < order.get(s["from"], 0):
             _reverse(s)
-    src_labels = [source_of_end[n] for n in source_of_end]
-    c_nodes, c_segs, starts = aortic_coupling(src_labels)
+    inflow = inflow or {}
+    heart_fed = [source_of_end[n] for n in source_of_end if source_of_end[n] not in inflow]
+    c_nodes, c_segs, starts = aortic_coupling(heart_fed) if heart_fed else ({}, [], {})
     all_nodes = dict(nodes_mm)
     for nid, xyz in c_nodes.items():
         if nid in all_nodes:
@@ -393,16 +397,19 @@ def build_document(name, nodes_mm, segments, source_of_end, sink_of_end, provena
         seg = next(s for s in adj[end])
         if seg["from"] != end:
             _reverse(seg)
+        seg["label"] = lab
+        if lab in inflow:             # its prescribed inflow enters at its own end
+            sources.append({"segment": seg["id"], "inflow": inflow[lab]})
+            continue
         # the source segment starts at its coupling element's end
         all_nodes.pop(end)
         seg["from"] = starts[lab]
-        seg["label"] = lab
         sources.append(seg["id"])
     doc = {"format": FORMAT_2, "name": name, "description": description,
            "units": {"length": "mm", "radius": "mm", "coordinates": "mm",
                      "youngs_modulus": "MPa", "pressure": "mmHg"},
            "defaults": {"youngs_modulus": 1.6, "wall_thickness_ratio": 0.25},
-           "aortic_node": "AO",
+           "aortic_node": "AO" if heart_fed else None,
            "nodes": [{"id": n, "xyz": [round(float(v), 4) for v in xyz]}
                      for n, xyz in all_nodes.items()],
            "segments": c_segs + segments, "sources": sources,
@@ -421,7 +428,8 @@ def _reverse(s):
 
 
 def import_centerlines(path, units="mm", radius_array=DEFAULT_RADIUS_ARRAY,
-                       label_array=None, sources=None, sinks=None, tol_mm=None, name=None):
+                       label_array=None, sources=None, sinks=None, tol_mm=None, name=None,
+                       inflow=None):
     """The network document of a VTK centerline file (see the module docstring)."""
     if units not in LENGTH_UNITS:
         raise ImportFailed(f"--units {units!r}: one of {', '.join(LENGTH_UNITS)}")
@@ -456,10 +464,11 @@ def import_centerlines(path, units="mm", radius_array=DEFAULT_RADIUS_ARRAY,
             "match_tolerance_mm": tol, "inflow": "generated aortic coupling (Alastruey 2007)",
             "outlets": "CAM bed of each outlet's territory (Table A2), split by r^3"}
     return _finish(path, name or os.path.splitext(os.path.basename(path))[0], nodes_mm, segs,
-                   source_of_end, sink_of_end, prov)
+                   source_of_end, sink_of_end, prov, inflow)
 
 
-def import_csv(paths, units="mm", sources=None, sinks=None, tol_mm=None, name=None):
+def import_csv(paths, units="mm", sources=None, sinks=None, tol_mm=None, name=None,
+               inflow=None):
     """The network document of a CSV pair (nodes, segments)."""
     if units not in LENGTH_UNITS:
         raise ImportFailed(f"--units {units!r}: one of {', '.join(LENGTH_UNITS)}")
@@ -484,7 +493,8 @@ def import_csv(paths, units="mm", sources=None, sinks=None, tol_mm=None, name=No
             "units": units, "inflow": "generated aortic coupling (Alastruey 2007)",
             "outlets": "CAM bed of each outlet's territory (Table A2), split by r^3"}
     base = os.path.splitext(os.path.basename(paths[0]))[0]
-    return _finish(paths[0], name or base, nodes_mm, segs, source_of_end, sink_of_end, prov)
+    return _finish(paths[0], name or base, nodes_mm, segs, source_of_end, sink_of_end, prov,
+                   inflow)
 
 
 def _default_tolerance(radii, scale):
@@ -563,9 +573,35 @@ def _sinks(path, sinks, ends, tol, segs, source_of_end, labelled):
     return out
 
 
-def _finish(path, name, nodes_mm, segs, source_of_end, sink_of_end, prov):
+def inflow_option(text: str):
+    """``--inflow LABEL=FILE[:R_PROXIMAL]`` → (label, inflow mapping with the samples inline):
+    a flow waveform (header t_s,q_ml_s or q_ml_min), or a pressure waveform (p_mmhg, p_kpa)
+    behind R_PROXIMAL mmHg·s/mL."""
+    label, eq, spec = text.partition("=")
+    if not eq or not label or not spec:
+        raise ImportFailed(f"--inflow {text!r}: expected LABEL=FILE[:R_PROXIMAL]")
+    path, _, r_p = spec.partition(":")
+    try:
+        cond = {"kind": waveform_kind(path), "waveform": path}
+        if r_p:
+            cond["R_proximal"] = float(r_p)
+        return label, parse_inflow(cond).to_document()
+    except (InflowError, ValueError) as exc:
+        raise ImportFailed(f"--inflow {label}: {exc}") from None
+
+
+def _finish(path, name, nodes_mm, segs, source_of_end, sink_of_end, prov, inflow=None):
+    unknown = set(inflow or {}) - set(source_of_end.values())
+    if unknown:
+        raise ImportFailed(f"--inflow: {', '.join(sorted(unknown))} is not a source of the "
+                           f"network ({', '.join(source_of_end.values())})")
+    if inflow:
+        given = ", ".join(f"{k} ({v['kind']})" for k, v in inflow.items())
+        prov["inflow"] = (f"prescribed at {given}; the others: {prov['inflow']}"
+                          if len(inflow) < len(source_of_end)
+                          else f"prescribed at every source: {given}")
     doc = build_document(name, nodes_mm, segs, source_of_end, sink_of_end, prov,
-                         f"imported from {prov['imported_from']}")
+                         f"imported from {prov['imported_from']}", inflow)
     try:
         parse_network(doc, f"{path} (imported)")
     except ConfigError as exc:

@@ -13,6 +13,7 @@ from collections import defaultdict, deque
 from cow_interfaces.errors import ConfigError
 from cow_interfaces.labels import ALL_TERRITORIES, TERRITORIES
 from cow_interfaces.units import MMHG_PA, RES_MMHG_S_ML
+from cow_network.inlets import InflowError, parse_inflow
 from cow_network.network import Network, Segment, Sink
 from cow_network.taper import equivalent_radius
 
@@ -137,7 +138,7 @@ def parse_network(doc, where: str = "<network>") -> Network:
     if unknown:
         ctx.fail("", f"unknown top-level field(s) {', '.join(sorted(map(str, unknown)))}")
     for key in ("name", "units", "aortic_node", "nodes", "segments", "sources", "sinks"):
-        if key not in doc:
+        if key not in doc and not (v2 and key == "aortic_node"):
             ctx.fail("", f"missing field '{key}'")
     name = _string(ctx, "", "name", doc["name"])
 
@@ -295,20 +296,45 @@ def parse_network(doc, where: str = "<network>") -> Network:
     label_to_id = {s.label: s.id for s in segments if s.label}
     by_id = {s.id: s for s in segments}
 
-    # --- aortic node, sources, sinks ------------------------------------------------------
-    aortic = doc["aortic_node"]
-    if not isinstance(aortic, str) or aortic not in nodes:
-        ctx.fail("aortic_node", f"names unknown node {aortic!r}")
+    # --- sources (with their inflow conditions), aortic node, sinks ----------------------
     if not isinstance(doc["sources"], list) or not doc["sources"]:
         ctx.fail("sources", "must be a non-empty list of inflow segment ids or labels")
-    sources = []
-    for i, key in enumerate(doc["sources"]):
+    sources, inflow = [], {}
+    base_dir = os.path.dirname(os.path.abspath(where)) if os.path.exists(where) else "."
+    for i, entry in enumerate(doc["sources"]):
+        key = entry
+        if isinstance(entry, dict):
+            if not v2:
+                ctx.fail(f"sources[{i}]", f"a source with an inflow condition needs format "
+                                          f"{FORMAT_2}")
+            if set(entry) - {"segment", "inflow"} or "segment" not in entry:
+                ctx.fail(f"sources[{i}]", "a source mapping has fields 'segment' and 'inflow'")
+            key = entry["segment"]
         sid = label_to_id.get(key, key) if isinstance(key, str) else None
         if sid not in by_id:
             ctx.fail(f"sources[{i}]", f"names unknown segment {key!r}")
         if sid in sources:
             ctx.fail(f"sources[{i}]", f"segment {key!r} listed twice")
         sources.append(sid)
+        if isinstance(entry, dict) and "inflow" in entry:
+            try:
+                cond = parse_inflow(entry["inflow"], base_dir, scale["resistance"])
+            except InflowError as exc:
+                ctx.fail(f"source '{key}'", f"inflow: {exc}")
+            if cond is not None:
+                inflow[sid] = cond
+    aortic = doc.get("aortic_node")
+    heart_fed = [s for s in sources if s not in inflow]
+    if aortic is None and v2:
+        if heart_fed:
+            ctx.fail("aortic_node", f"is null, but source(s) "
+                                    f"{', '.join(by_id[s].name for s in heart_fed)} take the "
+                                    f"heart's pressure (give them an inflow condition)")
+    elif not isinstance(aortic, str) or aortic not in nodes:
+        ctx.fail("aortic_node", f"names unknown node {aortic!r}")
+    elif not heart_fed:
+        ctx.fail("aortic_node", "every source has its own inflow condition: no source uses the "
+                                "heart, so aortic_node must be null (and no aortic coupling)")
     if not isinstance(doc["sinks"], list) or not doc["sinks"]:
         ctx.fail("sinks", "must be a non-empty list")
     sinks, sink_nodes = [], set()
@@ -347,7 +373,7 @@ def parse_network(doc, where: str = "<network>") -> Network:
                   sources=sources, sinks=sinks, density=density, viscosity=viscosity,
                   reference_pressure=p_ref, description=str(doc.get("description", "")),
                   provenance=doc.get("provenance", {}) or {}, source_file=where,
-                  territories=territories)
+                  territories=territories, inflow=inflow)
     check_topology(net, where)
     return net
 
@@ -445,9 +471,20 @@ def check_topology(net: Network, where: str = "<network>"):
         adj[s.b].append((s.a, s.id))
     if net.aortic_node in net.sink_nodes:
         ctx.fail(f"sink '{net.aortic_node}'", "the aortic node cannot be a sink")
-    # every node reachable from the aortic node
-    seen = {net.aortic_node}
-    queue = deque([net.aortic_node])
+    by_id = {s.id: s for s in net.segments}
+    inlets = {}                     # inlet node → source of a prescribed inflow
+    for sid in net.inflow:
+        src = by_id[sid]
+        node = src.a
+        if len(adj[node]) != 1 or node == net.aortic_node or node in net.sink_nodes:
+            ctx.fail(f"source '{src.name}'", f"an inflow condition enters at the segment's "
+                                             f"'from' node '{node}', which must be an end "
+                                             f"(it joins {len(adj[node])} segments)")
+        inlets[node] = sid
+    # every node reachable from the boundary: the aortic node and the inlet nodes
+    where_from = ([net.aortic_node] if net.aortic_node is not None else []) + list(inlets)
+    seen = set(where_from)
+    queue = deque(where_from)
     while queue:
         n = queue.popleft()
         for m, _ in adj[n]:
@@ -457,19 +494,21 @@ def check_topology(net: Network, where: str = "<network>"):
     lost = [n for n in net.nodes if n not in seen]
     if lost:
         more = f" and {len(lost) - 3} more" if len(lost) > 3 else ""
+        to = (f"the aortic node '{net.aortic_node}'" if net.aortic_node is not None
+              else "any inlet")
         ctx.fail("", f"disconnected part: node(s) {', '.join(lost[:3])}{more} not connected "
-                     f"to the aortic node '{net.aortic_node}'")
+                     f"to {to}")
     sinks = set(net.sink_nodes)
     for node in sinks:
         if len(adj[node]) != 1:
             ctx.fail(f"sink '{node}'", f"a sink must be a terminal node with one segment "
                                        f"(has {len(adj[node])})")
     for node in net.nodes:
-        if node != net.aortic_node and len(adj[node]) == 1 and node not in sinks:
+        if node != net.aortic_node and len(adj[node]) == 1 and node not in sinks \
+                and node not in inlets:
             ctx.fail(f"node '{node}'", "dead end that is not a sink (add it to 'sinks' or "
                                        "remove the segment)")
     # every source reaches a sink through the cerebral side (not back through the aorta)
-    by_id = {s.id: s for s in net.segments}
     for sid in net.sources:
         src = by_id[sid]
         seen = {src.a, src.b}
@@ -489,10 +528,24 @@ def check_topology(net: Network, where: str = "<network>"):
             ctx.fail(f"source '{src.name}'", "no path to any sink downstream of the source")
 
 
+def source_entries(net: Network) -> list:
+    """The file's ``sources`` list of a network: ids, and mappings with the inflow condition
+    inline (its samples, whatever file they came from)."""
+    return [{"segment": s, "inflow": net.inflow[s].to_document()} if s in net.inflow else s
+            for s in net.sources]
+
+
+def self_contained(doc: dict, net: Network) -> dict:
+    """``doc`` with every inflow waveform inline (a node elsewhere needs no file of ours)."""
+    if not any(c.origin != "inline" for c in net.inflow.values()):
+        return doc
+    return {**doc, "sources": source_entries(net)}
+
+
 def to_document(net: Network) -> dict:
     """The network as a file document (mm, MPa, mmHg), the inverse of :func:`parse_network`."""
     segs = []
-    v2 = bool(net.territories) or any(s.radii for s in net.segments) or any(
+    v2 = bool(net.territories) or bool(net.inflow) or any(s.radii for s in net.segments) or any(
         k.weight is not None or k.model is not None for k in net.sinks)
     for s in net.segments:
         d = {"id": s.id, "from": s.a, "to": s.b, "length": round(s.length * 1e3, 6)}
@@ -529,7 +582,7 @@ def to_document(net: Network) -> dict:
         "aortic_node": net.aortic_node,
         "nodes": [{"id": n, "xyz": [round(v, 4) for v in xyz]} for n, xyz in net.nodes.items()],
         "segments": segs,
-        "sources": list(net.sources),
+        "sources": source_entries(net),
         "sinks": sinks,
         "provenance": net.provenance,
     }

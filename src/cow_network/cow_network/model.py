@@ -99,10 +99,22 @@ class NetworkModel:
             extra[i] += a + b * abs(q_mean[i])
         return extra
 
+    def mean_inlets(self, nt=None):
+        """The prescribed inflows' cycle means (P_in, Q_in) as loads of the mean solve: the
+        mean of the nt samples the cycle solve uses (so the two agree), or (nt None) of the
+        waveforms; None without prescribed inflows."""
+        zd = self.zerod
+        if not zd.has_inlets:
+            return None
+        return tuple(np.array([c.mean(nt) for _, c in group]).reshape(-1, 1)
+                     for group in (zd.p_inlets, zd.q_inlets))
+
     def solve_mean(self, p_aortic_mean: float, bed: BedLaw, q_guess=None, tol=1e-10,
-                   max_iter=100) -> MeanState:
-        """Cycle-mean solve with the linearised bed law and Newton on the stenoses."""
+                   max_iter=100, nt=None) -> MeanState:
+        """Cycle-mean solve with the linearised bed law and Newton on the stenoses; ``nt``: the
+        samples per cycle of the cycle solve to come (the prescribed inflows' means)."""
         intercept = bed.p_out - bed.slope * bed.q_lin
+        inlets = self.mean_inlets(nt)
         q = np.zeros(len(self.resistance)) if q_guess is None else np.array(q_guess, float)
         it = 0
         for it in range(1, max_iter + 1):
@@ -113,7 +125,7 @@ class NetworkModel:
                 offsets[i] = -b * abs(q[i]) * q[i]
             self.zerod.factor(r, bed.slope)
             sol = self.zerod.solve(np.array([p_aortic_mean]), intercept,
-                                   offsets if self.stenoses else None)
+                                   offsets if self.stenoses else None, inlets)
             q_new = sol.flow[:, 0]
             if not self.stenoses:
                 q = q_new
@@ -138,6 +150,7 @@ class NetworkModel:
         mean is the same), which needs the cardiac ``period`` (s)."""
         r_bed = np.asarray(bed.resistance, float)
         intercept = mean.outlet_pressure - r_bed * mean.outlet_flow
+        inlets = self.zerod.inlet_loads(len(p_aortic)) if self.zerod.has_inlets else None
         if self.windkessels:
             if not period:
                 raise ConfigError("network: Windkessel outlets need the cycle's period")
@@ -146,10 +159,10 @@ class NetworkModel:
             z = np.repeat(r_bed[:, None].astype(complex), len(omega), axis=1)
             for j, m in self.windkessels:
                 z[j] = windkessel_impedance(m["R1"], m["C"], m["R2"], omega)
-            sol = solve_periodic(self.zerod, mean.resistance, p_aortic, z, intercept)
+            sol = solve_periodic(self.zerod, mean.resistance, p_aortic, z, intercept, inlets)
         else:
             self.zerod.factor(mean.resistance, r_bed)
-            sol = self.zerod.solve(p_aortic, intercept)
+            sol = self.zerod.solve(p_aortic, intercept, inlets=inlets)
         return CycleState(sol.flow, sol.pressure, sol.outlet_flow, sol.inflow, sol.residual)
 
     def update_resistance(self, r_eff_1d, gamma, mask=None):

@@ -57,7 +57,8 @@ class Network:
     name: str
     nodes: dict                         # id -> (x, y, z) in mm (for drawing)
     segments: list                      # [Segment]
-    aortic_node: str                    # node where P_ao(t) is applied
+    aortic_node: str | None             # node where P_ao(t) is applied (None: no source uses
+    #                                     the heart)
     sources: list                       # inflow segment ids (RICA, LICA, RVA, LVA)
     sinks: list                         # [Sink]
     density: float = 1050.0             # kg/m³
@@ -67,6 +68,9 @@ class Network:
     provenance: dict = field(default_factory=dict)
     source_file: str = "<memory>"
     territories: dict = field(default_factory=dict)   # territory → {maps_to, demand} (file's)
+    #: source segment id → its prescribed inflow (cow_network.inlets.InletCondition); a source
+    #: not in it takes the heart's P_ao through the aortic coupling
+    inflow: dict = field(default_factory=dict)
 
     # --- index helpers -----------------------------------------------------------------
     @property
@@ -154,6 +158,7 @@ class Network:
         out.sources = list(self.sources)
         out.sinks = [copy.copy(k) for k in self.sinks]
         out.territories = copy.deepcopy(self.territories)
+        out.inflow = dict(self.inflow)          # conditions are frozen
         return out
 
     def outlet_radius(self, sink) -> float:
@@ -172,6 +177,15 @@ class Network:
             out[t] = {"maps_to": given.get("maps_to", DEFAULT_MAPS_TO.get(t, t)),
                       "demand": float(given.get("demand", 1.0))}
         return out
+
+    def inlet_node(self, sid: str) -> str:
+        """The node where a source's prescribed inflow enters: its segment's 'from' node."""
+        return self._maps()[0][sid].a
+
+    def inflow_kinds(self) -> dict:
+        """Source name → its inflow kind: heart, flow or pressure (cow_network.inlets)."""
+        return {self.segment(s).name: (self.inflow[s].kind if s in self.inflow else "heart")
+                for s in self.sources}
 
     def wall_thickness(self, seg: Segment) -> float:
         return seg.wall_thickness if seg.wall_thickness is not None else 0.25 * seg.radius

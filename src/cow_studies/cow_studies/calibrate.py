@@ -153,7 +153,8 @@ def distal_tree(doc, territory):
 def parameters(specs, doc):
     """The parameters named by ``specs`` (a family name expands to one per source or
     territory) for the network document ``doc``; one-line errors for unknown names."""
-    sources = [_segment(doc, s).get("label") or s for s in doc["sources"]]
+    inflow = _source_inflow(doc)
+    sources = list(inflow)
     territories = list(dict.fromkeys(k["territory"] for k in doc["sinks"]))
     out = []
     for spec in specs:
@@ -169,13 +170,24 @@ def parameters(specs, doc):
             r0 = float(np.mean(r))
             out.append(Parameter(spec, family, key, r0, 0.2 * r0, 5.0 * r0, "mm"))
             continue
-        keys = [key] if key else (sources if family == "inlet_resistance" else territories)
+        keys = [key] if key else (
+            [s for s in sources if inflow[s].get("kind") != "flow"]
+            if family == "inlet_resistance" else territories)
         for k in keys:
             name = f"{family}:{k}"
             for part in k.split("+"):
                 _check_key(family, name, part, doc, sources, territories)
             if family == "inlet_resistance":
-                out.append(Parameter(name, family, k, 0.01, 1e-5, 100.0, "mmHg*s/mL"))
+                r_p = [inflow[part].get("R_proximal") for part in k.split("+")]
+                if all(r is None for r in r_p):
+                    out.append(Parameter(name, family, k, 0.01, 1e-5, 100.0, "mmHg*s/mL"))
+                elif any(r is None for r in r_p):
+                    raise CalibrationError(f"--params {name}: joins a heart-fed source and "
+                                           f"one with a prescribed pressure")
+                else:                       # the prescribed pressure's proximal resistance
+                    r0 = float(np.mean(r_p))
+                    out.append(Parameter(name, family, k, r0, r0 / 100, r0 * 100,
+                                         "file's resistance unit"))
             else:
                 init = float(np.mean([float((doc.get("territories") or {}).get(t, {}).get(
                     "demand", 1.0)) for t in k.split("+")])) \
@@ -195,6 +207,9 @@ def _check_key(family, name, key, doc, sources, territories):
         if key not in sources:
             raise CalibrationError(f"--params {name}: {key!r} is not a source of the "
                                    f"network ({', '.join(sources)})")
+        if _source_inflow(doc)[key].get("kind") == "flow":
+            raise CalibrationError(f"--params {name}: source {key} has a prescribed flow (an "
+                                   f"inlet resistance does not change it)")
         return
     if key not in territories:
         raise CalibrationError(f"--params {name}: {key!r} is not a territory of the network "
@@ -202,6 +217,16 @@ def _check_key(family, name, key, doc, sources, territories):
     if family == "distal_length_ratio" and not distal_tree(doc, key):
         raise CalibrationError(f"--params {name}: territory {key} has no distal tree (no "
                                f"unlabelled segments that feed only it)")
+
+
+def _source_inflow(doc) -> dict:
+    """Source label (or id) → its inflow condition mapping ({} for the heart)."""
+    out = {}
+    for entry in doc["sources"]:
+        key, cond = (entry["segment"], entry.get("inflow") or {}) if isinstance(entry, dict) \
+            else (entry, {})
+        out[_segment(doc, key).get("label") or key] = cond
+    return out
 
 
 def _segment(doc, key):
@@ -251,19 +276,31 @@ def _apply_one(doc, out, family, key, v):
                 s["radius_to"] *= v / s["radius"]
             s["radius"] = v
     elif family == "inlet_resistance":
-        src = next(s for s in out["segments"] if s["id"] in out["sources"]
-                   and (s.get("label") or s["id"]) == key)
-        prox = f"prox_{key}"
-        node = f"{src['from']}_{prox}"
-        seg = next((s for s in out["segments"] if s["id"] == prox), None)
-        if seg is None:
-            xyz = next(n.get("xyz", [0, 0, 0]) for n in out["nodes"] if n["id"] == src["from"])
-            out["nodes"].append({"id": node, "xyz": list(xyz)})
-            seg = {"id": prox, "from": src["from"], "to": node, "length": 1.0, "radius": 5.0,
-                   "model": "0d", "note": "proximal inlet resistance (cow calibrate)"}
-            out["segments"].insert(out["segments"].index(src), seg)
-            src["from"] = node
-        seg["resistance"] = v
+        _inlet_resistance(out, key, v)
+
+
+def _inlet_resistance(out, key, v):
+    """Set source ``key``'s inlet resistance to v: a prescribed pressure's R_proximal, else a
+    0D segment inserted before the source (made on the first call)."""
+    entry = next((e for e in out["sources"] if isinstance(e, dict)
+                  and (_segment(out, e["segment"]).get("label") or e["segment"]) == key), None)
+    if entry is not None and (entry.get("inflow") or {}).get("kind") == "pressure":
+        entry["inflow"]["R_proximal"] = v
+        return
+    ids = [e["segment"] if isinstance(e, dict) else e for e in out["sources"]]
+    src = next(s for s in out["segments"] if (s["id"] in ids or s.get("label") in ids)
+               and (s.get("label") or s["id"]) == key)
+    prox = f"prox_{key}"
+    node = f"{src['from']}_{prox}"
+    seg = next((s for s in out["segments"] if s["id"] == prox), None)
+    if seg is None:
+        xyz = next(n.get("xyz", [0, 0, 0]) for n in out["nodes"] if n["id"] == src["from"])
+        out["nodes"].append({"id": node, "xyz": list(xyz)})
+        seg = {"id": prox, "from": src["from"], "to": node, "length": 1.0, "radius": 5.0,
+               "model": "0d", "note": "proximal inlet resistance (cow calibrate)"}
+        out["segments"].insert(out["segments"].index(src), seg)
+        src["from"] = node
+    seg["resistance"] = v
 
 
 # ---------------------------------------------------------------------------- the fit

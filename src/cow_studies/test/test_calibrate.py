@@ -97,3 +97,42 @@ def test_bad_targets_are_named(scen, tmp_path, content, problem):
 def test_bad_parameters_are_named(scen, targets, spec, problem):
     with pytest.raises(C.CalibrationError, match=problem):
         C.calibrate(scen, targets, [spec])
+
+
+def test_a_prescribed_pressure_calibrates_its_proximal_resistance(tmp_path):
+    """With measured pressures at the inlets (no heart coupling), inlet_resistance is each
+    pressure's R_proximal; a prescribed flow has none to fit."""
+    import json
+
+    from cow_network.build import default_network_path
+
+    with open(default_network_path()) as f:
+        doc = json.load(f)
+    drop = {s["id"] for s in doc["segments"] if s.get("model") == "0d"}
+    doc["segments"] = [s for s in doc["segments"] if s["id"] not in drop]
+    used = {s["from"] for s in doc["segments"]} | {s["to"] for s in doc["segments"]}
+    doc["nodes"] = [n for n in doc["nodes"] if n["id"] in used]
+    doc.update(format="cowsim.network/2", aortic_node=None)
+    pressure = lambda r_p: {"kind": "pressure", "value": 95.0, "unit": "mmHg", "R_proximal": r_p}
+    doc["sources"] = [{"segment": "RICA", "inflow": pressure(1.0)},
+                      {"segment": "LICA", "inflow": pressure(1.0)},
+                      {"segment": "RVA", "inflow": {"kind": "flow", "value": 1.5, "unit": "mL/s"}},
+                      {"segment": "LVA", "inflow": {"kind": "flow", "value": 1.5, "unit": "mL/s"}}]
+    scen = load_scenario("baseline", network=doc, oned={"enabled": False},
+                         inversion={"enabled": False}, cam={"enabled": False})
+    truth = dict(doc, sources=[{"segment": "RICA", "inflow": pressure(2.5)}] + doc["sources"][1:])
+    res = simulate(scen.replace(network=truth))
+    q = dict(zip(res.segments["label"], res.segments["mean_flow_ml_s"]))
+    path = tmp_path / "targets.csv"
+    path.write_text("target,value,sd,unit\n"
+                    f"RICA,{q['RICA'] * 60:.12g},1,mL/min\nLICA,{q['LICA'] * 60:.12g},1,mL/min\n")
+    cal = C.calibrate(scen, str(path), ["inlet_resistance:RICA"])
+    assert cal.values[0] == pytest.approx(2.5, rel=0.01)
+    src = cal.network["sources"][0]
+    assert src["inflow"]["R_proximal"] == pytest.approx(2.5, rel=0.01)
+    assert not any(s["id"].startswith("prox_") for s in cal.network["segments"])
+    with pytest.raises(C.CalibrationError, match="source RVA has a prescribed flow"):
+        C.parameters(["inlet_resistance:RVA"], doc)
+    # the family without a key skips the flow inlets
+    assert [p.name for p in C.parameters(["inlet_resistance"], doc)] == [
+        "inlet_resistance:RICA", "inlet_resistance:LICA"]
