@@ -21,7 +21,8 @@ RUNS = ("baseline", "baseline_nocam", "fetal_pca", "fetal_pca_nocam", "hypoplast
 FIGURES = ("fig3a", "fig3b", "fig3c", "fig4a", "fig4b", "fig4c", "fig5a", "fig5b", "fig5c",
            "fig6b", "fig7", "fig8a", "fig8b", "fig8c", "figB1_baseline", "figB1_fetal_pca",
            "figB1_hypoplastic_a1")
-TABLES = ("zarrinkoob.csv", "communicating.csv", "attribution.csv", "claims.csv", "timing.csv")
+TABLES = ("zarrinkoob.csv", "zarrinkoob_absolute.csv", "communicating.csv", "attribution.csv",
+          "claims.csv", "timing.csv")
 
 
 @pytest.fixture(scope="module")
@@ -85,6 +86,7 @@ def test_report_numbers_are_the_runs_numbers(report):
         s = load_summary(os.path.join(out, "runs", name))
         rep = data["summaries"][name]
         assert rep["zarrinkoob"] == s["zarrinkoob"]
+        assert rep["zarrinkoob_absolute"] == s["zarrinkoob_absolute"]
         assert rep["communicating"] == s["communicating"]
         assert rep["vessels"] == s["vessels"]
         assert rep.get("attribution") == s.get("attribution")
@@ -95,6 +97,13 @@ def test_report_numbers_are_the_runs_numbers(report):
         row = s["zarrinkoob"]["rows"][r["vessel"]]
         assert float(r["model_pct"]) == pytest.approx(row["model_pct"], abs=1e-4)
         assert (r["within"] == "PASS") == row["within"]
+    absolute = _csv(out, "zarrinkoob_absolute.csv")
+    assert {r["vessel"] for r in absolute} >= {"tCBF", "RICA", "RVA", "BA", "RMCA", "RA1", "RP2"}
+    for r in absolute:
+        row = load_summary(os.path.join(out, "runs", r["condition"]))[
+            "zarrinkoob_absolute"]["rows"][r["vessel"]]
+        assert float(r["model_ml_min"]) == pytest.approx(row["model_ml_min"], abs=0.01)
+        assert (r["within"] == "PASS") == row["within"] and r["confidence"] in "ABC"
     for r in _csv(out, "communicating.csv"):
         if r["condition"] in RUNS:
             s = load_summary(os.path.join(out, "runs", r["condition"]))

@@ -410,6 +410,13 @@ def tables(out_dir, S, sw, claim_rows):
     write("zarrinkoob.csv", ["condition", "cam", "row", "vessel", "model_pct", "mean_pct",
                              "sd_pct", "within"], rows)
     rows = []
+    for v in VARIANTS:
+        for lab, r in S[v].get("zarrinkoob_absolute", {}).get("rows", {}).items():
+            rows.append([v, r["row"], lab, round(r["model_ml_min"], 2), r["mean_ml_min"],
+                         r["sd_ml_min"], "PASS" if r["within"] else "FAIL", r["confidence"]])
+    write("zarrinkoob_absolute.csv", ["condition", "row", "vessel", "model_ml_min",
+                                      "mean_ml_min", "sd_ml_min", "within", "confidence"], rows)
+    rows = []
     base = S["baseline"]
     for name, s in [(v, S[v]) for v in ("baseline", "fetal_pca", "hypoplastic_a1")] + [
             (f"RP1 {e['level']} %", e) for e in sw["levels"]]:
@@ -459,6 +466,10 @@ def report_html(out_dir, made, tabs, claim_rows, data, quick):
                                                                            "fig5a"))),
         ("Fig 3b / 4b / 5b / 6d — Zarrinkoob 2015", "".join(
             img(made[k]) for k in ("fig3b", "fig4b", "fig5b")) + table("zarrinkoob.csv")),
+        ("Absolute flows — Zarrinkoob 2015 (mL/min, with CAM)",
+         "<p>Confidence of each literature value (data/zarrinkoob2015.csv): A stated in the "
+         "paper, B two secondary sources agree, C back-derived.</p>"
+         + table("zarrinkoob_absolute.csv")),
         ("Fig 3c / 4c / 5c and Fig 8 — source → sink contributions", "".join(
             img(made[k]) for k in ("fig3c", "fig8a", "fig4c", "fig8b", "fig5c", "fig8c"))
          + table("attribution.csv")),
@@ -495,8 +506,9 @@ def reproduce(out_dir, quick=False, stream=None, transport="ros"):
     claim_rows = claims(S, sw, auto)
     made = figures(out_dir, S, sw, auto)
     tabs = tables(out_dir, S, sw, claim_rows)
-    data = {"summaries": {k: {key: v[key] for key in ("zarrinkoob", "communicating",
-                                                        "attribution", "vessels", "territories")
+    data = {"summaries": {k: {key: v[key] for key in ("zarrinkoob", "zarrinkoob_absolute",
+                                                        "communicating", "attribution",
+                                                        "vessels", "territories")
                               if key in v} for k, v in S.items()},
             "sweep": sw, "autoregulation": {k: auto[k] for k in ("plateau_mmHg_cam",
                                                                   "plateau_mmHg_nocam")},
