@@ -220,7 +220,13 @@ def status(domain=None, timeout=10.0, out=sys.stdout):
         end = time.monotonic() + timeout
         while time.monotonic() < end and not (latest and len(nodes) >= 1):
             spin(0.05)
-        spin(0.3)
+        # the others: every node heartbeats at 4 Hz, but a busy one (a 1D cycle) or a loaded
+        # machine delays it — wait for each a grace of 2 s after the first (a run without some
+        # node, e.g. inversion off, costs that wait)
+        grace = min(end, time.monotonic() + 2.0)
+        expected = len(status_topics())
+        while time.monotonic() < grace and len(nodes) < expected:
+            spin(0.05)
         if not latest and not nodes:
             raise ConfigError(f"domain {did}: no status from a cowsim run within {timeout:g} s")
         if latest:

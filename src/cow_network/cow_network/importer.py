@@ -365,21 +365,7 @@ def build_document(name, nodes_mm, segments, source_of_end, sink_of_end, provena
     that take a prescribed inflow instead of the heart (no coupling for them; none at all, and no
     aortic node, when every source has one)."""
     # orient every segment downstream: breadth-first from the sources' ends
-    adj = defaultdict(list)
-    for s in segments:
-        adj[s["from"]].append(s)
-        adj[s["to"]].append(s)
-    order = {n: 0 for n in source_of_end}
-    frontier = list(source_of_end)
-    while frontier:
-        nxt = []
-        for n in frontier:
-            for s in adj[n]:
-                other = s["to"] if s["from"] == n else s["from"]
-                if other not in order:
-                    order[other] = order[n] + 1
-                    nxt.append(other)
-        frontier = nxt
+    adj, order = _hops(segments, source_of_end)
     for s in segments:
         if order.get(s["to"], 0) < order.get(s["from"], 0):
             _reverse(s)
@@ -416,6 +402,26 @@ def build_document(name, nodes_mm, segments, source_of_end, sink_of_end, provena
            "sinks": [{"node": n, "territory": t} for n, t in sink_of_end.items()],
            "provenance": provenance}
     return doc
+
+
+def _hops(segments, starts):
+    """(node → its segments, node → hops from the nearest of ``starts``), breadth first."""
+    adj = defaultdict(list)
+    for s in segments:
+        adj[s["from"]].append(s)
+        adj[s["to"]].append(s)
+    dist = {n: 0 for n in starts}
+    frontier = list(starts)
+    while frontier:
+        nxt = []
+        for n in frontier:
+            for s in adj[n]:
+                other = s["to"] if s["from"] == n else s["from"]
+                if other not in dist:
+                    dist[other] = dist[n] + 1
+                    nxt.append(other)
+        frontier = nxt
+    return adj, dist
 
 
 def _reverse(s):
@@ -539,21 +545,7 @@ def _sinks(path, sinks, ends, tol, segs, source_of_end, labelled):
         raise ImportFailed(f"{path}: no sinks: give --sinks FILE (x_mm,y_mm,z_mm,territory) "
                            f"or a label array of the vessels")
     # the territory of the nearest labelled vessel upstream (toward a source)
-    adj = defaultdict(list)
-    for s in segs:
-        adj[s["from"]].append(s)
-        adj[s["to"]].append(s)
-    dist = {n: 0 for n in source_of_end}
-    frontier = list(source_of_end)
-    while frontier:                                   # hops from the sources
-        nxt = []
-        for n in frontier:
-            for s in adj[n]:
-                o = s["to"] if s["from"] == n else s["from"]
-                if o not in dist:
-                    dist[o] = dist[n] + 1
-                    nxt.append(o)
-        frontier = nxt
+    adj, dist = _hops(segs, source_of_end)
     out = {}
     for end in free:
         node, terr = end, None
