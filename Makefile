@@ -39,11 +39,17 @@ kernels: $(STAMP) bytecode
 run: $(STAMP) bytecode
 	$(VENV)/bin/cow run baseline --out ros2_ws/runs/baseline
 
+# the suite's parallelism is its JOBS workers, one per core: each test and the processes it
+# starts keep to one thread of numba and OpenBLAS (a parallel 1D kernel's OpenMP threads spin
+# while they wait, and on two busy cores two of them took ~10 % more CPU than one thread each;
+# the 1D kernel's numbers do not depend on its thread count, src/cow_network/test/test_oned.py)
+TEST_ENV := NUMBA_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
+
 test: $(STAMP) bytecode kernels
-	$(PY) -m pytest -n $(JOBS) --dist loadgroup
+	$(TEST_ENV) $(PY) -m pytest -n $(JOBS) --dist loadgroup
 
 test-fast: $(STAMP) bytecode kernels
-	$(PY) -m pytest -n $(JOBS) --dist loadgroup -m "not slow"
+	$(TEST_ENV) $(PY) -m pytest -n $(JOBS) --dist loadgroup -m "not slow"
 
 bench: $(STAMP) bytecode
 	$(VENV)/bin/cow bench --out benchmarks/results

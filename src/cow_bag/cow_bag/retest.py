@@ -143,14 +143,16 @@ def retest(path, node_name, rtol=1e-9, atol=1e-12, overrides=None, timeout=120.0
             ex.add_node(harness)
             pubs = {t: harness.create_publisher(
                 message_class(topic_spec(t).msg_type), t, qos.profile(t, depth=qos.RECORDER_DEPTH)
-                if not topic_spec(t).transient_local else qos.profile(t)) for t in inputs}
-            cmd_pub = harness.create_publisher(String, COMMAND.name, qos.profile(COMMAND.name))
+                if not topic_spec(t).transient_local else qos.profile(t),
+                event_callbacks=qos.publisher_events()) for t in inputs}
+            cmd_pub = harness.create_publisher(String, COMMAND.name, qos.profile(COMMAND.name),
+                                               event_callbacks=qos.publisher_events())
             got, acks, last = {}, {}, {}
             for t in outputs:
                 harness.create_subscription(
                     message_class(topic_spec(t).msg_type), t,
                     lambda m, t=t: got.setdefault(_rid(t, m), {}).__setitem__(t, m),
-                    qos.recorder_profile(t))
+                    qos.recorder_profile(t), event_callbacks=qos.subscription_events())
 
             def on_status(m):
                 body = jsonmsg.from_msg(status_topic, m)
@@ -158,7 +160,8 @@ def retest(path, node_name, rtol=1e-9, atol=1e-12, overrides=None, timeout=120.0
                 if body.get("state") in ("done", "error") and body.get("request_id") is not None:
                     acks.setdefault(body["request_id"], body)
 
-            harness.create_subscription(String, status_topic, on_status, qos.profile(status_topic))
+            harness.create_subscription(String, status_topic, on_status, qos.profile(status_topic),
+                                        event_callbacks=qos.subscription_events())
 
             def spin_until(pred, limit, what):
                 end = time.monotonic() + limit

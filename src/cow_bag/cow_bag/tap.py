@@ -38,7 +38,8 @@ class RawTap:
             message_class(type_name), topic,
             lambda data, info, t=topic: self.on_raw(t, self._tap_types[t], data, info),
             profile, raw=True,
-            event_callbacks=self.match_events() if hasattr(self, "match_events") else None)
+            event_callbacks=self.match_events() if hasattr(self, "match_events")
+            else cow_qos.subscription_events())
 
     def _tap_discover(self):
         for name, types in self.get_topic_names_and_types():

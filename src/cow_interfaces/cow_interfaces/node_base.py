@@ -63,10 +63,12 @@ class CowNode(Node):
         self._last_out = {}
         self._pubs = {}
         self._status_pub = self.create_publisher(String, node_status_topic(name),
-                                                 qos.profile(node_status_topic(name)))
+                                                 qos.profile(node_status_topic(name)),
+                                                 event_callbacks=qos.publisher_events())
         for topic in self.outputs:
             cls = Float64MultiArray if topic in ARRAY_TOPICS else String
-            self._pubs[topic] = self.create_publisher(cls, topic, qos.profile(topic))
+            self._pubs[topic] = self.create_publisher(cls, topic, qos.profile(topic),
+                                                      event_callbacks=qos.publisher_events())
         self.create_subscription(String, COMMAND.name, self._on_command,
                                  qos.profile(COMMAND.name), event_callbacks=self.match_events())
         for topic in self.inputs:
@@ -120,9 +122,7 @@ class CowNode(Node):
     def match_events(self):
         """Subscription events that publish a heartbeat as soon as a publisher matches, so the
         coordinator sees a node's links when they form rather than at the next heartbeat."""
-        from rclpy.event_handler import SubscriptionEventCallbacks
-
-        return SubscriptionEventCallbacks(matched=lambda _status: self._heartbeat())
+        return qos.subscription_events(matched=lambda _status: self._heartbeat())
 
     def heartbeat_info(self) -> dict:
         """Extra fields of a heartbeat (subclasses)."""

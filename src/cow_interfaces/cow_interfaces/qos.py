@@ -31,3 +31,27 @@ def recorder_profile(topic: str):
     """Recorder subscriptions: same reliability/durability, deep queue so bursts are kept (the
     transient-local topology too: a run publishes one per condition, possibly back to back)."""
     return profile(topic, depth=RECORDER_DEPTH)
+
+
+
+def publisher_events():
+    """A publisher's middleware-event callbacks for the run's processes and the replay and
+    retest harnesses: none. rclpy's defaults (an incompatible-QoS and an incompatible-type
+    warning) are two waitables per endpoint, and rclpy's executor adds every waitable to a new
+    wait set each time it wakes; with the recorder's and the coordinator's dozens of endpoints
+    that was about an eighth of a run's CPU (baseline: 9.4 → 8.1 s over all processes, 6.8 →
+    5.9 s with ``--single-process``; docs/topics.md). cowsim's endpoints all take their QoS
+    from this module, so they cannot disagree among themselves; the monitoring tools (``cow
+    topic``, ``cow status``), whose wait sets are small, keep rclpy's warnings for foreign
+    publishers."""
+    from rclpy.event_handler import PublisherEventCallbacks
+
+    return PublisherEventCallbacks(use_default_callbacks=False)
+
+
+def subscription_events(matched=None):
+    """A subscription's middleware-event callbacks: only ``matched(status)``, if given (see
+    :func:`publisher_events`)."""
+    from rclpy.event_handler import SubscriptionEventCallbacks
+
+    return SubscriptionEventCallbacks(matched=matched, use_default_callbacks=False)

@@ -197,3 +197,37 @@ def test_grouped_segments_match_each_segment_marching_alone():
             scale = np.abs(alone.q_mid[0]).max()
             assert np.abs(cyc.q_mid[k] - alone.q_mid[0]).max() < 1e-3 * scale
         assert cyc.v_in[k] == pytest.approx(alone.v_in[0], rel=1e-3)
+
+
+_THREADS_SCRIPT = """
+import hashlib, numba, sys
+sys.path.insert(0, {here!r})
+from test_oned import _pulsed
+s, cyc = _pulsed([0.030, 0.012, 0.050, 0.004, 0.021, 0.006],
+                 [1.5e-3, 1.2e-3, 1.8e-3, 1.0e-3, 2.0e-3, 1.4e-3])
+h = hashlib.sha256()
+for a in (cyc.q_in, cyc.q_out, cyc.q_mid, cyc.a_mid, s.A, s.Q):
+    h.update(a.tobytes())
+print(numba.get_num_threads(), len(s.group_ptr) - 1, h.hexdigest())
+"""
+
+
+def test_the_parallel_kernel_gives_the_same_bits_on_one_thread_and_two():
+    """The 1D groups march in parallel (prange, shared out by cost among numba's threads): the
+    numbers are the same bit for bit whatever the thread count (make test runs its processes
+    on one thread each; a user's run takes every core)."""
+    import os
+    import subprocess
+    import sys
+
+    script = _THREADS_SCRIPT.format(here=os.path.dirname(os.path.abspath(__file__)))
+    out = {}
+    for n in ("1", "2"):
+        env = dict(os.environ, NUMBA_NUM_THREADS=n)
+        p = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                           text=True, timeout=300)
+        assert p.returncode == 0, p.stderr
+        threads, groups, digest = p.stdout.split()
+        assert threads == n and int(groups) >= 2          # work to share between two threads
+        out[n] = digest
+    assert out["1"] == out["2"]
