@@ -335,6 +335,10 @@ def test_bad_sensitivity_specs_are_one_line_errors():
         sens_spec({"method": "sobol", "parameters": {"a": [0, 1]}, "colour": 2}, "s.yaml")
     with pytest.raises(ConfigError, match="low < high"):
         sens_spec({"parameters": {"radius:RPCoA": [1.0, 0.5]}, "outputs": ["ACoA"]}, "s.yaml")
+    for junk in (3.5, {"a": 1}, ""):                # found by fuzzing: was an internal error
+        with pytest.raises(ConfigError, match="s.yaml: field 'scenario'"):
+            sens_spec({"scenario": junk, "parameters": {"map_mmHg": [70, 110]},
+                       "outputs": ["ACoA"]}, "s.yaml")
     s = sens_spec({"scenario": BASE, "parameters": {"radius:NOPE": [0.5, 1.0]},
                    "outputs": ["ACoA"]}, "s.yaml")
     with pytest.raises(ConfigError, match="NOPE"):

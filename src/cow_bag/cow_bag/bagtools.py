@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import csv
-import json
 import os
 import sys
 import time
@@ -12,7 +11,7 @@ import numpy as np
 
 from cow_bag.mcap_io import bag_info, deserialize, read_messages
 from cow_interfaces import arrays, jsonmsg
-from cow_interfaces.errors import ConfigError, CowError
+from cow_interfaces.errors import ConfigError, ContractError, CowError
 from cow_interfaces.topics import ARRAY_TOPICS, topic_spec
 
 
@@ -62,13 +61,17 @@ def export_csv(path, topic, out_csv):
         header = False
         for t, typ, log_ns, data in read_messages(path, [topic, TOPOLOGY_TOPIC]):
             msg = deserialize(typ, data)
-            if t == TOPOLOGY_TOPIC:
-                topology = json.loads(msg.data)
-                if topic != TOPOLOGY_TOPIC:
-                    continue
+            try:
+                if t == TOPOLOGY_TOPIC:
+                    topology = jsonmsg.from_msg(t, msg)
+                dec = arrays.from_msg(t, msg) if t in ARRAY_TOPICS else None
+            except ContractError as exc:        # a damaged message (found by fuzzing the file)
+                raise ContractError(f"{path}: the message at log time {log_ns} ns: {exc}") \
+                    from None
+            if t == TOPOLOGY_TOPIC and topic != TOPOLOGY_TOPIC:
+                continue
             seen = True
-            if t in ARRAY_TOPICS:
-                dec = arrays.from_msg(t, msg)
+            if dec is not None:
                 spec = ARRAY_TOPICS[t]
                 names = []
                 for a in spec.axes:

@@ -11,8 +11,6 @@ Built from the run's messages (topology, segment flows), so a live run and a rep
 show the same (docs/tools.md, "Foxglove")."""
 from __future__ import annotations
 
-import json
-
 import numpy as np
 
 from cow_interfaces.labels import SEGMENTS
@@ -68,14 +66,26 @@ class SceneFeed:
         self.channel = SceneUpdateChannel(TOPIC)
         self.flows = None
         self.topology = None
+        self.rejected = 0                 # messages that did not decode
 
     def on_message(self, topic, data, log_ns):
-        """Feed one message; returns True when it produced a scene update."""
+        """Feed one message; returns True when it produced a scene update. A message that does
+        not decode (a damaged recording, a foreign publisher) draws nothing: the viewer keeps
+        the last good scene (the raw message is forwarded as it is, by the caller)."""
+        from cow_interfaces.errors import ContractError
+
+        try:
+            return self._on_message(topic, data, log_ns)
+        except ContractError:
+            self.rejected += 1
+            return False
+
+    def _on_message(self, topic, data, log_ns):
         from cow_bag.mcap_io import deserialize
-        from cow_interfaces import arrays
+        from cow_interfaces import arrays, jsonmsg
 
         if topic == SOURCES[0]:
-            self.topology = json.loads(deserialize("std_msgs/msg/String", data).data)
+            self.topology = jsonmsg.from_msg(topic, deserialize("std_msgs/msg/String", data))
             if self.flows is None:
                 import foxglove
 

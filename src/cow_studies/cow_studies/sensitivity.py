@@ -72,6 +72,10 @@ def parse_spec(doc, path="<memory>") -> dict:
     spec = {"method": doc.get("method", "sobol"), "model": doc.get("model", "cowsim"),
             "seed": doc.get("seed", 7), "samples": doc.get("samples", 64),
             "scenario": doc.get("scenario", "baseline"), "stenosis": doc.get("stenosis")}
+    if spec["model"] == "cowsim":
+        from cow_studies.cohort.spec import base_scenario
+
+        spec["scenario"] = base_scenario(path, spec["scenario"])
     if spec["method"] not in METHODS:
         raise ConfigError(f"{path}: field 'method' must be one of {', '.join(METHODS)}")
     if spec["model"] not in MODELS:
@@ -125,9 +129,7 @@ def prepare(spec) -> dict:
     from cow_interfaces.labels import COMMUNICATING
     from cow_studies.calibrate import CalibrationError, parameters
 
-    base = os.path.dirname(os.path.abspath(spec["path"])) if spec["path"] != "<memory>" else ""
-    cand = os.path.join(base, spec["scenario"])
-    scen = load_scenario(cand if os.path.isfile(cand) else spec["scenario"])
+    scen = load_scenario(spec["scenario"])
     doc, _, net = network_document(scen, parsed=True)
     names = [n for n in spec["parameters"] if n != "map_mmHg"]
     try:

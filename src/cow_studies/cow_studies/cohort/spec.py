@@ -286,12 +286,7 @@ def parse_spec(doc, path="<memory>") -> CohortSpec:
     spec = CohortSpec(path=path)
     spec.subjects = _num(path, "subjects", doc.get("subjects", 200), 1, 10 ** 7, integer=True)
     spec.seed = _num(path, "seed", doc.get("seed", 7), 0, 2 ** 32 - 1, integer=True)
-    scen = doc.get("scenario", "baseline")
-    if not isinstance(scen, str) or not scen:
-        raise ConfigError(f"{path}: field 'scenario' must be a scenario name or file")
-    base = os.path.dirname(os.path.abspath(path)) if path != "<memory>" else os.getcwd()
-    cand = scen if os.path.isabs(scen) else os.path.join(base, scen)
-    spec.scenario = cand if os.path.isfile(cand) else scen
+    spec.scenario = base_scenario(path, doc.get("scenario", "baseline"))
     spec.variants, spec.variant_edits = _variants(path, doc.get("variants", "default"))
     spec.radius_cov = _radius_cov(path, doc.get("radius_cov", "default"))
     spec.heart_rate_bpm = _distribution(path, "heart_rate_bpm", doc.get("heart_rate_bpm"),
@@ -300,6 +295,16 @@ def parse_spec(doc, path="<memory>") -> CohortSpec:
     spec.studies = _studies(path, doc.get("studies", []))
     spec.underperfusion = _num(path, "underperfusion", doc.get("underperfusion", 0.8), 0.0, 1.0)
     return spec
+
+
+def base_scenario(path, scen):
+    """A spec's field 'scenario': a shipped scenario's name, or a file (relative to the spec's
+    directory) — the file's path if there is one, else the name (load_scenario checks it)."""
+    if not isinstance(scen, str) or not scen:
+        raise ConfigError(f"{path}: field 'scenario' must be a scenario name or file")
+    base = os.path.dirname(os.path.abspath(path)) if path != "<memory>" else os.getcwd()
+    cand = scen if os.path.isabs(scen) else os.path.join(base, scen)
+    return cand if os.path.isfile(cand) else scen
 
 
 def read_spec_document(path, what):
