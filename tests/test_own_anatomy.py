@@ -192,6 +192,44 @@ def test_bad_vtk_input_is_one_line_and_writes_nothing(centerlines, tmp_path, cas
     assert not os.path.exists(out)
 
 
+def test_tracts_whose_ends_are_close_but_not_shared_are_welded(centerlines, imported, tmp_path):
+    """Centerline tools may write every tract with points of its own, the ends of neighbouring
+    tracts close together but apart (vmtkbranchextractor): without --weld-mm that is named as
+    disconnected pieces with the gap; with it the import is the shared-point one."""
+    _, (pts, cells, radius, labels) = centerlines[0], centerlines[2]
+    rng = np.random.default_rng(3)
+    own_pts, own_r, own_cells = [], [], []
+    for c in cells:
+        ids = []
+        for i in c:
+            ids.append(len(own_pts))
+            own_pts.append(np.asarray(pts[i], float) + rng.uniform(-0.02, 0.02, 3))
+            own_r.append(radius[i])
+        own_cells.append(ids)
+    vtp = anatomy.write_vtp(str(tmp_path / "tracts.vtp"), np.array(own_pts), own_cells,
+                            np.array(own_r), labels)
+    out = str(tmp_path / "welded.json")
+    p = cow("network", "import", vtp, "--out", out, "--label-array", "CanonicalLabel")
+    assert p.returncode == 2 and "disconnected pieces" in p.stderr and "mm from the rest" in \
+        p.stderr and "--weld-mm" in p.stderr and p.stderr.count("\n") == 1, p.stderr
+    assert not os.path.exists(out)
+    p = cow("network", "import", vtp, "--out", out, "--label-array", "CanonicalLabel",
+            "--weld-mm", "0.2")
+    assert p.returncode == 0, p.stderr
+    with open(out) as f:
+        doc = json.load(f)
+    _, ref, _ = imported
+    by_label = lambda d: {s["label"]: s for s in d["segments"] if s.get("label")}  # noqa: E731
+    welded, shared = by_label(doc), by_label(ref)
+    assert set(welded) == set(shared)
+    for lab, s in shared.items():                      # the ends moved by ≤ 0.035 mm each
+        assert welded[lab]["length"] == pytest.approx(s["length"], abs=0.1), lab
+    assert len(doc["sinks"]) == len(ref["sinks"])
+    assert cowsim.simulate("baseline", network=out, oned={"enabled": False}).converged
+    p = cow("network", "import", vtp, "--out", out, "--weld-mm", "-1")
+    assert p.returncode == 2 and "--weld-mm -1.0: must be a distance >= 0" in p.stderr
+
+
 def test_legacy_vtk_imports_like_vtp(centerlines, imported, tmp_path):
     files = _bad_files(tmp_path, centerlines[2])
     out = str(tmp_path / "legacy.json")

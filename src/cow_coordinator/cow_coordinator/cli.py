@@ -76,6 +76,10 @@ def parser():
     m.add_argument("--sinks", help="CSV x_mm,y_mm,z_mm,territory of the outlets")
     m.add_argument("--tolerance-mm", type=float,
                    help="how far a --sources/--sinks point may be from its end point")
+    m.add_argument("--weld-mm", type=float,
+                   help="centerlines: join a line end that no other line shares to the nearest "
+                        "point of another line within this distance (tracts whose ends are "
+                        "close but not shared; default: only coincident points are one)")
     m.add_argument("--name", help="network name (default: the file's)")
     m.add_argument("--inflow", action="append", default=[], metavar="LABEL=FILE[:R_P]",
                    help="a source's prescribed inflow instead of the heart: a flow waveform "
@@ -225,7 +229,8 @@ def cmd_import(args):
             raise ConfigError("network import: one centerline file at a time")
         doc = importer.import_centerlines(files[0], args.units, args.radius_array,
                                           args.label_array, args.sources, args.sinks,
-                                          args.tolerance_mm, args.name, inflow)
+                                          args.tolerance_mm, args.name, inflow,
+                                          args.weld_mm)
     elif len(files) == 2 and all(f.endswith(".csv") for f in files):
         doc = importer.import_csv(files, args.units, args.sources, args.sinks,
                                   args.tolerance_mm, args.name, inflow)

@@ -214,8 +214,61 @@ def read_points(path, what):
 
 
 # ---------------------------------------------------------------------------- graph
-def centerline_graph(path, pts, lines, radii, labels, scale):
-    """Chains of points between branch points: [(point ids, label)] and the merged points."""
+def weld_points(pts, lines, size, weld):
+    """The representative of every point (the smallest id of its group): points within 10⁻⁶ of
+    the model's ``size`` are one point, and with ``weld`` (file units) each free line end (a
+    first or last point no other line shares) also joins the nearest point of another line
+    within that distance — tracts whose ends are close but not shared, as centerline tools
+    write them."""
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(pts)
+    rep = _groups(len(pts), [tuple(p) for p in tree.query_pairs(1e-6 * size,
+                                                               output_type="ndarray")])
+    if not weld:
+        return rep
+    uses = defaultdict(int)                       # representative → points of lines on it
+    for ln in lines:
+        for q in ln:
+            uses[int(rep[q])] += 1
+    line_of = defaultdict(set)
+    for c, ln in enumerate(lines):
+        for q in ln:
+            line_of[int(rep[q])].add(c)
+    pairs = []
+    for c, ln in enumerate(lines):
+        for end in {ln[0], ln[-1]}:
+            if uses[int(rep[end])] != 1:
+                continue                           # shared already: a junction, not a gap
+            near = [q for q in tree.query_ball_point(pts[end], weld)
+                    if line_of.get(int(rep[q])) and c not in line_of[int(rep[q])]]
+            if near:
+                d = np.linalg.norm(pts[near] - pts[end], axis=1)
+                pairs.append((int(rep[end]), int(rep[near[int(np.argmin(d))]])))
+    return _groups(len(pts), pairs, rep)
+
+
+def _groups(n, pairs, rep=None):
+    """Each point's representative (the smallest id of its group) once ``pairs`` of
+    representatives are joined (on top of ``rep``)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    rep = np.arange(n) if rep is None else rep
+    if not pairs:
+        return rep
+    a, b = np.array(pairs, np.int64).T
+    _, comp = connected_components(coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n)),
+                                   directed=False)
+    first = np.full(comp.max() + 1, n, np.int64)
+    np.minimum.at(first, comp, np.arange(n))
+    return first[comp][rep]
+
+
+def centerline_graph(path, pts, lines, radii, labels, scale, weld_mm=None):
+    """Chains of points between branch points: [(point ids, label)] and the merged points.
+    ``weld_mm``: also join line ends to another line's nearest point within that distance
+    (:func:`weld_points`)."""
     if not np.all(np.isfinite(pts)):
         raise ImportFailed(f"{path}: non-finite point coordinates")
     bad = np.flatnonzero(~np.isfinite(radii) | (radii <= 0))
@@ -224,14 +277,8 @@ def centerline_graph(path, pts, lines, radii, labels, scale):
     if bad:
         raise ImportFailed(f"{path}: point {bad[0]}: radius {float(radii[bad[0]])!r} must be a "
                            f"finite number > 0")
-    # coincident points (within 1e-6 of the model's size) are one point
-    size = float(np.ptp(pts[used], axis=0).max()) or 1.0
-    key = np.round(pts / (1e-6 * size)).astype(np.int64)
-    canon = {}
-    rep = np.empty(len(pts), np.int64)
-    for i in range(len(pts)):
-        k = tuple(key[i])
-        rep[i] = canon.setdefault(k, i)
+    size = float(np.ptp(pts[used], axis=0).max()) if used else 1.0
+    rep = weld_points(pts, lines, size or 1.0, weld_mm / (scale * 1e3) if weld_mm else None)
     nbrs = defaultdict(set)
     edge_label = {}
     for c, ln in enumerate(lines):
@@ -263,11 +310,16 @@ def centerline_graph(path, pts, lines, radii, labels, scale):
                     stack.append(q)
         pieces.append(comp)
     if len(pieces) > 1:
+        from scipy.spatial import cKDTree
+
         small = min(pieces, key=len)
-        x = pts[small[0]] * scale
+        x = pts[small[0]] * scale * 1e3
+        rest = sorted(set(nbrs) - set(small))
+        gap = float(cKDTree(pts[rest]).query(pts[small])[0].min()) * scale * 1e3
         raise ImportFailed(f"{path}: the centerlines are {len(pieces)} disconnected pieces; "
                            f"one of {len(small)} points starts at ({x[0]:.2f}, {x[1]:.2f}, "
-                           f"{x[2]:.2f}) mm")
+                           f"{x[2]:.2f}) mm, {gap:.3g} mm from the rest (--weld-mm joins line "
+                           f"ends closer than a distance you give)")
 
     def is_node(p):
         if len(nbrs[p]) != 2:
@@ -435,13 +487,15 @@ def _reverse(s):
 
 def import_centerlines(path, units="mm", radius_array=DEFAULT_RADIUS_ARRAY,
                        label_array=None, sources=None, sinks=None, tol_mm=None, name=None,
-                       inflow=None):
+                       inflow=None, weld_mm=None):
     """The network document of a VTK centerline file (see the module docstring)."""
     if units not in LENGTH_UNITS:
         raise ImportFailed(f"--units {units!r}: one of {', '.join(LENGTH_UNITS)}")
+    if weld_mm is not None and not (math.isfinite(weld_mm) and weld_mm >= 0):
+        raise ImportFailed(f"--weld-mm {weld_mm!r}: must be a distance >= 0 (mm)")
     scale = LENGTH_UNITS[units]                            # file unit → m
     pts, lines, radii, labels = read_polydata(path, radius_array, label_array)
-    chains, nodes, nbrs = centerline_graph(path, pts, lines, radii, labels, scale)
+    chains, nodes, nbrs = centerline_graph(path, pts, lines, radii, labels, scale, weld_mm)
     node_id = {p: f"n{p}" for p in nodes}
     ends = {node_id[p]: pts[p] * scale * 1e3 for p in nodes if len(nbrs[p]) == 1}     # mm
     tol = tol_mm if tol_mm is not None else _default_tolerance(radii, scale)
@@ -467,7 +521,8 @@ def import_centerlines(path, units="mm", radius_array=DEFAULT_RADIUS_ARRAY,
     nodes_mm = {node_id[p]: tuple(pts[p] * scale * 1e3) for p in nodes}
     prov = {"imported_from": os.path.basename(path), "format": "VTK centerlines",
             "radius_array": radius_array, "label_array": label_array, "units": units,
-            "match_tolerance_mm": tol, "inflow": "generated aortic coupling (Alastruey 2007)",
+            "match_tolerance_mm": tol, "weld_mm": weld_mm,
+            "inflow": "generated aortic coupling (Alastruey 2007)",
             "outlets": "CAM bed of each outlet's territory (Table A2), split by r^3"}
     return _finish(path, name or os.path.splitext(os.path.basename(path))[0], nodes_mm, segs,
                    source_of_end, sink_of_end, prov, inflow)
