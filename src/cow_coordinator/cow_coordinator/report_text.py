@@ -38,7 +38,7 @@ def flow_table(summ) -> str:
                      f"B: two secondary sources agree, C: back-derived; data/zarrinkoob2015.csv)")
     comm = ", ".join(f"{k} {v['mean_flow_ml_s']:+.3f} mL/s ({v['direction'].replace('_', ' ')})"
                      for k, v in summ["communicating"].items())
-    lines.append(f"communicating arteries: {comm}")
+    lines.append(f"communicating arteries: {comm or 'none in this network'}")
     return "\n".join(lines)
 
 

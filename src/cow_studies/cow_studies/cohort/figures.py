@@ -70,17 +70,23 @@ def reversal_probability(df, path):
     plt = _plt()
     st = df[df["study"].str.startswith("stenosis") & (df["status"] != "failed")]
     fig, ax = plt.subplots(figsize=(6, 4))
+    drawn = 0
     for c in COMMUNICATING:
         col = f"rev_{c}"
         if col not in st or st[col].isna().all():
             continue
         p = st.groupby("level")[col].apply(lambda s: s.astype(float).mean())
         ax.plot(p.index, p.values, "o-", label=c)
+        drawn += 1
+    if not drawn:                            # a network without communicating arteries
+        ax.text(0.5, 0.5, "no communicating artery in this network", ha="center",
+                va="center", transform=ax.transAxes)
     ax.set_xlabel(f"stenosis severity of {st['study'].iloc[0].split(':')[1]} (%)"
                   if len(st) else "stenosis severity (%)")
     ax.set_ylabel("fraction of subjects reversed")
     ax.set_ylim(-0.02, 1.02)
-    ax.legend()
+    if drawn:
+        ax.legend()
     ax.set_title("Reversal probability against stenosis severity")
     return _save(plt, fig, path)
 
