@@ -481,6 +481,25 @@ def _plain_processes_rate(task, samples, batch, processes=2):
             os.environ["NUMBA_NUM_THREADS"] = env
 
 
+def _serial_s_per_subject(task, samples):
+    """The mean wall time of the subjects run one after another in this process, warm, on
+    one numba thread (a worker's setting)."""
+    import numba
+
+    from cow_studies.cohort.subject import run_subject
+
+    numba.set_num_threads(1)
+    try:
+        walls = []
+        for s in samples:
+            t0 = time.perf_counter()
+            run_subject(task, s)
+            walls.append(time.perf_counter() - t0)
+        return float(np.mean(walls))
+    finally:
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+
+
 def bench_cohort(out_dir, subjects=None, repeats=1):
     """Subjects per second of a cohort (default variant mix and radius variability, no
     studies) for the 0D + CAM model (4 subjects per task) and the full model (the baseline
@@ -490,7 +509,12 @@ def bench_cohort(out_dir, subjects=None, repeats=1):
     subjects run one after another in this process, warm, on one numba thread (a worker's
     setting); the same subjects on two plain processes without Dask (what the two cores give:
     the ceiling of a 2-worker cluster); Dask's per-task overhead (no-op tasks); and the wall
-    time of 10,000 subjects extrapolated from these."""
+    time of 10,000 subjects extrapolated from these.
+
+    ``repeats`` rounds, each taking every measurement once, back to back: this VM's speed
+    drifts by tens of per cent over minutes, so the two goals' ratios (2 workers against 1,
+    a worker against in process) are taken within each round and their medians reported; the
+    rates are the medians over the rounds."""
     import tempfile
 
     import yaml
@@ -500,8 +524,6 @@ def bench_cohort(out_dir, subjects=None, repeats=1):
     from cow_studies.cohort.sampling import sample_subject
     from cow_studies.cohort.spec import parse_spec
     from cow_studies.cohort.subject import run_subject
-
-    import numba
 
     subjects = subjects or {"0d_cam": 160, "full": 12}
     batch = {"0d_cam": 4, "full": 1}
@@ -514,51 +536,46 @@ def bench_cohort(out_dir, subjects=None, repeats=1):
             spec = parse_spec({"subjects": subjects[model], "seed": 7, "scenario": base},
                               os.path.join(tmp, "spec.yaml"))
             task = prepare(spec)
-            numba.set_num_threads(1)             # a worker's setting: one thread per process
-            try:
-                samples = [sample_subject(spec, i, task["varied"])
-                           for i in range(spec.subjects)]
-                run_subject(task, samples[0])                                 # warm up
-                serial = []                  # per repeat, the mean per-subject wall time
-                for _ in range(repeats):
-                    walls = []
-                    for s in samples:
-                        t0 = time.perf_counter()
-                        run_subject(task, s)
-                        walls.append(time.perf_counter() - t0)
-                    serial.append(float(np.mean(walls)))
-            finally:
-                numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-            row = {"subjects": spec.subjects, "repeats": repeats,
-                   "in_process_s_per_subject": statistics.median(serial),
-                   "repeats_in_process_s_per_subject": serial}
-            plain = _plain_processes_rate(task, samples, batch[model])
-            row["plain_2_processes"] = {
-                "subjects_per_s": plain,
-                "speedup_vs_1_in_process": plain * row["in_process_s_per_subject"]}
-            for workers in (1, 2):
-                walls, steady, inside = [], [], []
-                for r in range(repeats):
+            samples = [sample_subject(spec, i, task["varied"]) for i in range(spec.subjects)]
+            run_subject(task, samples[0])                                     # warm up
+            serial, plain, speedup, cost = [], [], [], []
+            runs = {w: {"walls": [], "steady": [], "inside": []} for w in (1, 2)}
+            for r in range(repeats):
+                serial.append(_serial_s_per_subject(task, samples))
+                plain.append(_plain_processes_rate(task, samples, batch[model]))
+                for workers in (1, 2):
                     meta = run_cohort(spec, os.path.join(tmp, f"{model}-{workers}-{r}"),
                                       workers=workers, quiet=True, dashboard=None,
                                       batch=batch[model])
-                    walls.append(meta["timing"]["wall_s"])
-                    inside.append(meta["timing"]["subject_s_median"])
                     done = sorted(meta["timing"]["completed_at_s"])
                     k0 = min(workers * batch[model], len(done) - 2)
-                    steady.append((len(done) - 1 - k0) / (done[-1] - done[k0]))
-                w, rate = statistics.median(walls), statistics.median(steady)
+                    runs[workers]["walls"].append(meta["timing"]["wall_s"])
+                    runs[workers]["steady"].append((len(done) - 1 - k0) / (done[-1] - done[k0]))
+                    runs[workers]["inside"].append(meta["timing"]["subject_s_median"])
+                speedup.append(runs[2]["steady"][-1] / runs[1]["steady"][-1])
+                cost.append(1.0 / runs[1]["steady"][-1] / serial[-1])
+            row = {"subjects": spec.subjects, "repeats": repeats,
+                   "in_process_s_per_subject": statistics.median(serial),
+                   "repeats_in_process_s_per_subject": serial}
+            row["plain_2_processes"] = {
+                "subjects_per_s": statistics.median(plain),
+                "speedup_vs_1_in_process": statistics.median(
+                    [p * s for p, s in zip(plain, serial)]),
+                "repeats_subjects_per_s": plain}
+            for workers in (1, 2):
+                m = runs[workers]
+                w, rate = statistics.median(m["walls"]), statistics.median(m["steady"])
                 row[f"{workers}_worker"] = {
                     "wall_s": w, "subjects_per_s_overall": spec.subjects / w,
                     "subjects_per_s": rate, "s_per_subject_per_worker": workers / rate,
                     # a subject's own wall time on the worker (median): the compute part of
                     # the per-subject cost, the rest is the engine's
-                    "subject_s_on_worker": statistics.median(inside),
-                    "repeats_wall_s": walls, "repeats_steady_subjects_per_s": steady}
-            row["speedup_2_vs_1"] = row["2_worker"]["subjects_per_s"] / \
-                row["1_worker"]["subjects_per_s"]
-            row["cost_vs_in_process_1_worker"] = (row["1_worker"]["s_per_subject_per_worker"]
-                                                  / row["in_process_s_per_subject"])
+                    "subject_s_on_worker": statistics.median(m["inside"]),
+                    "repeats_wall_s": m["walls"], "repeats_steady_subjects_per_s": m["steady"]}
+            row["speedup_2_vs_1"] = statistics.median(speedup)
+            row["cost_vs_in_process_1_worker"] = statistics.median(cost)
+            row["repeats_speedup_2_vs_1"] = speedup
+            row["repeats_cost_vs_in_process_1_worker"] = cost
             out["models"][model] = row
         engine = open_engine(workers=2, dashboard=None)
         try:
@@ -584,6 +601,12 @@ def bench_cohort(out_dir, subjects=None, repeats=1):
         "no-op tasks, paid serially (an upper bound: the scheduler overlaps it with work), "
         "cluster start-up and data transfer not included.")
     return out
+
+
+def _rounds(row, key):
+    """' (median of the rounds 1.71, 1.93, 1.80)' when a row has per-round ratios."""
+    vals = row.get(key)
+    return f" (median of the rounds {', '.join(f'{v:.2f}' for v in vals)})" if vals else ""
 
 
 def write(results: dict, out_dir: str):
@@ -712,14 +735,16 @@ def write(results: dict, out_dir: str):
                          f"{r['2_worker']['subjects_per_s_overall']:.2f}) | "
                          f"{r['1_worker']['subjects_per_s']:.2f} / "
                          f"{r['2_worker']['subjects_per_s']:.2f} (2 workers "
-                         f"{r['speedup_2_vs_1']:.2f}× one; two plain processes without Dask: "
+                         f"{r['speedup_2_vs_1']:.2f}× one{_rounds(r, 'repeats_speedup_2_vs_1')}"
+                         f"; two plain processes without Dask: "
                          f"{r['plain_2_processes']['speedup_vs_1_in_process']:.2f}× one in "
                          f"process) | ≥ 1.8× |")
             lines.append(f"| cohort, {what}: per-subject cost on 1 worker vs in process (1 "
                          f"thread) | "
                          f"{r['1_worker']['s_per_subject_per_worker']:.3f} vs "
                          f"{r['in_process_s_per_subject']:.3f} s → "
-                         f"{r['cost_vs_in_process_1_worker']:.2f}× | ≤ 1.2× |")
+                         f"{r['cost_vs_in_process_1_worker']:.2f}×"
+                         f"{_rounds(r, 'repeats_cost_vs_in_process_1_worker')} | ≤ 1.2× |")
             e = co["extrapolation_10000"][model]
             lines.append(f"| 10,000 subjects, {what}: this machine (2 workers) / 64-core "
                          f"cluster (extrapolated) | {e['this_machine_2_workers_s'] / 60:.0f} min"
