@@ -227,13 +227,11 @@ def weld_points(pts, lines, size, weld):
                                                                output_type="ndarray")])
     if not weld:
         return rep
-    uses = defaultdict(int)                       # representative → points of lines on it
-    for ln in lines:
-        for q in ln:
-            uses[int(rep[q])] += 1
-    line_of = defaultdict(set)
+    uses = defaultdict(int)                       # representative → line points on it
+    line_of = defaultdict(set)                    # representative → the lines through it
     for c, ln in enumerate(lines):
         for q in ln:
+            uses[int(rep[q])] += 1
             line_of[int(rep[q])].add(c)
     pairs = []
     for c, ln in enumerate(lines):
