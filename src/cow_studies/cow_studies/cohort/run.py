@@ -164,7 +164,8 @@ def run_cohort(spec, out, scheduler=None, workers=None, resume=False, keep_runs=
         stream.write(f"cohort: {spec.subjects} subjects ({len(done)} done before), "
                      f"{len(spec.studies) or 1} stud{'y' if len(spec.studies) <= 1 else 'ies'}"
                      f" each, on {engine.kind} Dask {engine.address} with "
-                     f"{meta['cluster']['workers']} workers\n")
+                     f"{meta['cluster']['workers']} worker"
+                     f"{'' if meta['cluster']['workers'] == 1 else 's'}\n")
         if engine.dashboard:
             stream.write(f"cohort: Dask dashboard {engine.dashboard}\n")
         stream.flush()
