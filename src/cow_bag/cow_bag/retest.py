@@ -147,12 +147,17 @@ def retest(path, node_name, rtol=1e-9, atol=1e-12, overrides=None, timeout=120.0
                 event_callbacks=qos.publisher_events()) for t in inputs}
             cmd_pub = harness.create_publisher(String, COMMAND.name, qos.profile(COMMAND.name),
                                                event_callbacks=qos.publisher_events())
-            got, acks, last = {}, {}, {}
+            got, acks, last, matched = {}, {}, {}, {}
             for t in outputs:
+                # the node's outputs are volatile: one published before this harness's reader
+                # has matched the node's writer is lost for good (a loaded machine's discovery
+                # is slow: a clean-clone CI run waited 120 s for a network output), so the
+                # commands start only once every output subscription has matched
                 harness.create_subscription(
                     message_class(topic_spec(t).msg_type), t,
                     lambda m, t=t: got.setdefault(_rid(t, m), {}).__setitem__(t, m),
-                    qos.recorder_profile(t), event_callbacks=qos.subscription_events())
+                    qos.recorder_profile(t), event_callbacks=qos.subscription_events(
+                        matched=lambda st, t=t: matched.__setitem__(t, st.current_count)))
 
             def on_status(m):
                 body = jsonmsg.from_msg(status_topic, m)
@@ -174,8 +179,8 @@ def retest(path, node_name, rtol=1e-9, atol=1e-12, overrides=None, timeout=120.0
                     ex.spin_once(timeout_sec=0.02)
 
             spin_until(lambda: last.get("s", {}).get("command_matched", 0) >= 1 and all(
-                last["s"].get("inputs_matched", {}).get(t, 0) >= 1 for t in inputs),
-                30.0, "the node did not come up")
+                last["s"].get("inputs_matched", {}).get(t, 0) >= 1 for t in inputs) and all(
+                matched.get(t, 0) >= 1 for t in outputs), 30.0, "the node did not come up")
             stream.write(f"retest {node_name}: {len(cmds)} commands from {path} on domain "
                          f"{did}\n")
             by_rid = {c["request_id"]: c for c in cmds}
