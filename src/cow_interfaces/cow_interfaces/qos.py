@@ -33,7 +33,6 @@ def recorder_profile(topic: str):
     return profile(topic, depth=RECORDER_DEPTH)
 
 
-
 def publisher_events():
     """A publisher's middleware-event callbacks for the run's processes and the replay and
     retest harnesses: none. rclpy's defaults (an incompatible-QoS and an incompatible-type
