@@ -113,6 +113,7 @@ def retest(path, node_name, rtol=1e-9, atol=1e-12, overrides=None, timeout=120.0
     from cow_bag.bagtools import _rclpy_session
     from cow_bag.mcap_io import message_class
     from cow_coordinator.launcher import Launcher, clean_shared_memory, ros_env
+    from cow_coordinator.node import CoordinatorNode, republish_command
     from cow_interfaces import qos
 
     inputs, outputs = node_io(node_name)
@@ -168,8 +169,9 @@ def retest(path, node_name, rtol=1e-9, atol=1e-12, overrides=None, timeout=120.0
             harness.create_subscription(String, status_topic, on_status, qos.profile(status_topic),
                                         event_callbacks=qos.subscription_events())
 
-            def spin_until(pred, limit, what):
+            def spin_until(pred, limit, what, nudge=None):
                 end = time.monotonic() + limit
+                nudged = time.monotonic()
                 while not pred():
                     if time.monotonic() > end:
                         raise ConfigError(f"retest {node_name}: {what} within {limit:g} s")
@@ -177,6 +179,9 @@ def retest(path, node_name, rtol=1e-9, atol=1e-12, overrides=None, timeout=120.0
                         raise ConfigError(f"retest {node_name}: the node process exited "
                                           f"(log {log_dir})")
                     ex.spin_once(timeout_sec=0.02)
+                    if nudge is not None and time.monotonic() - nudged > CoordinatorNode.NUDGE_S:
+                        nudged = time.monotonic()
+                        nudge()
 
             spin_until(lambda: last.get("s", {}).get("command_matched", 0) >= 1 and all(
                 last["s"].get("inputs_matched", {}).get(t, 0) >= 1 for t in inputs) and all(
@@ -194,19 +199,37 @@ def retest(path, node_name, rtol=1e-9, atol=1e-12, overrides=None, timeout=120.0
                     if body.get("request_id") in by_rid and body.get("phase") not in (
                             NOT_REPLAYED):
                         order.append(("cmd", body, None))
+            sent = []                        # the inputs published since the last command
             for kind, a, data in order:
                 if kind == "in":
                     pubs[a].publish(data)
+                    sent.append((a, data))
                     continue
                 cmd = json.loads(json.dumps(a))
                 if cmd.get("phase") == "configure":
                     _override(cmd, overrides)
                 rid = cmd["request_id"]
                 payload = {k: v for k, v in cmd.items() if k not in ("version", "request_id")}
-                cmd_pub.publish(jsonmsg.to_msg(COMMAND.name, payload, rid))
+                msg = jsonmsg.to_msg(COMMAND.name, payload, rid)
+                cmd_pub.publish(msg)
                 expect = recorded_out.get(rid, {})
+
+                def nudge(rid=rid, msg=msg, expect=expect, inputs_sent=tuple(sent)):
+                    # what the coordinator does for a request unanswered for a while (a
+                    # message lost on a loaded machine): the inputs and the command again
+                    # (a node ignores a request id it has), or the outputs of an answered one
+                    if rid not in acks:
+                        for t, d in inputs_sent:
+                            pubs[t].publish(d)
+                        cmd_pub.publish(msg)
+                        return
+                    for t in expect:
+                        if t not in got.get(rid, {}):
+                            cmd_pub.publish(republish_command(node_name, t, rid))
+
+                sent = []
                 spin_until(lambda: rid in acks and all(t in got.get(rid, {}) for t in expect),
-                           timeout, f"no answer to {cmd.get('phase')!r} (request {rid})")
+                           timeout, f"no answer to {cmd.get('phase')!r} (request {rid})", nudge)
                 if acks[rid].get("state") == "error":
                     raise Mismatch(f"retest {node_name}: {cmd.get('phase')!r} (request {rid}) "
                                    f"failed: {acks[rid].get('error')}")

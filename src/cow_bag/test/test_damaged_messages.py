@@ -1,6 +1,6 @@
-"""A recording whose messages are damaged (a flipped byte inside a topology's JSON, an array of
-the wrong size; found by fuzzing recorded files): `cow bag export` says which file and which
-message, the Foxglove scene feed draws nothing for it and goes on."""
+"""A recording whose topology message is damaged (JSON broken inside it, as a flipped byte does;
+found by fuzzing recorded files): `cow bag export` says which file and which message, the
+Foxglove scene feed draws nothing for it and goes on."""
 import pytest
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
@@ -40,7 +40,6 @@ def test_export_names_the_file_and_the_damaged_message(tmp_path):
 
 
 def test_the_scene_feed_skips_a_message_it_cannot_decode():
-    pytest.importorskip("foxglove")
     feed = SceneFeed()
     assert SOURCES[0] == TOPOLOGY
     bad = serialize_message(String(data="{not json"))

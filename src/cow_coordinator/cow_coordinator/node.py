@@ -19,6 +19,14 @@ from cow_interfaces.errors import CowError
 from cow_interfaces.topics import ARRAY_TOPICS, COMMAND, STATUS, node_status_topic
 
 
+def republish_command(producer, topic, rid):
+    """The command that asks ``producer`` to publish its output ``topic`` of request ``rid``
+    again (a data message lost on the way)."""
+    return jsonmsg.to_msg(COMMAND.name, {"target": producer, "phase": "republish", "inputs": {},
+                                         "params": {"topic": topic, "request_id": rid}},
+                          10 ** 9 + rid)
+
+
 class CoordinatorNode(Node, Transport):
     def __init__(self, nodes, heartbeat_s=3.0, startup_s=30.0, log=print, spin=None):
         super().__init__("cow_coordinator")
@@ -238,9 +246,7 @@ class CoordinatorNode(Node, Transport):
             self.send(req)
 
     def _republish(self, producer, topic, rid):
-        self._cmd_pub.publish(jsonmsg.to_msg(COMMAND.name, {
-            "target": producer, "phase": "republish", "inputs": {},
-            "params": {"topic": topic, "request_id": rid}}, 10 ** 9 + rid))
+        self._cmd_pub.publish(republish_command(producer, topic, rid))
 
     SHUTDOWN_RID = 10 ** 9 - 1
 

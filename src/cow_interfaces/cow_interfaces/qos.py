@@ -34,8 +34,8 @@ def recorder_profile(topic: str):
 
 
 def publisher_events():
-    """A publisher's middleware-event callbacks for the run's processes and the replay and
-    retest harnesses: none. rclpy's defaults (an incompatible-QoS and an incompatible-type
+    """A publisher's middleware-event callbacks for the run's processes, the Foxglove bridge
+    and the replay and retest harnesses: none. rclpy's defaults (an incompatible-QoS and an incompatible-type
     warning) are two waitables per endpoint, and rclpy's executor adds every waitable to a new
     wait set each time it wakes; with the recorder's and the coordinator's dozens of endpoints
     that was about an eighth of a run's CPU (baseline: 9.4 → 8.1 s over all processes, 6.8 →
