@@ -110,6 +110,34 @@ def node_pid(parent, name, timeout=60.0):
     return None
 
 
+def dds_shm_mapped(pid):
+    """The Fast DDS shared-memory files process ``pid`` maps (cowsim's participants use none:
+    cow_interfaces/data/fastdds_profile.xml)."""
+    with open(f"/proc/{pid}/maps") as f:
+        return sorted({line.split(None, 5)[-1].strip() for line in f
+                       if "/dev/shm/fastrtps" in line})
+
+
+def udp_addresses(pid):
+    """The local IPv4 addresses of process ``pid``'s UDP sockets (/proc/net/udp by inode)."""
+    inodes = set()
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        try:
+            link = os.readlink(f"/proc/{pid}/fd/{fd}")
+        except OSError:
+            continue
+        if link.startswith("socket:["):
+            inodes.add(link[8:-1])
+    out = set()
+    with open(f"/proc/{pid}/net/udp") as f:
+        for line in f.readlines()[1:]:
+            cols = line.split()
+            if cols[9] in inodes:
+                ip = bytes.fromhex(cols[1].split(":")[0])[::-1]     # little-endian hex
+                out.add(".".join(str(b) for b in ip))
+    return out
+
+
 def leaked_shm(before, settle_s=3.0):
     """Fast DDS shared-memory files that appeared since ``before`` and that no live process
     uses, now and ``settle_s`` later (a run of another test that is just exiting unmaps its

@@ -11,7 +11,8 @@ import time
 
 import pytest
 
-from cowtest import COW, ROOT, alive, children_of, leaked_shm, node_pid, record_figure
+from cowtest import (COW, ROOT, alive, children_of, dds_shm_mapped, leaked_shm, node_pid,
+                     record_figure, udp_addresses)
 from cow_bag.mcap_io import bag_info
 from cow_coordinator.launcher import dds_shm_files
 
@@ -43,6 +44,11 @@ def _fault(tmp_path, node, sig):
         # a random point once the coupling loop runs (seeded: the same points every time)
         time.sleep(3.0 + random.Random(f"{node}{sig}").uniform(0.0, 3.0))
         assert proc.poll() is None, proc.stderr.read()
+        # the run's participants talk over the loopback, never through Fast DDS's shared
+        # memory (whose teardown crashed now and then: cow_interfaces/dds.py)
+        assert dds_shm_mapped(target) == dds_shm_mapped(proc.pid) == []
+        # and on the loopback only: no socket of theirs can send off the machine
+        assert udp_addresses(target) == udp_addresses(proc.pid) == {"127.0.0.1"}
         os.kill(target, sig)
         t_fault = time.monotonic()
         first = proc.stderr.readline()                   # the error, printed when detected

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import json
 import os
 import sys
@@ -109,6 +110,9 @@ def plugin_commands() -> dict:
 
 
 def main(argv=None):
+    # a crash in native code (DDS, BLAS) prints where each Python thread was instead of ending
+    # the process without a word (the forked node processes inherit it, into their logs)
+    faulthandler.enable()
     args = parser().parse_args(argv)
     try:
         return _dispatch(args)

@@ -463,9 +463,12 @@ def spin_node(node_factory, args=None):
     its ROS participant, and tearing down numpy, scipy, numba and cvxpy module by module costs
     0.2–0.5 s of CPU per node — time the coordinator, writing the run's outputs on the same two
     cores, would otherwise wait for."""
+    import faulthandler
+
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
+    faulthandler.enable()        # a native crash leaves the Python stacks in the node's log
     rclpy.init(args=args)
     node = node_factory()
     ex = SingleThreadedExecutor()
