@@ -61,10 +61,15 @@ class SceneFeed:
     scene updates for the Foxglove server of this process (cow_bag.foxglove_server)."""
 
     def __init__(self):
+        import foxglove
         from foxglove.channels import SceneUpdateChannel
 
+        # both channels advertised at once, so a client can subscribe before the run's first
+        # flows (a short run's last ones could otherwise be sent before a subscription made
+        # when the topology arrived)
         self.channel = SceneUpdateChannel(TOPIC)
-        self.flows = None
+        self.flows = foxglove.Channel(FLOWS_TOPIC, message_encoding="json",
+                                      schema=flows_schema())
         self.topology = None
         self.rejected = 0                 # messages that did not decode
 
@@ -86,11 +91,6 @@ class SceneFeed:
 
         if topic == SOURCES[0]:
             self.topology = jsonmsg.from_msg(topic, deserialize("std_msgs/msg/String", data))
-            if self.flows is None:
-                import foxglove
-
-                self.flows = foxglove.Channel(FLOWS_TOPIC, message_encoding="json",
-                                              schema=flows_schema())
             return False
         if topic != SOURCES[1] or self.topology is None:
             return False
