@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import faulthandler
 import json
 import os
@@ -111,8 +112,10 @@ def plugin_commands() -> dict:
 
 def main(argv=None):
     # a crash in native code (DDS, BLAS) prints where each Python thread was instead of ending
-    # the process without a word (the forked node processes inherit it, into their logs)
-    faulthandler.enable()
+    # the process without a word (the forked node processes inherit it, into their logs); not
+    # where stderr is no file (main called from a notebook)
+    with contextlib.suppress(AttributeError, ValueError, OSError):
+        faulthandler.enable()
     args = parser().parse_args(argv)
     try:
         return _dispatch(args)
