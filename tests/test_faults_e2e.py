@@ -103,6 +103,23 @@ def test_hung_node_is_named_within_5s(tmp_path, node):
                                           "exited_s": round(exited, 3), "exit_code": proc.returncode, "message": lines[0]})
 
 
+def test_crashed_node_leaves_its_python_stack_in_its_log(tmp_path):
+    """A node that dies of a native crash (SIGSEGV, as Fast DDS's shared-memory transport once
+    did) is named like a killed one, and faulthandler has written where its threads were into
+    the node's log."""
+    proc, err, (detected, _), out, _, kids = _fault(tmp_path, "cam", signal.SIGSEGV)
+    lines = err.strip().splitlines()
+    assert proc.returncode == 1, err
+    assert "cam node process exited (code -11)" in lines[0], lines[0]
+    assert detected < DETECT_S, detected
+    with open(os.path.join(out, "logs", "cam.log")) as f:
+        log = f.read()
+    assert "Fatal Python error: Segmentation fault" in log, log[-2000:]
+    assert 'File "' in log and "node_base.py" in log         # the stack, down to the spin loop
+    time.sleep(0.5)
+    assert not any(alive(k) for k in kids)
+
+
 def test_cam_not_converging_stops_the_run_with_no_summary(tmp_path):
     scen = tmp_path / "nonconv.yaml"
     scen.write_text("condition: fetal_PCA\nvariant:\n  - remove: RP1\nheart:\n  mode: model\n"
