@@ -368,8 +368,7 @@ def play(path, domain=None, rate=1.0, topics=None, remaps=None, loop=False, matc
                 name = remap.get(t, t)
                 prof = qos.profile(t, depth=qos.RECORDER_DEPTH) if topic_spec(t) is not None else \
                     qos.RECORDER_DEPTH
-                pubs[t] = node.create_publisher(message_class(typ), name, prof,
-                                                event_callbacks=qos.publisher_events())
+                pubs[t] = qos.publisher(node, message_class(typ), name, prof)
         stream.write(f"playing {len(msgs)} messages of {path} on ROS domain {did}"
                      f"{' at full speed' if rate == 0 else f' at {rate:g}x'}\n")
         stream.flush()

@@ -142,23 +142,22 @@ def retest(path, node_name, rtol=1e-9, atol=1e-12, overrides=None, timeout=120.0
             launcher.start(node_name)
             harness = rclpy.create_node(f"cow_retest_{os.getpid()}")
             ex.add_node(harness)
-            pubs = {t: harness.create_publisher(
-                message_class(topic_spec(t).msg_type), t, qos.profile(t, depth=qos.RECORDER_DEPTH)
-                if not topic_spec(t).transient_local else qos.profile(t),
-                event_callbacks=qos.publisher_events()) for t in inputs}
-            cmd_pub = harness.create_publisher(String, COMMAND.name, qos.profile(COMMAND.name),
-                                               event_callbacks=qos.publisher_events())
+            pubs = {t: qos.publisher(
+                harness, message_class(topic_spec(t).msg_type), t,
+                qos.profile(t, depth=qos.RECORDER_DEPTH)
+                if not topic_spec(t).transient_local else None) for t in inputs}
+            cmd_pub = qos.publisher(harness, String, COMMAND.name)
             got, acks, last, matched = {}, {}, {}, {}
             for t in outputs:
                 # the node's outputs are volatile: one published before this harness's reader
                 # has matched the node's writer is lost for good (a loaded machine's discovery
                 # is slow: a clean-clone CI run waited 120 s for a network output), so the
                 # commands start only once every output subscription has matched
-                harness.create_subscription(
-                    message_class(topic_spec(t).msg_type), t,
+                qos.subscription(
+                    harness, message_class(topic_spec(t).msg_type), t,
                     lambda m, t=t: got.setdefault(_rid(t, m), {}).__setitem__(t, m),
-                    qos.recorder_profile(t), event_callbacks=qos.subscription_events(
-                        matched=lambda st, t=t: matched.__setitem__(t, st.current_count)))
+                    qos.recorder_profile(t),
+                    matched=lambda st, t=t: matched.__setitem__(t, st.current_count))
 
             def on_status(m):
                 body = jsonmsg.from_msg(status_topic, m)
@@ -166,8 +165,7 @@ def retest(path, node_name, rtol=1e-9, atol=1e-12, overrides=None, timeout=120.0
                 if body.get("state") in ("done", "error") and body.get("request_id") is not None:
                     acks.setdefault(body["request_id"], body)
 
-            harness.create_subscription(String, status_topic, on_status, qos.profile(status_topic),
-                                        event_callbacks=qos.subscription_events())
+            qos.subscription(harness, String, status_topic, on_status)
 
             def spin_until(pred, limit, what, nudge=None):
                 end = time.monotonic() + limit

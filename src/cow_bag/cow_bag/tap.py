@@ -34,12 +34,10 @@ class RawTap:
             history=HistoryPolicy.KEEP_LAST, depth=cow_qos.RECORDER_DEPTH,
             reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
         self._tap_types[topic] = type_name
-        self._tap_subs[topic] = self.create_subscription(
-            message_class(type_name), topic,
+        self._tap_subs[topic] = cow_qos.subscription(
+            self, message_class(type_name), topic,
             lambda data, info, t=topic: self.on_raw(t, self._tap_types[t], data, info),
-            profile, raw=True,
-            event_callbacks=self.match_events() if hasattr(self, "match_events")
-            else cow_qos.subscription_events())
+            profile, matched=getattr(self, "on_publisher_matched", None), raw=True)
 
     def _tap_discover(self):
         for name, types in self.get_topic_names_and_types():

@@ -45,26 +45,22 @@ class CoordinatorNode(Node, Transport):
         self.bad_inputs = []
         self._acks = {}                     # request id -> status body
         self._awaiting = None               # the request id of the round trip under way
-        self._cmd_pub = self.create_publisher(String, COMMAND.name, qos.profile(COMMAND.name),
-                                              event_callbacks=qos.publisher_events())
-        self._status_pub = self.create_publisher(String, STATUS.name, qos.profile(STATUS.name),
-                                                 event_callbacks=qos.publisher_events())
+        self._cmd_pub = qos.publisher(self, String, COMMAND.name)
+        self._status_pub = qos.publisher(self, String, STATUS.name)
         # the run's status again every second, so a monitor that joins while a node is busy
         # for a long while still sees the phase (cow status, Foxglove)
         self._last_status = None
         self.create_timer(1.0, lambda: self._last_status and self.publish_status(
             *self._last_status))
-        quiet = qos.subscription_events()
         for n in self.nodes:
             t = node_status_topic(n)
-            self.create_subscription(String, t, lambda m, t=t: self._on_status(t, m),
-                                     qos.profile(t), event_callbacks=quiet)
+            qos.subscription(self, String, t, lambda m, t=t: self._on_status(t, m))
         for t in ARRAY_TOPICS:
-            self.create_subscription(Float64MultiArray, t, lambda m, t=t: self._on_array(t, m),
-                                     qos.recorder_profile(t), event_callbacks=quiet)
+            qos.subscription(self, Float64MultiArray, t, lambda m, t=t: self._on_array(t, m),
+                             qos.recorder_profile(t))
         for t in DATA_JSON:
-            self.create_subscription(String, t, lambda m, t=t: self._on_json(t, m),
-                                     qos.recorder_profile(t), event_callbacks=quiet)
+            qos.subscription(self, String, t, lambda m, t=t: self._on_json(t, m),
+                             qos.recorder_profile(t))
 
     # ---- receiving ---------------------------------------------------------------------
     def _on_status(self, topic, msg):

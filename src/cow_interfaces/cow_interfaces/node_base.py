@@ -62,19 +62,16 @@ class CowNode(Node):
         self._cache = {t: OrderedDict() for t in self.inputs}
         self._last_out = {}
         self._pubs = {}
-        self._status_pub = self.create_publisher(String, node_status_topic(name),
-                                                 qos.profile(node_status_topic(name)),
-                                                 event_callbacks=qos.publisher_events())
+        self._status_pub = qos.publisher(self, String, node_status_topic(name))
         for topic in self.outputs:
             cls = Float64MultiArray if topic in ARRAY_TOPICS else String
-            self._pubs[topic] = self.create_publisher(cls, topic, qos.profile(topic),
-                                                      event_callbacks=qos.publisher_events())
-        self.create_subscription(String, COMMAND.name, self._on_command,
-                                 qos.profile(COMMAND.name), event_callbacks=self.match_events())
+            self._pubs[topic] = qos.publisher(self, cls, topic)
+        qos.subscription(self, String, COMMAND.name, self._on_command,
+                         matched=self.on_publisher_matched)
         for topic in self.inputs:
             cls = Float64MultiArray if topic in ARRAY_TOPICS else String
-            self.create_subscription(cls, topic, lambda m, t=topic: self._on_input(t, m),
-                                     qos.profile(topic), event_callbacks=self.match_events())
+            qos.subscription(self, cls, topic, lambda m, t=topic: self._on_input(t, m),
+                             matched=self.on_publisher_matched)
         # heartbeats come from their own thread, so a node busy in a long model call (a 1D
         # cycle on a fine grid takes seconds) still shows as alive and "busy"; the compiled
         # kernels release the GIL (numba nogil) for it
@@ -119,10 +116,10 @@ class CowNode(Node):
         self._status_pub.publish(jsonmsg.to_msg(node_status_topic(self.cow_name), body,
                                                 request_id))
 
-    def match_events(self):
-        """Subscription events that publish a heartbeat as soon as a publisher matches, so the
-        coordinator sees a node's links when they form rather than at the next heartbeat."""
-        return qos.subscription_events(matched=lambda _status: self._heartbeat())
+    def on_publisher_matched(self, _status):
+        """A subscription's matched event: a heartbeat at once, so the coordinator sees a
+        node's links when they form rather than at the next heartbeat."""
+        self._heartbeat()
 
     def heartbeat_info(self) -> dict:
         """Extra fields of a heartbeat (subclasses)."""

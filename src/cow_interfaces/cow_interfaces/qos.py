@@ -33,24 +33,34 @@ def recorder_profile(topic: str):
     return profile(topic, depth=RECORDER_DEPTH)
 
 
-def publisher_events():
-    """A publisher's middleware-event callbacks for the run's processes, the Foxglove bridge
-    and the replay and retest harnesses: none. rclpy's defaults (an incompatible-QoS and an incompatible-type
-    warning) are two waitables per endpoint, and rclpy's executor adds every waitable to a new
-    wait set each time it wakes; with the recorder's and the coordinator's dozens of endpoints
-    that was about an eighth of a run's CPU (baseline: 9.4 → 8.1 s over all processes, 6.8 →
-    5.9 s with ``--single-process``; docs/topics.md). cowsim's endpoints all take their QoS
-    from this module, so they cannot disagree among themselves; the monitoring tools (``cow
-    topic``, ``cow status``), whose wait sets are small, keep rclpy's warnings for foreign
-    publishers."""
+def publisher(node, msg_type, topic: str, qos_profile=None):
+    """A cowsim publisher of ``node`` on ``topic``: the contract's profile (:func:`profile`)
+    unless ``qos_profile`` is given, and none of rclpy's default middleware-event callbacks.
+
+    rclpy's defaults (an incompatible-QoS and an incompatible-type warning) are two waitables
+    per endpoint, and rclpy's executor adds every waitable to a new wait set each time it
+    wakes; with the recorder's and the coordinator's dozens of endpoints that was about an
+    eighth of a run's CPU (baseline: 9.4 → 8.1 s over all processes, 6.8 → 5.9 s with
+    ``--single-process``; docs/topics.md). Every endpoint of the run's processes, the Foxglove
+    bridge and the replay and retest harnesses is made here, with its QoS from this module,
+    so they cannot disagree among themselves; the monitoring tools (``cow topic``, ``cow
+    status``), whose wait sets are small, keep rclpy's warnings for foreign publishers."""
     from rclpy.event_handler import PublisherEventCallbacks
 
-    return PublisherEventCallbacks(use_default_callbacks=False)
+    return node.create_publisher(msg_type, topic,
+                                 profile(topic) if qos_profile is None else qos_profile,
+                                 event_callbacks=PublisherEventCallbacks(
+                                     use_default_callbacks=False))
 
 
-def subscription_events(matched=None):
-    """A subscription's middleware-event callbacks: only ``matched(status)``, if given (see
-    :func:`publisher_events`)."""
+def subscription(node, msg_type, topic: str, callback, qos_profile=None, matched=None,
+                 raw=False):
+    """A cowsim subscription of ``node`` (see :func:`publisher`): its only event callback is
+    ``matched(status)``, if given, called when a publisher matches or goes."""
     from rclpy.event_handler import SubscriptionEventCallbacks
 
-    return SubscriptionEventCallbacks(matched=matched, use_default_callbacks=False)
+    return node.create_subscription(msg_type, topic, callback,
+                                    profile(topic) if qos_profile is None else qos_profile,
+                                    event_callbacks=SubscriptionEventCallbacks(
+                                        matched=matched, use_default_callbacks=False),
+                                    raw=raw)
