@@ -179,25 +179,43 @@ def is_occlusion(name):
     return "occlusion" in name
 
 
-def run_on_every_transport(base, names):
-    """scenario → mode → (run directory, summary): each scenario in process
-    (cowsim.simulate), `cow run --single-process` and `cow run`."""
-    import cowsim
+class TransportRuns:
+    """scenario → mode → (run directory, summary), each scenario run on first use in process
+    (cowsim.simulate), `cow run --single-process` and `cow run`, then kept: a module's tests
+    share its runs, and each test makes only the runs it is the first to need (an end-to-end
+    test holds the machine-load lock for its own duration, tests/conftest.py: a test, not the
+    module's first, carries each scenario's runs)."""
 
-    out = {}
-    for name in names:
-        d = {m: str(base / name / m) for m in MODES}
+    def __init__(self, base, names):
+        self.base, self.names, self.runs = base, tuple(names), {}
+
+    def __getitem__(self, name):
+        if name not in self.names:
+            raise KeyError(name)
+        if name not in self.runs:
+            self.runs[name] = self._run(name)
+        return self.runs[name]
+
+    def _run(self, name):
+        import cowsim
+
+        d = {m: str(self.base / name / m) for m in MODES}
         res = cowsim.simulate(name, out=d["in-process"], figures=False)
         assert res.converged, (name, res.message)
         for mode, extra in (("single-process", ["--single-process"]), ("processes", [])):
             p = cow("run", name, "--out", d[mode], "--quiet", "--no-figures", *extra)
             assert p.returncode == 0, (name, mode, p.stderr)
-        out[name] = {m: (d[m], load_summary(d[m])) for m in MODES}
-    return out
+        return {m: (d[m], load_summary(d[m])) for m in MODES}
 
 
 def check_same_physics(runs_of_one):
-    """The physics of one scenario's three runs is the same bit for bit, flows.csv too."""
+    """The physics of one scenario's three runs is the same bit for bit, flows.csv and the
+    recorded segment flows too."""
+    import numpy as np
+
+    from cow_bag.mcap_io import deserialize, read_messages
+    from cow_interfaces import arrays
+
     runs = {m: s for m, (_, s) in runs_of_one.items()}
     for m in MODES:
         assert runs[m]["run"]["mode"] == m
@@ -208,8 +226,21 @@ def check_same_physics(runs_of_one):
     assert strip(runs["in-process"]["cam_setpoints"]) == strip(runs["processes"]["cam_setpoints"])
     files = {m: open(os.path.join(d, "flows.csv")).read() for m, (d, _) in runs_of_one.items()}
     assert files["in-process"] == files["processes"] == files["single-process"]
-    assert os.path.exists(os.path.join(runs_of_one["processes"][0], "run.mcap"))
     assert not os.path.exists(os.path.join(runs_of_one["in-process"][0], "run.mcap"))
+    # the nodes ran where the mode says: one process, or one each
+    assert set(runs["single-process"]["run"]["node_start"].values()) == {"in-process"}
+    assert len(set(runs["single-process"]["processes"].values())) == 1
+    assert set(runs["processes"]["run"]["node_start"].values()) == {"forked"}
+    assert len(set(runs["processes"]["processes"].values())) == len(runs["processes"]["processes"])
+    # both ROS 2 runs recorded the same final segment flows, bit for bit
+    last = {}
+    for m in ("single-process", "processes"):
+        topic = "/cow/network/segment_flow"
+        msgs = [(typ, data) for _, typ, _, data in
+                read_messages(os.path.join(runs_of_one[m][0], "run.mcap"), [topic])]
+        assert msgs, (m, topic)
+        last[m] = arrays.from_msg(topic, deserialize(*msgs[-1])).values
+    assert np.array_equal(last["single-process"], last["processes"])
 
 
 def check_model_and_status(name, runs_of_one):

@@ -18,7 +18,7 @@ from cow_interfaces import arrays
 # one worker runs the module: its module-scoped runs are made once
 pytestmark = [pytest.mark.ros, pytest.mark.xdist_group("bag")]
 SHORT = os.path.join(ROOT, "tests", "data", "short_fetal.yaml")
-LONG = os.path.join(ROOT, "tests", "data", "long_run.yaml")
+LIVE = os.path.join(ROOT, "tests", "data", "live_run.yaml")
 
 
 @pytest.fixture(scope="module")
@@ -171,7 +171,7 @@ def live_run(tmp_path, monkeypatch):
     # that the other test worker happens to start meanwhile (the newest run wins)
     monkeypatch.setenv("COWSIM_RUNTIME_DIR", str(tmp_path / "runtime"))
     env = dict(os.environ, COWSIM_WORKSPACE=os.path.join(ROOT, "ros2_ws"))
-    proc = subprocess.Popen([COW, "run", LONG, "--out", out, "--quiet", "--no-figures"],
+    proc = subprocess.Popen([COW, "run", LIVE, "--out", out, "--quiet", "--no-figures"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     deadline = time.time() + 60
     while time.time() < deadline:
@@ -198,9 +198,10 @@ def test_live_monitoring(live_run):
     p = cow("topic", "hz", "/cow/network/status", "--window", "2")
     assert p.returncode == 0 and "Hz" in p.stdout
     rate = float(p.stdout.split("average rate")[1].split("Hz")[0])
-    # 4 Hz heartbeats, plus the event-driven ones (acknowledgements, busy/idle changes); a
-    # loaded machine delays heartbeats, so the lower bound is loose
-    assert 1.0 < rate < 20.0
+    # 4 Hz heartbeats, plus the event-driven ones (acknowledgements, busy/idle changes: a few
+    # per outer iteration, and this run makes several iterations a second); a loaded machine
+    # delays heartbeats, so the lower bound is loose
+    assert 1.0 < rate < 100.0
     p = cow("node", "list")
     assert p.returncode == 0 and "cow_network" in p.stdout and "cow_coordinator" in p.stdout
     p = cow("status")
@@ -263,9 +264,9 @@ def test_foxglove_websocket_client(live_run, subprotocol):
     """A Foxglove client of either protocol name — foxglove.websocket.v1 (Lichtblick, older
     Foxglove Studio, the ws-protocol libraries) or foxglove.sdk.v1 (Foxglove today) — gets the
     run's topics as CDR with their ros2msg schemas. It subscribes to the network's outlet state
-    and to its heartbeat: the outlet state comes in bursts (none for minutes while the
-    fine-grid 1D phase of this run works on a loaded machine), the heartbeat steadily at 4 Hz,
-    so the test waits for data, not for a phase."""
+    and to its heartbeat: the outlet state comes in bursts, once per outer iteration (on a
+    loaded machine an iteration may take long), the heartbeat steadily at 4 Hz, so the test
+    waits for data, not for a phase."""
     import asyncio
 
     from rclpy.serialization import deserialize_message

@@ -1,6 +1,10 @@
 """Concurrent runs on one machine (issue 7.3): runs started at once get distinct ROS domains
 (reserved machine-wide), never see each other's messages, and give the numbers of a run alone.
-Recorded in build/reliability/concurrency.json."""
+Recorded in build/reliability/concurrency.json.
+
+The suite starts 4 runs at once, the fewest issue 7.3 allows "if the suite time demands" (issue
+15 does: 8 runs cost ~40 s of CPU more); COWSIM_CONCURRENT_RUNS=8 makes the 8 of the issue
+(docs/reliability.md quotes both)."""
 import json
 import os
 import subprocess
@@ -11,12 +15,13 @@ import pytest
 from cowtest import COW, ROOT, cow, load_summary, record_figure
 from cow_bag.mcap_io import deserialize, read_messages
 
-# the fault tests time detection (< 5 s); they never run beside the 8-run concurrency
-# test, which loads both cores (same group: one worker, one after the other)
+# the fault tests time detection (< 5 s); they never run beside the concurrency test,
+# which loads both cores (same group: one worker, one after the other)
 pytestmark = [pytest.mark.ros, pytest.mark.slow,
               pytest.mark.xdist_group("faults_and_load")]
-RUNS = int(os.environ.get("COWSIM_CONCURRENT_RUNS", "8"))
-# the load is the test: no other end-to-end module runs beside it (tests/conftest.py)
+RUNS = int(os.environ.get("COWSIM_CONCURRENT_RUNS", "4"))
+assert RUNS >= 4, "COWSIM_CONCURRENT_RUNS: at least 4 (issue 7.3)"
+# the load is the test: no other end-to-end test runs beside it (tests/conftest.py)
 MACHINE_EXCLUSIVE = True
 PHYSICS = ("vessels", "zarrinkoob", "communicating", "territories", "J", "cam_iterations",
            "total_cerebral_flow_ml_s", "cam_setpoints", "converged", "outer_iterations",
@@ -25,9 +30,9 @@ PHYSICS = ("vessels", "zarrinkoob", "communicating", "territories", "J", "cam_it
 
 def test_concurrent_runs_are_isolated_and_identical(tmp_path):
     # the baseline with every node (closed-loop heart, CAM, inversion) but the 0D network
-    # only: the test is the messaging of 8 runs at once, not the 1D solver's compute. 8 runs x
-    # 6 processes on 2 cores can starve a node for longer than the default 3 s heartbeat
-    # timeout; the timeout is not physics
+    # only: the test is the messaging of several runs at once, not the 1D solver's compute.
+    # 4 or 8 runs of 6 processes each on 2 cores can starve a node for longer than the default
+    # 3 s heartbeat timeout; the timeout is not physics
     scen = tmp_path / "baseline_loaded.yaml"
     with open(os.path.join(ROOT, "ros2_ws", "config", "scenarios", "baseline.yaml")) as f:
         text = f.read().replace("oned:\n  enabled: true", "oned:\n  enabled: false")

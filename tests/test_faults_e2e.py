@@ -16,8 +16,8 @@ from cowtest import (COW, ROOT, alive, children_of, dds_shm_mapped, leaked_shm, 
 from cow_bag.mcap_io import bag_info
 from cow_coordinator.launcher import dds_shm_files
 
-# the fault tests time detection (< 5 s); they never run beside the 8-run concurrency
-# test, which loads both cores (same group: one worker, one after the other)
+# the fault tests time detection (< 5 s); they never run beside the concurrency test,
+# which loads both cores (same group: one worker, one after the other)
 pytestmark = [pytest.mark.ros, pytest.mark.xdist_group("faults_and_load")]
 LONG_RUN = os.path.join(ROOT, "tests", "data", "long_run.yaml")
 NODES = ("heart", "network", "cam", "inversion", "recorder")

@@ -16,7 +16,7 @@ from cow_bag.mcap_io import deserialize, read_messages
 from cow_interfaces.dds import ros_env
 
 # a flood of bad messages into a run: load-sensitive like the fault tests, so it never runs
-# beside the 8-run concurrency test (same group: one worker, one after the other)
+# beside the concurrency test (same group: one worker, one after the other)
 pytestmark = [pytest.mark.ros, pytest.mark.xdist_group("faults_and_load")]
 PHYSICS = ("vessels", "zarrinkoob", "communicating", "territories", "J", "cam_iterations",
            "total_cerebral_flow_ml_s", "converged", "outer_iterations", "attribution")

@@ -9,7 +9,7 @@ import pytest
 import cowsim
 from cowtest import ROOT
 
-# one test runs over ROS 2: the module holds the machine-load lock (tests/conftest.py)
+# one test runs over ROS 2: its tests hold the machine-load lock (tests/conftest.py)
 pytestmark = pytest.mark.ros
 
 

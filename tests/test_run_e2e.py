@@ -25,17 +25,16 @@ PHYSICS_KEYS = ("vessels", "zarrinkoob", "communicating", "territories", "J", "c
 
 @pytest.fixture(scope="module")
 def baseline_runs(tmp_path_factory):
-    base = tmp_path_factory.mktemp("baseline")
-    multi, single = str(base / "multi"), str(base / "single")
-    p1 = cow("run", "baseline", "--out", multi, "--quiet")
-    p2 = cow("run", "baseline", "--out", single, "--quiet", "--single-process", "--no-figures")
-    return (multi, p1), (single, p2)
+    """`cow run baseline`, every node in its own process, figures on (the same run in one
+    process and in process: tests/test_shipped_scenarios_e2e.py)."""
+    multi = str(tmp_path_factory.mktemp("baseline") / "multi")
+    return multi, cow("run", "baseline", "--out", multi, "--quiet")
 
 
 def test_spawned_node_processes_give_the_forked_runs_numbers(baseline_runs, tmp_path):
     # cow run forks its node processes (cow_coordinator.launcher); COWSIM_SPAWN=1 starts each
     # as a fresh `python -m cow_<pkg>.node` instead — the same run either way
-    (multi, _), _ = baseline_runs
+    multi, _ = baseline_runs
     spawned = str(tmp_path / "spawned")
     p = cow("run", "baseline", "--out", spawned, "--quiet", "--no-figures",
             env={"COWSIM_SPAWN": "1"})
@@ -51,7 +50,7 @@ def test_spawned_node_processes_give_the_forked_runs_numbers(baseline_runs, tmp_
 
 
 def test_baseline_multiprocess_summary(baseline_runs):
-    (out, proc), _ = baseline_runs
+    out, proc = baseline_runs
     assert proc.returncode == 0, proc.stderr
     s = load_summary(out)
     assert s["schema"] == "cowsim.summary/1" and s["scenario"] == "baseline"
@@ -97,7 +96,7 @@ def test_baseline_multiprocess_summary(baseline_runs):
 
 
 def test_mass_conservation_from_recorded_flows(baseline_runs):
-    (out, _), _ = baseline_runs
+    out, _ = baseline_runs
     topo, flow = None, None
     for topic, typ, _, data in read_messages(os.path.join(out, "run.mcap")):
         msg = deserialize(typ, data)
@@ -123,7 +122,7 @@ def test_mass_conservation_from_recorded_flows(baseline_runs):
 def test_recorded_outlet_pressures_are_outlet_pressures(baseline_runs):
     """Every /cow/cam/outlet_pressure message of the recording (mmHg) lies between the venous
     pressure and the aortic pressure: the first one of each outer iteration too (issue 18)."""
-    (out, _), _ = baseline_runs
+    out, _ = baseline_runs
     p_out, p_ao = [], []
     for topic, typ, _, data in read_messages(os.path.join(out, "run.mcap")):
         if topic == "/cow/cam/outlet_pressure":
@@ -138,7 +137,7 @@ def test_recorded_outlet_pressures_are_outlet_pressures(baseline_runs):
 def test_mcap_contents(baseline_runs):
     from mcap.reader import make_reader
 
-    (out, _), _ = baseline_runs
+    out, _ = baseline_runs
     path = os.path.join(out, "run.mcap")
     with open(path, "rb") as f:
         reader = make_reader(f)
@@ -174,31 +173,8 @@ def test_mcap_contents(baseline_runs):
             arrays.from_msg(topic, msg)
 
 
-def test_single_process_identical(baseline_runs):
-    (multi, _), (single, proc) = baseline_runs
-    assert proc.returncode == 0, proc.stderr
-    a, b = load_summary(multi), load_summary(single)
-    for key in PHYSICS_KEYS:
-        assert a[key] == b[key], key
-    assert b["run"]["mode"] == "single-process"
-    assert set(b["run"]["node_start"].values()) == {"in-process"}
-    assert len(set(b["processes"].values())) == 1
-    flows = []
-    for out in (multi, single):
-        flows.append([data for t, _, _, data in read_messages(os.path.join(out, "run.mcap"),
-                                                              ["/cow/network/segment_flow"])])
-    # same CDR payloads except the (identical) request ids → compare decoded values bit for bit
-    va = arrays.from_msg("/cow/network/segment_flow",
-                         deserialize("std_msgs/msg/Float64MultiArray", flows[0][-1])).values
-    vb = arrays.from_msg("/cow/network/segment_flow",
-                         deserialize("std_msgs/msg/Float64MultiArray", flows[1][-1])).values
-    assert np.array_equal(va, vb)
-    with open(os.path.join(multi, "flows.csv")) as f1, open(os.path.join(single, "flows.csv")) as f2:
-        assert f1.read() == f2.read()
-
-
 def test_figure_and_flows_csv(baseline_runs):
-    (out, _), _ = baseline_runs
+    out, _ = baseline_runs
     assert os.path.getsize(os.path.join(out, "figures", "network_flow.png")) > 10000
     import csv
 

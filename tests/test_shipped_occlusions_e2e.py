@@ -5,7 +5,7 @@ inversion) what docs/validation.md ("Collaterals") reports."""
 import pytest
 
 from cowtest import (check_model_and_status, check_same_physics, is_occlusion,
-                     run_on_every_transport, shipped_scenarios)
+                     TransportRuns, shipped_scenarios)
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.xdist_group("shipped_occlusions")]
 SCENARIOS = [n for n in shipped_scenarios() if is_occlusion(n)]
@@ -13,7 +13,7 @@ SCENARIOS = [n for n in shipped_scenarios() if is_occlusion(n)]
 
 @pytest.fixture(scope="module")
 def shipped(tmp_path_factory):
-    return run_on_every_transport(tmp_path_factory.mktemp("occlusions"), SCENARIOS)
+    return TransportRuns(tmp_path_factory.mktemp("occlusions"), SCENARIOS)
 
 
 def _s(shipped, name):

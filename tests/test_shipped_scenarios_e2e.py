@@ -8,7 +8,7 @@ import os
 import pytest
 
 from cowtest import (check_model_and_status, check_same_physics, is_occlusion,
-                     run_on_every_transport, shipped_scenarios)
+                     TransportRuns, shipped_scenarios)
 from cow_bag.mcap_io import bag_info, deserialize, read_messages
 from cow_interfaces import arrays
 
@@ -21,7 +21,7 @@ SCENARIOS = [n for n in shipped_scenarios() if not is_occlusion(n)]
 @pytest.fixture(scope="module")
 def shipped(tmp_path_factory):
     """scenario → mode → (run directory, summary)."""
-    return run_on_every_transport(tmp_path_factory.mktemp("shipped"), SCENARIOS)
+    return TransportRuns(tmp_path_factory.mktemp("shipped"), SCENARIOS)
 
 
 @pytest.mark.parametrize("name", SCENARIOS)

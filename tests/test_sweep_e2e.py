@@ -27,11 +27,14 @@ def rp1_sweep(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def fetal(tmp_path_factory):
-    out = str(tmp_path_factory.mktemp("fetal") / "run")
-    proc = cow("run", "fetal_pca", "--out", out, "--quiet", "--no-figures")
-    assert proc.returncode == 0, proc.stderr
-    return load_summary(out)
+def fetal():
+    """The fetal-type PCA run, in process (the numbers of `cow run fetal_pca`:
+    tests/test_shipped_scenarios_e2e.py)."""
+    import cowsim
+
+    res = cowsim.simulate("fetal_pca", figures=False)
+    assert res.converged, res.message
+    return res.summary
 
 
 @RP1

@@ -27,7 +27,17 @@ class OneLineParser(argparse.ArgumentParser):
         raise SystemExit(EXIT_BAD_INPUT)
 
 
-def parser():
+def command_word(argv) -> str | None:
+    """The sub-command an argument list names (its first word that is not an option), or
+    None."""
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
+def parser(command=None):
+    """The `cow` argument parser. With ``command``, the arguments of the other packages'
+    sub-commands (plugin_commands) are added for that one only: adding a study's imports its
+    module (cow_studies.collaterals imports the network model, a third of a second), and every
+    `cow` process would pay for all of them. Every sub-command is listed either way."""
     p = OneLineParser(prog="cow", description="cowsim: multiscale Circle of Willis simulator "
                                               "on ROS 2 (see README.md)")
     sub = p.add_subparsers(dest="cmd", parser_class=OneLineParser, metavar="COMMAND")
@@ -89,7 +99,9 @@ def parser():
                         "behind R_P mmHg*s/mL; repeat per source")
 
     for name, (help_text, add_args, _) in plugin_commands().items():
-        add_args(sub.add_parser(name, help=help_text))
+        sp = sub.add_parser(name, help=help_text)
+        if command is None or command == name:
+            add_args(sp)
     return p
 
 
@@ -116,7 +128,7 @@ def main(argv=None):
     # where stderr is no file (main called from a notebook)
     with contextlib.suppress(AttributeError, ValueError, OSError):
         faulthandler.enable()
-    args = parser().parse_args(argv)
+    args = parser(command_word(sys.argv[1:] if argv is None else argv)).parse_args(argv)
     try:
         return _dispatch(args)
     except CowError as exc:
