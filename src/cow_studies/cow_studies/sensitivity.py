@@ -306,7 +306,6 @@ def run_sensitivity(spec, out, scheduler=None, workers=None, dashboard="127.0.0.
                          f"{engine.kind} Dask {engine.address}\n")
             if engine.dashboard:
                 stream.write(f"sensitivity: Dask dashboard {engine.dashboard}\n")
-        shared = engine.client.scatter(task, broadcast=True)
         progress = None if quiet else Progress(len(chunks), "tasks", stream, name="sensitivity")
 
         def on_result(k, y):
@@ -314,9 +313,10 @@ def run_sensitivity(spec, out, scheduler=None, workers=None, dashboard="127.0.0.
                 return                    # the chunk stays NaN: analyse() names it
             Y[k * spec["chunk"]:k * spec["chunk"] + len(y)] = y
 
-        run_tasks(engine, evaluate_chunk, [(shared, c) for c in chunks],
+        run_tasks(engine, evaluate_chunk, [(c,) for c in chunks],
                   [f"cowsim-sensitivity-{spec['seed']}-{k}" for k in range(len(chunks))],
-                  on_result, progress)
+                  on_result, progress, shared=task,
+                  shared_name=f"cowsim-sensitivity-{spec['seed']}-task")
         if progress is not None:
             progress.close()
         info = engine.info()

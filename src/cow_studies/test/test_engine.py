@@ -1,5 +1,6 @@
 """The cohort engine's task loop (cow_studies.cohort.engine.run_tasks): a task whose future
-comes back with an exception is submitted again, up to RESUBMIT times, then reported."""
+comes back with an exception is submitted again, up to RESUBMIT times, then reported; shared
+data that Dask loses is scattered again, and the tasks it cancelled are submitted again."""
 import os
 
 import pytest
@@ -42,3 +43,27 @@ def test_a_task_that_keeps_failing_is_reported_after_its_resubmissions(engine, t
     assert isinstance(got[0], RuntimeError)
     assert str(got[0]) == f"lost on call {1 + RESUBMIT}"
     assert open(path).read() == str(1 + RESUBMIT)
+
+
+def _with_shared(shared, i):
+    import time
+    time.sleep(0.05)
+    return shared["v"], i
+
+
+def test_lost_shared_data_is_scattered_again_and_the_cancelled_tasks_run(engine):
+    from distributed import Future
+
+    got, lost = {}, []
+
+    def on_result(i, r):
+        got[i] = r
+        if i == 0:      # the shared data is lost: Dask cancels every task still waiting on it
+            lost.extend(k for k in engine.client.futures if str(k).startswith("test-shared"))
+            engine.client.cancel([Future(k, engine.client) for k in lost])
+
+    run_tasks(engine, _with_shared, [(i,) for i in range(6)], [f"s{i}" for i in range(6)],
+              on_result, shared={"v": 42}, shared_name="test-shared")
+    assert got == {i: (42, i) for i in range(6)}
+    assert len(lost) == 1 and lost[0].endswith("-0")       # the first scatter was the one lost
+    assert any(str(k).endswith("-again1") for k in engine.client.futures)

@@ -155,24 +155,56 @@ class _Interrupt:
 #: how often a task whose future came back with an exception is submitted again: ``fn`` (a
 #: subject) turns every failure of its own into rows, so such an exception is the engine's —
 #: the task's worker died (KilledWorker after Dask's own reschedules, a result lost with its
-#: worker before it was fetched) — and the task is worth another try
+#: worker before it was fetched, the shared data lost with it) — and the task is worth another
+#: try
 RESUBMIT = 2
 
 
-def run_tasks(engine, fn, args, keys, on_result, progress=None):
-    """fn(*args[i]) for every i on the engine, each under keys[i]; on_result(i, result) as
+class SharedData:
+    """A value every task takes as its first argument, scattered to the workers once (a key of
+    its own) and again after it is lost: Dask cannot recompute scattered data, and its Active
+    Memory Manager trims a broadcast down to the replicas waiting tasks need, as few as one, so
+    the death of one worker can cancel every task that needs it ("lost dependencies": a
+    cohort on an external cluster failed that way when a worker was killed)."""
+
+    def __init__(self, client, value, name):
+        import uuid
+
+        # a key of this run's own: another cohort on the same scheduler has other data
+        self.client, self.value, self.n, self.future = client, value, 0, None
+        self.name = f"{name}-{uuid.uuid4().hex[:12]}"
+
+    def get(self):
+        if self.future is None or self.future.status != "finished":
+            self.future = self.client.scatter({f"{self.name}-{self.n}": self.value},
+                                              broadcast=True)[f"{self.name}-{self.n}"]
+            self.n += 1
+        return self.future
+
+    def lost(self):
+        """Scatter it again before the next submission."""
+        self.future = None
+
+
+def run_tasks(engine, fn, args, keys, on_result, progress=None, shared=None,
+              shared_name="cowsim-shared"):
+    """fn(*args[i]) for every i on the engine — fn(shared, *args[i]) with ``shared`` (see
+    :class:`SharedData`, its key starting with ``shared_name``) — each under keys[i]; on_result(i, result) as
     each completes (in completion order) — the result is the exception when the task failed
     for good (:data:`RESUBMIT` more submissions after Dask's own retries, e.g. its workers
     kept dying: KilledWorker). On Ctrl-C or SIGTERM the pending tasks are cancelled and
     KeyboardInterrupt raised (what completed has been handed over)."""
     from distributed import wait
+    from distributed.client import FuturesCancelledError
 
     futures, tries = {}, {}
+    data = None if shared is None else SharedData(engine.client, shared, shared_name)
 
     def submit(i):
         tries[i] = tries.get(i, -1) + 1
         key = keys[i] if tries[i] == 0 else f"{keys[i]}-again{tries[i]}"
-        fut = engine.client.submit(fn, *args[i], key=key, pure=False)
+        a = args[i] if data is None else (data.get(), *args[i])
+        fut = engine.client.submit(fn, *a, key=key, pure=False)
         futures[fut] = i
         return fut
 
@@ -186,6 +218,11 @@ def run_tasks(engine, fn, args, keys, on_result, progress=None):
                     done, pending = wait(pending, timeout=0.5, return_when="FIRST_COMPLETED")
                 except TimeoutError:
                     continue
+                except FuturesCancelledError:    # Dask cancelled some (lost dependencies)
+                    done = {f for f in pending if f.status != "pending"}
+                    pending = pending - done
+                if data is not None and any(f.status == "cancelled" for f in done):
+                    data.lost()
                 for fut in sorted(done, key=futures.get):
                     i = futures[fut]
                     try:

@@ -192,10 +192,10 @@ def run_cohort(spec, out, scheduler=None, workers=None, resume=False, keep_runs=
     t_submit = time.monotonic()
     try:
         engine.client.run(warm_worker)
-        shared = engine.client.scatter(task, broadcast=True)
         t_submit = time.monotonic()
-        run_tasks(engine, run_subjects, [(shared, [samples[i] for i in b]) for b in batches],
-                  [f"cowsim-subjects-{spec.seed}-{b[0]}-{b[-1]}" for b in batches], on_result)
+        run_tasks(engine, run_subjects, [([samples[i] for i in b],) for b in batches],
+                  [f"cowsim-subjects-{spec.seed}-{b[0]}-{b[-1]}" for b in batches], on_result,
+                  shared=task, shared_name=f"cowsim-cohort-{spec.seed}")
     except KeyboardInterrupt:
         status = "interrupted"
         raise
