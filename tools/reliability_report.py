@@ -6,6 +6,7 @@ tests/cowtest.record_figure) as the markdown tables of docs/reliability.md.
 import glob
 import json
 import os
+import re
 import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -18,6 +19,11 @@ def load(name):
         sys.exit(f"{p}: missing; run `make test` first")
     with open(p) as f:
         return json.load(f)
+
+
+def short(message):
+    """The error line with the run's directory (a pytest temporary one) as RUN."""
+    return re.sub(r" in (/\S+)/run\.mcap$", " in RUN/run.mcap", message)
 
 
 def main():
@@ -36,7 +42,7 @@ def main():
     for node in ("heart", "network", "cam", "inversion", "recorder"):
         k, h = load(f"faults_kill_{node}"), load(f"faults_hang_{node}")
         out.append(f"| {node} | {k['detected_s']:.3f} s | {k['exited_s']:.2f} s | "
-                   f"{h['detected_s']:.2f} s | {h['exited_s']:.2f} s | `{k['message']}` |")
+                   f"{h['detected_s']:.2f} s | {h['exited_s']:.2f} s | `{short(k['message'])}` |")
     rs = [os.path.basename(p)[7:-5] for p in sorted(glob.glob(os.path.join(D, "resume_*.json")))]
     after = []
     for r in rs:
