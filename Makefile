@@ -16,9 +16,13 @@ $(PY):
 
 # the packages' setup.cfg put their executables in <prefix>/lib/<package>/, where `ros2 run`
 # looks for them (ROS 2's ament_python convention); the `cow` command is linked into bin/
+# pip compiles the installed modules to bytecode on one core (30 of its 78 s here):
+# compileall does it on every core instead (17 s on two); a file it cannot compile (pip skips
+# those too) is left to the interpreter
 $(STAMP): requirements.lock $(SETUPS) $(SETUPCFGS) | $(PY)
-	$(PIP) install -r requirements.lock
+	$(PIP) install --no-compile -r requirements.lock
 	$(PIP) install --no-deps --no-build-isolation $(addprefix -e src/,$(PKGS))
+	$(PY) -m compileall -q -j 0 "$$($(PY) -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" > /dev/null || true
 	ln -sf ../lib/cow_coordinator/cow $(VENV)/bin/cow
 	touch $@
 
@@ -28,7 +32,7 @@ venv: $(STAMP)
 # would otherwise compile its modules again at start (more so where PYTHONDONTWRITEBYTECODE is
 # set); compileall skips up-to-date files
 bytecode: $(STAMP)
-	$(PY) -m compileall -q src
+	$(PY) -m compileall -q -j 0 src
 
 # numba compiles the kernels into its cache on first use; on a fresh clone every test and node
 # process that starts before the cache exists would compile them again (a minute of CPU each):
