@@ -233,9 +233,8 @@ def check_same_physics(runs_of_one):
     assert set(runs["processes"]["run"]["node_start"].values()) == {"forked"}
     assert len(set(runs["processes"]["processes"].values())) == len(runs["processes"]["processes"])
     # both ROS 2 runs recorded the same final segment flows, bit for bit
-    last = {}
+    topic, last = "/cow/network/segment_flow", {}
     for m in ("single-process", "processes"):
-        topic = "/cow/network/segment_flow"
         msgs = [(typ, data) for _, typ, _, data in
                 read_messages(os.path.join(runs_of_one[m][0], "run.mcap"), [topic])]
         assert msgs, (m, topic)

@@ -189,11 +189,11 @@ class SharedData:
 def run_tasks(engine, fn, args, keys, on_result, progress=None, shared=None,
               shared_name="cowsim-shared"):
     """fn(*args[i]) for every i on the engine — fn(shared, *args[i]) with ``shared`` (see
-    :class:`SharedData`, its key starting with ``shared_name``) — each under keys[i]; on_result(i, result) as
-    each completes (in completion order) — the result is the exception when the task failed
-    for good (:data:`RESUBMIT` more submissions after Dask's own retries, e.g. its workers
-    kept dying: KilledWorker). On Ctrl-C or SIGTERM the pending tasks are cancelled and
-    KeyboardInterrupt raised (what completed has been handed over)."""
+    :class:`SharedData`, its key starting with ``shared_name``) — each under keys[i];
+    on_result(i, result) as each completes (in completion order) — the result is the
+    exception when the task failed for good (:data:`RESUBMIT` more submissions after Dask's
+    own retries, e.g. its workers kept dying: KilledWorker). On Ctrl-C or SIGTERM the pending
+    tasks are cancelled and KeyboardInterrupt raised (what completed has been handed over)."""
     from distributed import wait
     from distributed.client import FuturesCancelledError
 
