@@ -35,7 +35,7 @@ bytecode: $(STAMP)
 	$(PY) -m compileall -q -j 0 src
 
 # numba compiles the kernels into its cache on first use; on a fresh clone every test and node
-# process that starts before the cache exists would compile them again (a minute of CPU each):
+# process that starts before the cache exists would compile them again (~35 s of CPU each):
 # compile them once first (a second when the cache is current)
 kernels: $(STAMP) bytecode
 	$(PY) -m cow_coordinator.warm

@@ -199,32 +199,61 @@ def progress_line(machine, t0) -> str:
             f"{machine.phase.value}")
 
 
-#: the numba kernels of each part of the model: (module, when the run needs it)
-KERNELS = (("cow_network.oned_kernel", lambda scen: scen.oned.enabled),
-           ("cow_heart.closed_loop", lambda scen: scen.heart.mode == "model"))
+#: the numba kernels of each part of the model: (module, the modules of the compiled functions
+#: it calls, when the run needs it)
+KERNELS = (("cow_network.oned_kernel", ("cow_network.tube_law",), lambda scen: scen.oned.enabled),
+           ("cow_heart.closed_loop", ("cow_heart.elastance",),
+            lambda scen: scen.heart.mode == "model"))
 
 
-def cache_is_stale(source):
-    """Whether numba's cache of the kernels in ``source`` (index files ``<module>.*.nbi`` in
-    the __pycache__ beside it) is missing or older than the source: the next import compiles."""
+def _cache_files(source, suffixes=(".nbi",)):
     import glob
 
     stem = os.path.splitext(os.path.basename(source))[0]
-    idx = glob.glob(os.path.join(os.path.dirname(source), "__pycache__", f"{stem}.*.nbi"))
-    return not idx or max(os.path.getmtime(f) for f in idx) < os.path.getmtime(source)
+    return [f for suffix in suffixes for f in
+            glob.glob(os.path.join(os.path.dirname(source), "__pycache__", f"{stem}.*{suffix}"))]
 
 
-def stale_kernels(scen=None) -> list:
-    """The kernel modules of :data:`KERNELS` (those ``scen`` needs; all without one) whose
-    numba cache is missing or older than their source."""
+def cache_is_stale(source, depends=()):
+    """Whether numba's cache of the kernels in ``source`` (index files ``<module>.*.nbi`` in
+    the __pycache__ beside it) is missing or older than the source or one of the sources
+    ``depends`` of the compiled functions its kernels call: the next import compiles."""
+    idx = _cache_files(source)
+    newest = max(os.path.getmtime(f) for f in (source, *depends))
+    return not idx or max(os.path.getmtime(f) for f in idx) < newest
+
+
+def drop_cache(source):
+    """Delete numba's cache of the kernels in ``source``. numba checks a cached kernel against
+    its own file only: after an edit of a function it calls from another file (the tube law,
+    the elastance) it would load the old machine code; without a cache it compiles afresh.
+    A cache it cannot delete (a read-only install) is left."""
+    for f in _cache_files(source, (".nbi", ".nbc")):
+        try:
+            os.remove(f)
+        except OSError:
+            pass
+
+
+def _origin(module):
     import importlib.util
 
+    spec = importlib.util.find_spec(module)
+    return spec.origin if spec is not None else None
+
+
+def stale_kernels(scen=None, drop=False) -> list:
+    """The kernel modules of :data:`KERNELS` (those ``scen`` needs; all without one) whose
+    numba cache is missing or older than their sources; with ``drop``, their cache is deleted
+    (:func:`drop_cache`), so that the next use compiles them afresh."""
     out = []
-    for module, needed in KERNELS:
-        spec = importlib.util.find_spec(module)
-        if (scen is None or needed(scen)) and spec is not None and spec.origin \
-                and cache_is_stale(spec.origin):
+    for module, depends, needed in KERNELS:
+        source = _origin(module)
+        if (scen is None or needed(scen)) and source \
+                and cache_is_stale(source, [d for d in map(_origin, depends) if d]):
             out.append(module)
+            if drop:
+                drop_cache(source)
     return out
 
 
@@ -234,11 +263,11 @@ def compile_notice(scen, stream):
     (numba's cache is elsewhere) or when everything is cached."""
     if os.environ.get("NUMBA_CACHE_DIR"):
         return None
-    todo = [m.split(".")[-1] for m in stale_kernels(scen)]
+    todo = [m.split(".")[-1] for m in stale_kernels(scen, drop=True)]
     if not todo:
         return None
-    line = (f"cowsim: compiling the numba kernels once ({', '.join(todo)}; about a minute on "
-            f"two cores, cached for later runs)")
+    line = (f"cowsim: compiling the numba kernels once ({', '.join(todo)}; under a minute, "
+            f"cached for later runs)")
     stream.write(line + "\n")
     stream.flush()
     return line

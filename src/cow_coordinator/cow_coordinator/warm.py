@@ -1,7 +1,9 @@
 """``python -m cow_coordinator.warm``: compile the numba kernels into numba's cache once, when it
 is missing or stale (``make test`` runs it first: otherwise every test process and node process
-that starts before the cache exists compiles the same kernels, a minute of CPU each on two
-cores). Prints what it did; a no-op of a second when the cache is current."""
+that starts before the cache exists compiles the same kernels, ~35 s of CPU each). A stale
+cache is deleted first (numba would keep machine code compiled before an edit of the tube law or
+the elastance: :func:`cow_coordinator.run.drop_cache`). Prints what it did; a no-op of a second
+when the cache is current."""
 from __future__ import annotations
 
 import sys
@@ -12,7 +14,7 @@ from cow_coordinator.run import stale_kernels
 
 def warm() -> list:
     """Compile (or load) every kernel: one short 1D cycle and one closed-loop heart cycle."""
-    todo = stale_kernels()
+    todo = stale_kernels(drop=True)
     if not todo:
         return []
     from cow_heart.build import build_heart

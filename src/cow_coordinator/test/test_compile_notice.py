@@ -20,19 +20,50 @@ def test_a_missing_or_older_cache_is_stale(tmp_path):
     os.utime(idx, None)
     os.utime(src, (past, past))
     assert not cache_is_stale(str(src))
+    dep = tmp_path / "law.py"                               # a file of functions it calls
+    dep.write_text("y = 2\n")
+    assert cache_is_stale(str(src), [str(dep)])             # edited after the cache was written
+    os.utime(dep, (past, past))
+    assert not cache_is_stale(str(src), [str(dep)])
+
+
+def test_a_stale_cache_is_dropped_so_that_numba_compiles_afresh(tmp_path, monkeypatch):
+    """numba checks a cached kernel against its own file only: after an edit of the tube law
+    it would load the old machine code, so the stale cache files are deleted."""
+    import cow_coordinator.run as R
+
+    src, dep = tmp_path / "kern.py", tmp_path / "law.py"
+    src.write_text("x = 1\n")
+    cache = tmp_path / "__pycache__"
+    cache.mkdir()
+    files = [cache / "kern.step-10.py311.nbi", cache / "kern.step-10.py311.1.nbc"]
+    other = cache / "kern.cpython-311.pyc"
+    for f in files + [other]:
+        f.write_bytes(b"")
+    past = time.time() - 100
+    os.utime(src, (past, past))
+    dep.write_text("y = 2\n")
+    monkeypatch.setattr(R, "KERNELS", (("kern", ("law",), lambda scen: True),))
+    monkeypatch.setattr(R, "_origin", lambda m: str(tmp_path / f"{m}.py"))
+    assert R.stale_kernels() == ["kern"] and all(f.exists() for f in files)
+    assert R.stale_kernels(drop=True) == ["kern"]
+    assert not any(f.exists() for f in files) and other.exists()
 
 
 def test_the_notice_names_the_kernels_a_run_needs(monkeypatch):
     import cow_coordinator.run as R
 
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
-    monkeypatch.setattr(R, "cache_is_stale", lambda source: True)
+    dropped = []
+    monkeypatch.setattr(R, "drop_cache", dropped.append)    # not the tree's own cache
+    monkeypatch.setattr(R, "cache_is_stale", lambda source, depends=(): True)
     out = io.StringIO()
     line = compile_notice(load_scenario("baseline"), out)
     assert "oned_kernel" in line and "closed_loop" in line and out.getvalue() == line + "\n"
+    assert [os.path.basename(f) for f in dropped] == ["oned_kernel.py", "closed_loop.py"]
     zerod = load_scenario("baseline", oned={"enabled": False}, heart={"mode": "prescribed"})
     assert compile_notice(zerod, io.StringIO()) is None     # nothing to compile
-    monkeypatch.setattr(R, "cache_is_stale", lambda source: False)
+    monkeypatch.setattr(R, "cache_is_stale", lambda source, depends=(): False)
     assert compile_notice(load_scenario("baseline"), io.StringIO()) is None
 
 
@@ -44,6 +75,7 @@ def test_make_test_compiles_every_stale_kernel_once(monkeypatch):
     from cow_coordinator import warm
 
     calls = []
+    monkeypatch.setattr(R, "drop_cache", lambda source: calls.append(os.path.basename(source)))
 
     class Heart:
         def cycle(self):
@@ -52,9 +84,10 @@ def test_make_test_compiles_every_stale_kernel_once(monkeypatch):
     monkeypatch.setattr("cow_network.oned.warm_up", lambda: calls.append("oned"))
     monkeypatch.setattr("cow_heart.build.build_heart",
                         lambda p, n: calls.append(("heart", p["mode"], n)) or Heart())
-    monkeypatch.setattr(R, "cache_is_stale", lambda source: True)
+    monkeypatch.setattr(R, "cache_is_stale", lambda source, depends=(): True)
     assert warm.warm() == ["cow_network.oned_kernel", "cow_heart.closed_loop"]
-    assert calls == ["oned", ("heart", "model", 100), "cycle"]
+    assert calls == ["oned_kernel.py", "closed_loop.py", "oned", ("heart", "model", 100),
+                     "cycle"]
     calls.clear()
-    monkeypatch.setattr(R, "cache_is_stale", lambda source: False)
+    monkeypatch.setattr(R, "cache_is_stale", lambda source, depends=(): False)
     assert warm.warm() == [] and calls == []

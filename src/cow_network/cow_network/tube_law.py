@@ -34,21 +34,26 @@ def beta(law: int, youngs_modulus, wall_thickness, area0):
     return 4.0 * math.sqrt(math.pi) * e_h / 3.0
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+# The compiled laws are plain numba functions, not inline="always": the kernels call them from
+# dozens of places, and numba's IR inlining copied their IR into every one (a 1D compile of
+# ~120 s on a clean cache, ~60 % of it in copy.deepcopy of IR, against ~38 s now). LLVM inlines
+# them into the kernels all the same: the same IEEE operations, the same bits (checked on every
+# shipped scenario and the 1D benchmark cases), and no measurable change of the kernels' speed.
+@njit(cache=True, error_model="numpy")
 def pressure(law, a, a0, b, p_ref):
     if law == 0:
         return p_ref + b * (a - a0)
     return p_ref + b * (math.sqrt(a) - math.sqrt(a0)) / a0
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def compliance(law, a0, b):
     """The constant of the inverse tube law: 1/β in m²/Pa (law 0: A = A₀ + (P − P_ref)/β) or
     A₀/β in m/Pa (law 1: √A = √A₀ + (P − P_ref) A₀/β)."""
     return 1.0 / b if law == 0 else a0 / b
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def area_c(law, p, a0, cmp, p_ref):
     """Inverse tube law with the compliance cmp = compliance(law, a0, β) given (a compiled
     time loop computes it once per segment instead of dividing every step); clipped at a small
@@ -61,27 +66,27 @@ def area_c(law, p, a0, cmp, p_ref):
     return a if a > 1e-6 * a0 else 1e-6 * a0
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def area(law, p, a0, b, p_ref):
     """Inverse tube law A(P)."""
     return area_c(law, p, a0, compliance(law, a0, b), p_ref)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def dpda(law, a, a0, b):
     if law == 0:
         return b
     return b / (2.0 * a0 * math.sqrt(a))
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def wave_speed(law, a, a0, b, rho):
     if law == 0:
         return math.sqrt(b * a / rho)
     return math.sqrt(b * math.sqrt(a) / (2.0 * rho * a0))
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def flux_b(law, a, a0, b, rho):
     """B(A) up to an additive constant (only its differences enter the scheme)."""
     if law == 0:
@@ -89,14 +94,14 @@ def flux_b(law, a, a0, b, rho):
     return b * (a * math.sqrt(a)) / (3.0 * rho * a0)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def phi(law, a, a0, b, rho):
     if law == 0:
         return 2.0 * math.sqrt(b / rho) * (math.sqrt(a) - math.sqrt(a0))
     return 4.0 * (wave_speed(law, a, a0, b, rho) - wave_speed(law, a0, a0, b, rho))
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def area_from_phi(law, f, a0, b, rho):
     """Inverse of Φ (used by the junction and flow boundary conditions)."""
     if law == 0:
