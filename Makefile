@@ -14,16 +14,24 @@ JOBS ?= 2
 $(PY):
 	$(PYTHON) -m venv $(VENV)
 
-# the packages' setup.cfg put their executables in <prefix>/lib/<package>/, where `ros2 run`
-# looks for them (ROS 2's ament_python convention); the `cow` command is linked into bin/
-# pip compiles the installed modules to bytecode on one core (30 of its 78 s here):
-# compileall does it on every core instead (17 s on two); a file it cannot compile (pip skips
-# those too) is left to the interpreter
+# the lock is installed by uv (pinned here; 13 s from an empty cache against pip's 60 s, most
+# of them one core resolving and unpacking), the packages of src/ by pip: their setup.cfg put
+# their executables in <prefix>/lib/<package>/, where `ros2 run` looks for them (ROS 2's
+# ament_python convention; uv's editable installs have no such step), and the `cow` command is
+# linked into bin/. Neither writes bytecode (PYTHONDONTWRITEBYTECODE may be set, as here, and
+# then every process would compile its imports again): compileall writes it, on both cores,
+# while pip installs the packages and the numba kernels compile on the other core (the
+# kernels target then finds them cached); a file it cannot compile (pip skips those too) is
+# left to the interpreter
+UV_VERSION := 0.13.8
+PURELIB = "$$($(PY) -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')"
 $(STAMP): requirements.lock $(SETUPS) $(SETUPCFGS) | $(PY)
-	$(PIP) install --no-compile -r requirements.lock
-	$(PIP) install --no-deps --no-build-isolation $(addprefix -e src/,$(PKGS))
-	$(PY) -m compileall -q -j 0 "$$($(PY) -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" > /dev/null || true
-	ln -sf ../lib/cow_coordinator/cow $(VENV)/bin/cow
+	$(PIP) install --no-compile uv==$(UV_VERSION)
+	$(VENV)/bin/uv pip install --quiet --python $(PY) -r requirements.lock
+	{ $(PY) -m compileall -q -j 0 $(PURELIB) > /dev/null || true; } & \
+	$(PIP) install --no-deps --no-build-isolation $(addprefix -e src/,$(PKGS)) \
+	  && ln -sf ../lib/cow_coordinator/cow $(VENV)/bin/cow && $(PY) -m cow_coordinator.warm; \
+	  status=$$?; wait; exit $$status
 	touch $@
 
 venv: $(STAMP)
