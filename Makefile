@@ -19,19 +19,22 @@ $(PY):
 # their executables in <prefix>/lib/<package>/, where `ros2 run` looks for them (ROS 2's
 # ament_python convention; uv's editable installs have no such step), and the `cow` command is
 # linked into bin/. Neither writes bytecode (PYTHONDONTWRITEBYTECODE may be set, as here, and
-# then every process would compile its imports again): compileall writes it, on both cores,
-# while pip installs the packages and the numba kernels compile on the other core (the
-# kernels target then finds them cached); a file it cannot compile (pip skips those too) is
-# left to the interpreter
+# then every process would compile its imports again): compileall writes it while pip installs
+# the packages and the numba kernels compile from src/ (their cache is in src/, where the
+# editable install points; the kernels target then finds them cached), all three at once on
+# the two cores; a file compileall cannot compile (pip skips those too) is left to the
+# interpreter
 UV_VERSION := 0.13.8
+SRCPATH := $(subst $(eval) ,:,$(addprefix src/,$(PKGS)))
 PURELIB = "$$($(PY) -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')"
 $(STAMP): requirements.lock $(SETUPS) $(SETUPCFGS) | $(PY)
 	$(PIP) install --no-compile uv==$(UV_VERSION)
 	$(VENV)/bin/uv pip install --quiet --python $(PY) -r requirements.lock
 	{ $(PY) -m compileall -q -j 0 $(PURELIB) > /dev/null || true; } & \
+	PYTHONPATH=$(SRCPATH) $(PY) -m cow_coordinator.warm & warm=$$!; \
 	$(PIP) install --no-deps --no-build-isolation $(addprefix -e src/,$(PKGS)) \
-	  && ln -sf ../lib/cow_coordinator/cow $(VENV)/bin/cow && $(PY) -m cow_coordinator.warm; \
-	  status=$$?; wait; exit $$status
+	  && ln -sf ../lib/cow_coordinator/cow $(VENV)/bin/cow; \
+	  status=$$?; wait $$warm || status=1; wait; exit $$status
 	touch $@
 
 venv: $(STAMP)
