@@ -30,7 +30,7 @@ PURELIB = "$$($(PY) -c 'import sysconfig; print(sysconfig.get_paths()["purelib"]
 $(STAMP): requirements.lock $(SETUPS) $(SETUPCFGS) | $(PY)
 	$(PIP) install --no-compile uv==$(UV_VERSION)
 	$(VENV)/bin/uv pip install --quiet --python $(PY) -r requirements.lock
-	{ $(PY) -m compileall -q -j 0 $(PURELIB) > /dev/null || true; } & \
+	{ nice -n 19 $(PY) -m compileall -q -j 0 $(PURELIB) > /dev/null || true; } & \
 	PYTHONPATH=$(SRCPATH) $(PY) -m cow_coordinator.warm & warm=$$!; \
 	$(PIP) install --no-deps --no-build-isolation $(addprefix -e src/,$(PKGS)) \
 	  && ln -sf ../lib/cow_coordinator/cow $(VENV)/bin/cow; \
