@@ -60,7 +60,7 @@ def test_killed_run_resumes_to_the_same_summary(tmp_path, uninterrupted, victim)
     assert proc.returncode != 0
     assert not os.path.exists(os.path.join(out, "summary.json"))
     # the nodes of a killed coordinator stop by themselves (parent watchdog)
-    p = cow("run", "--resume", out, "--quiet", timeout=600)
+    p = cow("run", "--resume", out, "--quiet", "--no-figures", timeout=600)
     assert p.returncode == 3, p.stderr
     resumed = load_summary(out)
     for key in uninterrupted:

@@ -20,7 +20,7 @@ RP1 = pytest.mark.xdist_group("sweep_rp1")   # one worker: the RP1 sweep is made
 def rp1_sweep(tmp_path_factory):
     out = str(tmp_path_factory.mktemp("sweep") / "rp1")
     proc = cow("sweep", "baseline", "--segment", "RP1", "--levels", "0,20,50,80", "--out", out,
-               "--bisect", "--quiet", "--transport", "inprocess", timeout=1500)
+               "--bisect", "--quiet", "--transport", "inprocess", "--no-figures", timeout=1500)
     assert proc.returncode == 0, proc.stderr
     with open(os.path.join(out, "sweep.json")) as f:
         return out, json.load(f)
@@ -47,6 +47,7 @@ def test_sweep_json_and_runs(rp1_sweep):
         assert set(e["reversed"]) == {"ACoA", "RPCoA", "LPCoA"}
         s = load_summary(os.path.join(out, e["run"]))
         assert s["converged"] and s["oned"] and s["cam"] and s["run"]["mode"] == "in-process"
+        assert not os.path.exists(os.path.join(out, e["run"], "figures"))     # --no-figures
     assert not any(doc["levels"][0]["reversed"].values())
     assert os.path.getsize(os.path.join(out, "figures", "sweep.png")) > 10000
 
@@ -79,6 +80,7 @@ def test_sweep_over_ros_records_every_level(tmp_path, monkeypatch):
     for e in doc["levels"]:
         run = os.path.join(out, e["run"])
         assert os.path.getsize(os.path.join(run, "run.mcap")) > 0       # its own recording
+        assert os.path.getsize(os.path.join(run, "figures", "network_flow.png")) > 10000
         s = load_summary(run)
         assert s["run"]["mode"] == "processes" and s["converged"]
     # the stenosed level took the set-points of level 0 (no second baseline run)
@@ -118,7 +120,7 @@ def test_bisection_of_reversals(rp1_sweep):
 def test_rica_stenosis_collaterals(tmp_path):
     out = str(tmp_path / "rica")
     proc = cow("sweep", "baseline", "--segment", "RICA", "--levels", "0,50,70,90", "--out",
-               out, "--quiet", "--transport", "inprocess", timeout=1500)
+               out, "--quiet", "--transport", "inprocess", "--no-figures", timeout=1500)
     assert proc.returncode == 0, proc.stderr
     with open(os.path.join(out, "sweep.json")) as f:
         lv = {e["level"]: e for e in json.load(f)["levels"]}

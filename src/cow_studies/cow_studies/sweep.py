@@ -7,8 +7,11 @@ scenario itself (a 0 % stenosis is exactly the healthy vessel, Eq 11 excess form
 CAM set-points of every other level. With ``out`` each level is written to
 ``out/level-<L>/`` (scenario.yaml, summary.json, …, and run.mcap over ROS 2), with
 ``out/sweep.json`` (schema cowsim.sweep/1: the communicating-artery flows per level and whether
-each reversed relative to level 0) and ``out/figures/sweep.png``. With ``bisect`` the severity
-at which each communicating artery changes direction is located to 1 % by further runs."""
+each reversed relative to level 0) and ``out/figures/sweep.png``; with ``figures=False`` the
+level directories have no figures/ of their own (the numbers, sweep.json and sweep.png are the
+same; drawing a run's figures takes longer than its in-process run). With ``bisect`` the
+severity at which each communicating artery changes direction is located to 1 % by further
+runs."""
 from __future__ import annotations
 
 import contextlib
@@ -85,7 +88,8 @@ class SweepResult:
 
 
 def sweep(scenario, segment, levels, out=None, length_mm=None, bisect=False,
-          transport="inprocess", single_process=False, quiet=True, stream=None) -> SweepResult:
+          transport="inprocess", single_process=False, quiet=True, stream=None,
+          figures=True) -> SweepResult:
     """Run ``scenario`` (a Scenario, name or path) at each stenosis severity of ``levels`` (%)
     on ``segment``; see the module docstring."""
     stream = stream or sys.stderr
@@ -113,7 +117,7 @@ def sweep(scenario, segment, levels, out=None, length_mm=None, bisect=False,
                                     "length_mm": length}]
         res = simulate(scen.replace(stenosis=sten), transport=transport,
                        out=None if out is None else os.path.join(out, name),
-                       single_process=single_process, baseline=baseline)
+                       single_process=single_process, baseline=baseline, figures=figures)
         if not res.ok:
             raise ConfigError(f"sweep: level {lv:g} %: the run {res.status}: {res.message}")
         results[lv] = (name, res)
@@ -206,12 +210,16 @@ def add_args(p):
                    help="ros (default): every level a full run over ROS 2, recorded; "
                         "inprocess: the same loop without ROS 2 (faster, no run.mcap)")
     p.add_argument("--single-process", action="store_true")
+    p.add_argument("--no-figures", action="store_true",
+                   help="the level runs write no figures/ (sweep.json, figures/sweep.png and "
+                        "the numbers are the same)")
     p.add_argument("--quiet", action="store_true")
 
 
 def cmd_sweep(args):
     res = sweep(args.scenario, args.segment, args.levels, args.out, args.length_mm,
-                args.bisect, args.transport, args.single_process, args.quiet)
+                args.bisect, args.transport, args.single_process, args.quiet,
+                figures=not args.no_figures)
     doc = res.doc
     print(f"sweep of {doc['segment']} ({doc['stenosis_length_mm']:.3g} mm) in "
           f"{doc['wall_s']:.0f} s:")

@@ -123,7 +123,7 @@ def _stenosis_rows(scen, sample, st, task):
 
     name = f"stenosis:{st['segment']}"
     sw = sweep(scen, st["segment"], st["levels"], out=_run_dir(task, sample, name),
-                      length_mm=st["length_mm"], bisect=st["bisect"])
+               length_mm=st["length_mm"], bisect=st["bisect"], figures=False)
     ref = None
     rows = []
     for lv in sorted(sw.results):
