@@ -5,7 +5,8 @@ one offline report.
 Runs (each its own directory under DIR/runs with scenario.yaml, run.mcap, summary.json):
 baseline, fetal_pca, hypoplastic_a1, each with and without CAM — the CAM runs with the Appendix B
 ensemble (500 members; --quick 20); the RP1 stenosis sweep 0/20/50/80 % (--quick 0/80) with the
-bisection of the reversals (not in --quick); and the autoregulation curve (in-process model).
+bisection of the reversals (not in --quick; its level runs without figures of their own: the
+report shows the sweep's figure); and the autoregulation curve (in-process model).
 DIR/report.html embeds every figure (PNG, base64) and table, no external resources; every
 figure is also under DIR/figures and every table a CSV under DIR/tables; DIR/report.json holds
 every number the report shows."""
@@ -137,8 +138,11 @@ def run_all(out_dir, quick=False, stream=None, transport="ros"):
     t0 = time.monotonic()
     prog.start("stenosis sweep RP1", len(levels) if quick else None,
                f"levels {levels}" + (" + bisection" if not quick else ""))
+    # the report shows the sweep's own figure; its level runs draw none (a run's figures cost
+    # more than its in-process run, and the bisection makes a dozen of them)
     sw = sweep("baseline", "RP1", levels, os.path.join(out_dir, "runs", "sweep_rp1"),
-               bisect=not quick, transport=transport, quiet=False, stream=prog.stream).doc
+               bisect=not quick, transport=transport, quiet=False, stream=prog.stream,
+               figures=False).doc
     prog.finished("stenosis sweep RP1", time.monotonic() - t0, single_run=False)
     t0 = time.monotonic()
     prog.start("autoregulation curve", None)
