@@ -173,22 +173,30 @@ def live_run(tmp_path, monkeypatch):
     env = dict(os.environ, COWSIM_WORKSPACE=os.path.join(ROOT, "ros2_ws"))
     proc = subprocess.Popen([COW, "run", LIVE, "--out", out, "--quiet", "--no-figures"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    # the nodes are up (their logs exist), so the run is in the registry; what it publishes
+    # the tools wait for themselves (test_live_monitoring, the Foxglove client)
     deadline = time.time() + 60
     while time.time() < deadline:
         if os.path.exists(os.path.join(out, "logs", "network.log")):
             break
         time.sleep(0.2)
-    time.sleep(6.0)
     yield proc, out
     proc.send_signal(signal.SIGINT)
     proc.communicate(timeout=60)
 
 
 def test_live_monitoring(live_run):
-    # no --domain: the tools find the running run in the registry
-    p = cow("topic", "list")
-    assert p.returncode == 0, p.stderr
-    assert "/cow/network/topology" in p.stdout and "/cow/coordinator/command" in p.stdout
+    # no --domain: the tools find the running run in the registry; the list is asked again
+    # until the nodes, just started, publish their topics (a loaded machine: up to 60 s)
+    deadline = time.time() + 60
+    while True:
+        p = cow("topic", "list")
+        listed = p.returncode == 0 and all(t in p.stdout for t in (
+            "/cow/network/topology", "/cow/coordinator/command"))
+        if listed or time.time() > deadline:
+            break
+        time.sleep(0.5)
+    assert listed, (p.returncode, p.stdout, p.stderr)
     p = cow("topic", "echo", "/cow/network/convergence", "--once", "--timeout", "60")
     assert p.returncode == 0, p.stderr
     assert "field{n[1],J[1]" in p.stdout
