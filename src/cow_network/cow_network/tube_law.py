@@ -36,7 +36,7 @@ def beta(law: int, youngs_modulus, wall_thickness, area0):
 
 # The compiled laws are plain numba functions, not inline="always": the kernels call them from
 # dozens of places, and numba's IR inlining copied their IR into every one (a 1D compile of
-# ~120 s on a clean cache, ~60 % of it in copy.deepcopy of IR, against ~38 s now). LLVM inlines
+# ~120 s on a clean cache, ~60 % of it in copy.deepcopy of IR, against ~36 s now). LLVM inlines
 # them into the kernels all the same: the same IEEE operations, the same bits (checked on every
 # shipped scenario and the 1D benchmark cases), and no measurable change of the kernels' speed.
 @njit(cache=True, error_model="numpy")
