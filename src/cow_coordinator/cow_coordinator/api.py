@@ -157,13 +157,15 @@ class Result:
 
     @cached_property
     def attribution(self):
-        """θ per territory (rows) and source (columns RICA LICA RVA LVA), fractions summing
-        to 1; empty when the inversion did not run."""
+        """θ per territory (rows) and source (columns: RICA LICA RVA LVA, then the network's
+        sources of other names, as summary.json has them), fractions summing to 1; empty when
+        the inversion did not run."""
         import pandas as pd
 
         a = self._need().get("attribution") or {}
-        return pd.DataFrame.from_dict(a, orient="index", columns=list(SOURCES)) \
-            .rename_axis("territory")
+        if not a:
+            return pd.DataFrame(columns=list(SOURCES)).rename_axis("territory")
+        return pd.DataFrame.from_dict(a, orient="index").rename_axis("territory")
 
     @cached_property
     def waveforms(self) -> Waveforms:

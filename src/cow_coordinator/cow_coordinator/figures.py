@@ -53,18 +53,83 @@ def _map_axes(ax, title):
     ax.set_title(title, fontsize=10)
 
 
-def network_map(topology, values, path, title, cmap="viridis", label="mean flow (mL/s)",
-                reversed_ids=(), symmetric=False, unit="mL/s"):
-    """The network coloured by ``values`` in two panels: the whole network (as the file's
-    coordinates place it) with the Circle of Willis boxed, and the Circle of Willis enlarged —
-    every canonical segment thick, labelled with its value, an arrow along its flow and ↻ (red)
-    where the flow reversed (the paper's Fig. 4–6). Both seen from above in the neurological
-    convention (:data:`ORIENTATION`). Returns what it drew: the labels of the enlarged panel and
-    the two panels' x and y labels."""
+#: the ring of the Circle of Willis: the extent of these segments (with a margin for the first
+#: branches, the ICA termini and the basilar tip) is the enlarged panel's, whatever the inflow
+#: arteries' length (an imported network's ICAs and vertebrals run down to the neck)
+CIRCLE = ("ACoA", "RA1", "LA1", "RPCoA", "LPCoA", "RP1", "LP1")
+CIRCLE_MARGIN = 0.45        # of the ring's larger extent, on every side
+
+
+def circle_box(topology):
+    """(lo, hi) corners (x, y mm) of the Circle of Willis panel: the ring's segments' extent
+    (:data:`CIRCLE`) plus :data:`CIRCLE_MARGIN`; without two ring nodes, every canonical
+    segment's extent. None when the network has no canonical segment."""
     xyz = {n["id"]: n["xyz"] for n in topology["nodes"]}
+    canon = [s for s in topology["segments"] if s.get("label") in SEGMENTS]
+    ring = [s for s in canon if s.get("label") in CIRCLE]
+    use = ring if len({n for s in ring for n in (s["from"], s["to"])}) >= 2 else canon
+    if not use:
+        return None
+    pts = np.array([xyz[n][:2] for s in use for n in (s["from"], s["to"])], dtype=float)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    pad = CIRCLE_MARGIN * max(float(np.max(hi - lo)), 1.0) + 2.0
+    return lo - pad, hi + pad
+
+
+def _clip(a, b, lo, hi):
+    """The part of the line a–b inside the box lo–hi (Liang–Barsky), or None."""
+    t0, t1 = 0.0, 1.0
+    d = b - a
+    for k in range(2):
+        for p, q in ((-d[k], a[k] - lo[k]), (d[k], hi[k] - a[k])):
+            if p == 0:
+                if q < 0:
+                    return None
+                continue
+            t = q / p
+            if p < 0:
+                t0 = max(t0, t)
+            else:
+                t1 = min(t1, t)
+    if t0 > t1:
+        return None
+    return a + t0 * d, a + t1 * d
+
+
+def _arrow_boxes(ax, arrows, pad=4.0):
+    """Display boxes (pixels) around the flow arrows, for the labels to keep clear of."""
+    out = []
+    for a, b in arrows:
+        (x0, y0), (x1, y1) = ax.transData.transform([a, b])
+        out.append((min(x0, x1) - pad, min(y0, y1) - pad, max(x0, x1) + pad,
+                    max(y0, y1) + pad))
+    return out
+
+
+def network_map(topology, values, path, title, cmap="viridis", label="mean flow (mL/s)",
+                reversed_ids=(), symmetric=False, unit="mL/s", texts=None, limits=None,
+                flow=None):
+    """The network coloured by ``values`` in two panels: the whole network (as the file's
+    coordinates place it) with the Circle of Willis boxed, and the Circle of Willis enlarged
+    (the ring's own extent, :func:`circle_box`) — every canonical segment thick, labelled with
+    its value (or ``texts[segment id]``), an arrow along its flow (the sign of ``flow``, by
+    default of ``values``) and
+    ↻ (red) where the flow reversed (the paper's Fig. 4–6). Labels never overprint each other
+    (:mod:`cow_coordinator.label_layout`: leader lines where a label sits away from its
+    segment). ``limits`` (lo, hi): the colour scale, saturating beyond (the labels keep the real
+    values). Both panels seen from above in the neurological convention (:data:`ORIENTATION`).
+    Returns what it drew: the labels and their boxes (display pixels), the panels' x and y
+    labels and the enlarged panel's limits."""
+    from cow_coordinator.label_layout import freeze_layout, label_boxes, place_labels
+
+    xyz = {n["id"]: n["xyz"] for n in topology["nodes"]}
+    flow = values if flow is None else flow
+    sign = {s["id"]: 1.0 if f >= 0 else -1.0 for s, f in zip(topology["segments"], flow)}
     segs = [(s, v) for s, v in zip(topology["segments"], values) if s["model"] == "1d"]
     vals = np.array([v for _, v in segs], dtype=float)
-    if symmetric:
+    if limits is not None:
+        norm = matplotlib.colors.Normalize(*limits, clip=True)
+    elif symmetric:
         lim = max(np.max(np.abs(vals)), 1e-12)
         norm = matplotlib.colors.Normalize(-lim, lim)
     else:
@@ -77,12 +142,11 @@ def network_map(topology, values, path, title, cmap="viridis", label="mean flow 
     lc.set_array(vals)
     whole.add_collection(lc)
     circle = [(s, v) for s, v in segs if s.get("label") in SEGMENTS]
-    drawn = []
-    if circle:
-        pts = np.array([xyz[n][:2] for s, _ in circle for n in (s["from"], s["to"])])
-        lo, hi = pts.min(axis=0), pts.max(axis=0)
-        pad = 0.12 * max(hi - lo) + 2.0
-        lo, hi = lo - pad, hi + pad
+    box = circle_box(topology) if circle else None
+    pending = []                                 # (anchor, text, normal, style)
+    arrows = []                                  # (tail, head) of the flow arrows, data
+    if box is not None:
+        lo, hi = box
         whole.add_patch(matplotlib.patches.Rectangle(tuple(lo), *(hi - lo), fill=False,
                                                      ls="--", lw=1.0, ec="0.3"))
         cl = LineCollection([[tuple(xyz[s["from"]][:2]), tuple(xyz[s["to"]][:2])]
@@ -90,35 +154,38 @@ def network_map(topology, values, path, title, cmap="viridis", label="mean flow 
                             linewidths=[2.0 + 3.0 * s["radius_mm"] for s, _ in circle])
         cl.set_array(np.array([v for _, v in circle], dtype=float))
         cow.add_collection(cl)
-        # the rest of the network inside the box, thin and grey, for context
+        # the rest of the network, thin and grey, for context
         cow.add_collection(LineCollection(lines, colors="0.85", linewidths=0.6, zorder=0))
-        off = 0.025 * max(hi - lo)
         for s, v in circle:
-            a, b = np.array(xyz[s["from"]][:2]), np.array(xyz[s["to"]][:2])
+            part = _clip(np.array(xyz[s["from"]][:2], float), np.array(xyz[s["to"]][:2], float),
+                         lo, hi)
+            if part is None:
+                continue                         # wholly outside the enlarged panel
+            a, b = part
             mid, d = (a + b) / 2.0, b - a
             n = np.hypot(*d) or 1.0
             u = d / n
-            sgn = 1.0 if v >= 0 else -1.0
+            sgn = sign[s["id"]]
             rev = s["id"] in reversed_ids
             h = 0.35 * min(n, 8.0)
             cow.annotate("", xy=tuple(mid + sgn * u * h), xytext=tuple(mid - sgn * u * h),
                          arrowprops=dict(arrowstyle="-|>", color="red" if rev else "black",
                                          lw=1.3, mutation_scale=12), zorder=4)
-            normal = np.array([-u[1], u[0]])
-            text = f"{s['label']} {v:+.2f}{' ↻' if rev else ''}"
-            cow.text(*(mid + normal * off), text, fontsize=8, ha="center", va="center",
-                     color="red" if rev else "0.1", zorder=5,
-                     bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.75))
-            drawn.append(text)
+            arrows.append((mid - u * h, mid + u * h))
+            body = texts[s["id"]] if texts and s["id"] in texts else f"{v:+.2f}"
+            text = f"{s['label']} {body}{' ↻' if rev else ''}"
+            pending.append((tuple(mid), text, (-u[1], u[0]),
+                            dict(color="red" if rev else "0.1", zorder=5,
+                                 bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none",
+                                           alpha=0.8))))
         for s in topology["segments"]:           # occluded (variant edit): dashed, marked
             if s["model"] == "occluded" and s.get("label") in SEGMENTS:
                 a, b = np.array(xyz[s["from"]][:2]), np.array(xyz[s["to"]][:2])
                 for ax in (whole, cow):
                     ax.plot([a[0], b[0]], [a[1], b[1]], "k--", lw=2.0, zorder=3)
                 cow.plot(*((a + b) / 2.0), "kx", ms=10, mew=2.5, zorder=4)
-                cow.text(*((a + b) / 2.0 + off), f"{s['label']} occluded", fontsize=8,
-                         ha="center", zorder=5)
-                drawn.append(f"{s['label']} occluded")
+                pending.append((tuple((a + b) / 2.0), f"{s['label']} occluded", None,
+                                dict(zorder=5)))
         cow.set_xlim(hi[0], lo[0])               # inverted: the patient's right on the right
         cow.set_ylim(lo[1], hi[1])
     _map_axes(whole, "whole network (dashed box: enlarged →)")
@@ -127,14 +194,21 @@ def network_map(topology, values, path, title, cmap="viridis", label="mean flow 
     cow.set_ylabel(whole.get_ylabel())
     cow.set_title(f"Circle of Willis ({unit}; arrows: flow direction, ↻ red: reversed)",
                   fontsize=10)
-    if not circle:
+    if box is None:
         cow.set_axis_off()
-    fig.colorbar(lc, ax=[whole, cow], label=label, shrink=0.8)
+    fig.colorbar(lc, ax=[whole, cow], label=label, shrink=0.8,
+                 extend="both" if limits is not None else "neither")
     fig.suptitle(f"{title}\n{ORIENTATION}", fontsize=11)
+    freeze_layout(fig)
+    placed = place_labels(cow, pending, avoid=_arrow_boxes(cow, arrows))
+    boxes = label_boxes(fig, [t for t, _ in placed])
     fig.savefig(path, dpi=130)
     plt.close(fig)
-    return {"labels": drawn, "xlabels": [whole.get_xlabel(), cow.get_xlabel()],
-            "ylabels": [whole.get_ylabel(), cow.get_ylabel()]}
+    return {"labels": [t.get_text() for t, _ in placed], "boxes": boxes,
+            "xlabels": [whole.get_xlabel(), cow.get_xlabel()],
+            "ylabels": [whole.get_ylabel(), cow.get_ylabel()],
+            "circle_box": None if box is None else [list(map(float, box[0])),
+                                                    list(map(float, box[1]))]}
 
 
 def zarrinkoob_bars(block, path, title, extra=None):
@@ -182,12 +256,14 @@ def heart_figures(waveforms, fig_dir, title):
     return _save(fig, os.path.join(fig_dir, "heart.png"))
 
 
-def attribution_heatmap(topology, theta, path, title, sources=("RICA", "LICA", "RVA", "LVA"),
-                        cmap="viridis", label="θ (fraction of the sink's flow)", center=False):
+def attribution_heatmap(topology, theta, path, title, sources, cmap="viridis",
+                        label="θ (fraction of the sink's flow)", center=False):
     """Fig 3c / 8 counterpart: θ per terminal node × source, one labelled row per outlet
     (its label or node id), grouped by territory (every territory of the network, the six first),
-    the colour scale fitted to the data (symmetric about 0 with ``center``). Returns what it
-    drew (row labels, territory groups, colour limits)."""
+    the colour scale fitted to the data (symmetric about 0 with ``center``). ``sources``: the
+    names of θ's columns, in its order (the data's own: the topology's sources for a run's θ,
+    never an assumed order). Returns what it drew (column and row labels, territory groups,
+    colour limits)."""
     from cow_interfaces.labels import ALL_TERRITORIES
 
     sinks = topology["sinks"]
@@ -195,6 +271,10 @@ def attribution_heatmap(topology, theta, path, title, sources=("RICA", "LICA", "
                                            set(ALL_TERRITORIES))
     order = [i for t in known for i, k in enumerate(sinks) if k["territory"] == t]
     mat = np.asarray(theta)[order]
+    sources = list(sources)
+    if mat.shape[1] != len(sources):
+        raise ValueError(f"attribution heat map: {mat.shape[1]} columns, {len(sources)} "
+                         f"source names")
     fig, ax = plt.subplots(figsize=(6.0, 0.16 * len(order) + 1.8))
     if center:
         lim = max(np.max(np.abs(mat)), 1e-12)
@@ -219,7 +299,8 @@ def attribution_heatmap(topology, theta, path, title, sources=("RICA", "LICA", "
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
-    return {"rows": rows, "groups": groups, "vmin": vmin, "vmax": vmax}
+    return {"columns": [t.get_text() for t in ax.get_xticklabels()], "rows": rows,
+            "groups": groups, "vmin": vmin, "vmax": vmax}
 
 
 def path_name(path, topology):
@@ -336,32 +417,41 @@ def collateral_map(topology, block, path, title):
     return {"territories": drawn, "xlabel": ax.get_xlabel(), "title": ax.get_title()}
 
 
-def run_figures(rec, summ, fig_dir):
+def run_figures(rec, summ, fig_dir) -> dict:
+    """Every figure of a run into ``fig_dir``; returns {file name: what it drew}."""
+    drawn = {}
     rev = set()
     if rec.baseline_flow:
         q = rec.mean_flow
         rev = {s["id"] for i, s in enumerate(rec.topology["segments"])
                if rec.baseline_flow.get(s["id"], 0.0) * q[i] < 0}
-    network_map(rec.topology, rec.mean_flow, os.path.join(fig_dir, "network_flow.png"),
-                f"{summ['scenario']}: mean segment flow", reversed_ids=rev)
-    zarrinkoob_bars(summ["zarrinkoob"], os.path.join(fig_dir, "zarrinkoob.png"),
-                    f"{summ['scenario']} vs Zarrinkoob 2015 ({summ['condition']})")
+    drawn["network_flow.png"] = network_map(
+        rec.topology, rec.mean_flow, os.path.join(fig_dir, "network_flow.png"),
+        f"{summ['scenario']}: mean segment flow", reversed_ids=rev)
+    drawn["zarrinkoob.png"] = zarrinkoob_bars(
+        summ["zarrinkoob"], os.path.join(fig_dir, "zarrinkoob.png"),
+        f"{summ['scenario']} vs Zarrinkoob 2015 ({summ['condition']})")
     if rec.inversion is not None:
-        attribution_heatmap(rec.topology, rec.inversion["attribution"],
-                            os.path.join(fig_dir, "attribution.png"),
-                            f"{summ['scenario']}: source → sink contributions (Eq 16)")
+        drawn["attribution.png"] = attribution_heatmap(
+            rec.topology, rec.inversion["attribution"], os.path.join(fig_dir, "attribution.png"),
+            f"{summ['scenario']}: source → sink contributions (Eq 16)",
+            [s["label"] for s in rec.topology["sources"]])
         if rec.inversion.get("ensemble_stats") is not None:
-            ensemble_figure(rec.inversion["ensemble_stats"],
-                            [path_name(p, rec.topology) for p in rec.inversion["path_list"]],
-                            os.path.join(fig_dir, "ensemble.png"),
-                            f"{summ['scenario']}: Appendix B ensemble "
-                            f"({rec.inversion['ensemble']['members']} members)")
-    velocity_waveforms(rec, summ, os.path.join(fig_dir, "velocity_waveforms.png"),
-                       f"{summ['scenario']}: velocity waveforms (Q/A; TCD reports about twice "
-                       f"the mean velocity)")
+            drawn["ensemble.png"] = ensemble_figure(
+                rec.inversion["ensemble_stats"],
+                [path_name(p, rec.topology) for p in rec.inversion["path_list"]],
+                os.path.join(fig_dir, "ensemble.png"),
+                f"{summ['scenario']}: Appendix B ensemble "
+                f"({rec.inversion['ensemble']['members']} members)")
+    drawn["velocity_waveforms.png"] = velocity_waveforms(
+        rec, summ, os.path.join(fig_dir, "velocity_waveforms.png"),
+        f"{summ['scenario']}: velocity waveforms (Q/A; TCD reports about twice the mean "
+        f"velocity)")
     if rec.heart and rec.heart.get("waveforms"):
-        heart_figures(rec.heart["waveforms"], fig_dir, f"{summ['scenario']}: closed-loop heart")
+        drawn["heart.png"] = heart_figures(rec.heart["waveforms"], fig_dir,
+                                           f"{summ['scenario']}: closed-loop heart")
     if "collaterals" in summ:
-        collateral_map(rec.topology, summ["collaterals"],
-                       os.path.join(fig_dir, "collateral_status.png"),
-                       f"{summ['scenario']}: perfusion retained")
+        drawn["collateral_status.png"] = collateral_map(
+            rec.topology, summ["collaterals"], os.path.join(fig_dir, "collateral_status.png"),
+            f"{summ['scenario']}: perfusion retained")
+    return {k: v for k, v in drawn.items() if v is not None}

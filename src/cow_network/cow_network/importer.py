@@ -363,10 +363,16 @@ def _chain_geometry(pts, radii, chain, scale, branch_points=()):
 
 
 # ---------------------------------------------------------------------------- assembly
-def aortic_coupling(sources):
+def aortic_coupling(sources, inlets=None):
     """The generated inflow: an aortic node AO (the heart's pressure) and the 0D supra-aortic
     elements each source needs (COUPLING). Returns (nodes {id: xyz mm}, segments [dict],
-    {source label: the node it starts at}); a source of another name hangs off the arch."""
+    {source label: the node it starts at}); a source of another name hangs off the arch.
+
+    ``inlets`` {source label: xyz mm of its segment's inlet}: where the patient's source
+    vessels begin. The element a canonical source hangs off ends there (the source keeps its
+    own geometry), and the other nodes of the coupling — lumped elements, drawn for
+    orientation only — sit compactly below the inlets: AO 0.6 of the inlets' spread below
+    their centre, the arch and the brachiocephalic bifurcation between."""
     used, starts = [], {}
     for lab in sources:
         chain = SOURCE_COUPLING.get(lab, ("AoArch",))
@@ -374,12 +380,23 @@ def aortic_coupling(sources):
             if el not in used:
                 used.append(el)
         starts[lab] = COUPLING[chain[-1]][1]
-    nodes = {"AO": (0.0, -120.0, -200.0)}
+    pts = np.array(list((inlets or {}).values()), float).reshape(-1, 3)
+    if len(pts):
+        c = pts.mean(axis=0)
+        spread = max(float(np.ptp(pts, axis=0).max()), 20.0)
+    else:
+        c, spread = np.array([0.0, -100.0, -150.0]), 50.0
+    place = {"AO": c + (0.0, 0.0, -0.6 * spread), "ARCH": c + (0.1 * spread, 0.0, -0.45 * spread),
+             "BCT": c + (-0.25 * spread, 0.0, -0.35 * spread)}
+    for lab, node in starts.items():
+        if inlets and lab in inlets and node not in place:
+            place[node] = np.asarray(inlets[lab], float)
+    nodes = {}
     segs = []
-    for k, el in enumerate(used):
+    for el in used:
         a, b, length, r = COUPLING[el]
-        nodes.setdefault(a, (0.0, -120.0, -200.0))
-        nodes.setdefault(b, (0.0, -100.0 + 5.0 * k, -150.0 + 10.0 * k))
+        for n in (a, b):
+            nodes.setdefault(n, tuple(float(v) for v in place.get(n, c + (0, 0, -0.3 * spread))))
         segs.append({"id": el, "label": el, "from": a, "to": b, "length": length,
                      "radius": r, "model": "0d", "youngs_modulus": 0.4,
                      "note": "generated aortic coupling (Alastruey et al. 2007, Table 1)"})
@@ -421,7 +438,8 @@ def build_document(name, nodes_mm, segments, source_of_end, sink_of_end, provena
             _reverse(s)
     inflow = inflow or {}
     heart_fed = [source_of_end[n] for n in source_of_end if source_of_end[n] not in inflow]
-    c_nodes, c_segs, starts = aortic_coupling(heart_fed) if heart_fed else ({}, [], {})
+    inlets = {lab: nodes_mm[n] for n, lab in source_of_end.items() if lab in heart_fed}
+    c_nodes, c_segs, starts = aortic_coupling(heart_fed, inlets) if heart_fed else ({}, [], {})
     all_nodes = dict(nodes_mm)
     for nid, xyz in c_nodes.items():
         if nid in all_nodes:

@@ -299,6 +299,24 @@ def _flows(run_dir):
         return {r["segment"]: float(r["mean_flow_ml_s"]) for r in csv.DictReader(f)}
 
 
+def flow_change(ids, base, now):
+    """Per segment id the change of the mean flow's magnitude from baseline, in % of the
+    baseline's (the colour of a change map), the label each shows — that change, or, where the
+    flow reversed or started from zero, baseline → now in mL/s — and the reversed ids."""
+    change, texts, rev = [], {}, set()
+    for i in ids:
+        b, q = base.get(i, 0.0), now[i]
+        if b * q < 0 or abs(b) <= 1e-9:
+            change.append(0.0 if abs(b) <= 1e-9 else 100.0 * (abs(q) - abs(b)) / abs(b))
+            texts[i] = f"{b:+.3f} → {q:+.3f} mL/s"
+            if b * q < 0:
+                rev.add(i)
+        else:
+            change.append(100.0 * (abs(q) - abs(b)) / abs(b))
+            texts[i] = f"{change[-1]:+.0f} %"
+    return np.array(change), texts, rev
+
+
 def _sink_flows(run_dir):
     """(sink node → {source: path flow mL/s}) from paths.csv."""
     out = {}
@@ -329,14 +347,14 @@ def figures(out_dir, S, sw, auto):
                           "baseline: mean flow (mL/s), arrows: direction in the CoW")
             made["fig3a"] = "fig3a_network_flow.png"
         else:
-            change = np.array([100 * (q[i] - base_flows[i]) / abs(base_flows[i])
-                               if abs(base_flows.get(i, 0.0)) > 1e-9 else 0.0 for i in ids])
-            rev = {i for i in ids if base_flows.get(i, 0.0) * q[i] < 0}
+            change, texts, rev = flow_change(ids, base_flows, q)
             key = "fig4a" if v == "fetal_pca" else "fig5a"
-            F.network_map(topo, np.clip(change, -100, 100), os.path.join(
-                fig_dir, f"{key}_{v}_change.png"), f"{v}: flow change from baseline (%), "
-                "↻ reversed", cmap="RdBu_r", label="% change from baseline", reversed_ids=rev,
-                symmetric=True)
+            F.network_map(topo, change, os.path.join(fig_dir, f"{key}_{v}_change.png"),
+                          f"{v}: change of the flow's magnitude from baseline (%; colour "
+                          "saturates at ±100 %); ↻ reversed: baseline → now, mL/s",
+                          cmap="RdBu_r", label="change of |Q| from baseline (%)",
+                          reversed_ids=rev, unit="% change; ↻: mL/s", texts=texts,
+                          limits=(-100.0, 100.0), flow=flow)
             made[key] = f"{key}_{v}_change.png"
         key = {"baseline": "fig3b", "fetal_pca": "fig4b", "hypoplastic_a1": "fig5b"}[v]
         F.zarrinkoob_bars(S[v]["zarrinkoob"], os.path.join(fig_dir, f"{key}_{v}_zarrinkoob.png"),
@@ -347,11 +365,11 @@ def figures(out_dir, S, sw, auto):
         if v == "baseline":
             mat = np.array([[sinks.get(n, {}).get(s, 0.0) for s in SOURCES] for n in nodes])
             F.attribution_heatmap(topo, mat, os.path.join(fig_dir, "fig8a_contributions.png"),
-                                  "baseline: source → sink flow (mL/s)", label="mL/s")
+                                  "baseline: source → sink flow (mL/s)", SOURCES, label="mL/s")
             made["fig8a"] = "fig8a_contributions.png"
             th = mat / np.maximum(mat.sum(axis=1, keepdims=True), 1e-300)
             F.attribution_heatmap(topo, th, os.path.join(fig_dir, "fig3c_attribution.png"),
-                                  "baseline: θ (Eq 16)")
+                                  "baseline: θ (Eq 16)", SOURCES)
             made["fig3c"] = "fig3c_attribution.png"
         else:
             def frac(m, n):
@@ -361,12 +379,12 @@ def figures(out_dir, S, sw, auto):
             key = "fig8b" if v == "fetal_pca" else "fig8c"
             F.attribution_heatmap(topo, mat, os.path.join(fig_dir, f"{key}_{v}_change.png"),
                                   f"{v}: change of θ from baseline (percentage points)",
-                                  label="Δθ (%)", center=True)
+                                  SOURCES, label="Δθ (%)", center=True)
             made[key] = f"{key}_{v}_change.png"
             th = np.array([frac(sinks, n) for n in nodes])
             k2 = "fig4c" if v == "fetal_pca" else "fig5c"
             F.attribution_heatmap(topo, th, os.path.join(fig_dir, f"{k2}_{v}_attribution.png"),
-                                  f"{v}: θ (Eq 16)")
+                                  f"{v}: θ (Eq 16)", SOURCES)
             made[k2] = f"{k2}_{v}_attribution.png"
         ens = os.path.join(d, "figures", "ensemble.png")
         if os.path.exists(ens):
