@@ -41,10 +41,25 @@ def _polyline(a, b, n=8):
     return a + t * (b - a) + (4 * t * (1 - t)) * bow
 
 
-def geometry(trees=True):
-    """(points (n × 3) mm, cells [[point ids]], radius per point mm, label per cell)."""
+#: small labelled branches off the left ICA (ophthalmic-like: territory LOPH), splitting it
+#: into several segments — more segments from the left inlet to the ICA terminus than from the
+#: right one through the ACoA (what a segmentation of another group gave)
+ICA_BRANCHES = [("lica0", "lmid", 2, (24, -2, -48), "LOA"),
+                ("lica0", "lmid", 4, (22, 0, -40), "LOA"),
+                ("lmid", "licat", 2, (20, 2, -22), "LOA"),
+                ("lmid", "licat", 4, (19, 4, -12), "LOA")]
+#: an unlabelled median artery off the middle of the ACoA (its territory: either side's)
+MEDIAN_BRANCH = [("la1e", "ra1e", 3, (0, 30, 10), "")]
+
+
+def geometry(trees=True, branches=(), unlabelled=()):
+    """(points (n × 3) mm, cells [[point ids]], radius per point mm, label per cell);
+    ``branches``: extra vessels [(node pair, point of its polyline, end of the branch, label)],
+    e.g. :data:`ICA_BRANCHES`; ``unlabelled``:
+    vessels whose cells carry no label."""
     pts, radius, cells, labels = [], [], [], []
     node_pt = {}
+    line_pt = {}                        # (node, node, k) → the k-th point of their polyline
 
     def point(xyz, r, key=None):
         if key is not None and key in node_pt:
@@ -68,6 +83,7 @@ def geometry(trees=True):
                 frac = (done + seglen * k / (len(seg) - 1)) / total
                 r = r0 + (r1 - r0) * frac
                 ids.append(point(xyz, r, b if k == len(seg) - 1 else None))
+                line_pt[(a, b, k)] = ids[-1]
             done += seglen
         if ncells == 1:
             pieces = [ids]
@@ -76,10 +92,15 @@ def geometry(trees=True):
             pieces = [ids[:mid + 1], ids[mid:]]
         for p in pieces:
             cells.append(p)
-            labels.append(label)
+            labels.append("" if label in unlabelled else label)
 
     for v in VESSELS:
         vessel(*v)
+    for a, b, k, end, label in branches:
+        start = line_pt[(a, b, k)]
+        line = _polyline(pts[start], end, 4)
+        cells.append([start] + [point(p, 0.4) for p in line[1:]])
+        labels.append(label)
     if trees:
         for parent, d, r, gens in TREES:
             frontier = [(parent, np.asarray(NODES[parent], float), np.asarray(d, float), r)]

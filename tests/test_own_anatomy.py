@@ -284,3 +284,101 @@ def test_import_with_prescribed_inflows(centerlines, tmp_path):
             "--inflow", f"RPCA={tmp_path / 'ica.csv'}")
     assert p.returncode == 2 and "--inflow: RPCA is not a source" in p.stderr
     assert p.stderr.count("\n") == 1 and not os.path.exists(bad)
+
+
+def test_labels_only_import_keeps_both_anterior_territories(tmp_path):
+    """Issue 32.2: the left ICA in several pieces (ophthalmic branches) and unlabelled A2s —
+    the import walked across the ACoA and gave every anterior outlet to RACA. Now each side
+    keeps its outlets, and an outlet beyond a communicating artery only (a median artery off
+    the ACoA) is assigned with a warning that names it and how to set it."""
+    pts, cells, radius, labels = anatomy.geometry(
+        branches=anatomy.ICA_BRANCHES + anatomy.MEDIAN_BRANCH, unlabelled=("RA2", "LA2"))
+    vtp = anatomy.write_vtp(str(tmp_path / "lab.vtp"), pts, cells, radius, labels)
+    out = str(tmp_path / "lab.json")
+    p = cow("network", "import", vtp, "--out", out, "--label-array", "CanonicalLabel")
+    assert p.returncode == 0, p.stderr
+    with open(out) as f:
+        doc = json.load(f)
+    count = {}
+    for k in doc["sinks"]:
+        count[k["territory"]] = count.get(k["territory"], 0) + 1
+    # two outlets of each A2's tree per side; the median artery goes to one side, said so
+    assert sorted((count["RACA"], count["LACA"])) == [2, 3] and count["LOPH"] == 4
+    warned = [ln for ln in p.stderr.splitlines() if ln.startswith("cow: warning:")]
+    assert len(warned) == 1 and "(0.00, 30.00, 10.00) mm" in warned[0]
+    assert "across a communicating artery" in warned[0] and "--sinks" in warned[0]
+    assert doc["provenance"]["import_warnings"] == [warned[0][len("cow: warning: "):]]
+
+
+def test_territory_warnings_name_a_lost_territory_and_unbalanced_sides():
+    from cow_network.importer import territory_warnings
+
+    segs = [{"label": "RA1"}, {"label": "LA1"}, {"label": "LA2"}, {"label": "RMCA"},
+            {"label": "LMCA"}]
+    sinks = {f"a{i}": "RACA" for i in range(15)}
+    sinks.update({f"m{i}": "RMCA" for i in range(8)})
+    sinks.update({f"n{i}": "LMCA" for i in range(2)})
+    w = territory_warnings(segs, sinks)
+    assert any(x.startswith("territory LACA: vessels are labelled for it (LA1, LA2) but no "
+                            "outlet") and "--sinks" in x for x in w)
+    assert any(x.startswith("territories RMCA and LMCA: 8 and 2 outlets") for x in w)
+    assert not any("RACA and LACA" in x for x in w)     # one side empty: said above
+
+
+def test_canonical_vessels_keep_their_direction_whatever_the_centerlines(tmp_path):
+    """Issue 30.3: centerlines traced from the PCAs towards the basilar, the ACoA right to
+    left and an A1 from the ACoA: the import orients them downstream, and the flows under the
+    canonical labels are those of the network traced the canonical way."""
+    pts, cells, radius, labels = anatomy.geometry()
+    flip = {"RP1", "LP1", "ACoA", "LA1", "RPCoA"}
+    cells = [c[::-1] if lab in flip else c for c, lab in zip(cells, labels)]
+    vtp = anatomy.write_vtp(str(tmp_path / "rev.vtp"), pts, cells, radius, labels)
+    doc = cowsim_import(vtp)
+    seg = {s.get("label"): s for s in doc["segments"]}
+    node = {n["id"]: tuple(n["xyz"]) for n in doc["nodes"]}
+    assert node[seg["RP1"]["from"]] == node[seg["LP1"]["from"]] == node[seg["BA"]["to"]]
+    assert node[seg["LA1"]["to"]] == node[seg["ACoA"]["from"]]          # left → right
+    assert node[seg["RPCoA"]["from"]] == node[seg["RMCA"]["from"]]      # from the ICA side
+    fwd = cowsim_import(anatomy.write_vtp(str(tmp_path / "fwd.vtp"),
+                                          *anatomy.geometry()))
+    a = cowsim.simulate("baseline", network=doc, oned={"enabled": False},
+                        inversion={"enabled": False}).summary["vessels"]
+    b = cowsim.simulate("baseline", network=fwd, oned={"enabled": False},
+                        inversion={"enabled": False}).summary["vessels"]
+    for lab in b:
+        assert a[lab]["mean_flow_ml_s"] == pytest.approx(b[lab]["mean_flow_ml_s"], rel=1e-9,
+                                                         abs=1e-12), lab
+
+
+def cowsim_import(vtp):
+    from cow_network.importer import import_centerlines
+
+    return import_centerlines(vtp, label_array="CanonicalLabel")
+
+
+def test_a_network_file_against_the_canonical_direction_reports_canonical_flows():
+    """A network file (not imported) whose P1s, ACoA and an A1 run against the canonical
+    direction: the topology marks them (canonical_sign −1) and every report under a label —
+    vessels, communicating arteries and their directions, the Zarrinkoob rows — is the
+    canonical one."""
+    from cow_network.build import default_network_path
+
+    with open(default_network_path()) as f:
+        doc = json.load(f)
+    flipped = {"RP1", "LP1", "ACoA", "RA1", "LPCoA"}
+    for s in doc["segments"]:
+        if s.get("label") in flipped:
+            s["from"], s["to"] = s["to"], s["from"]
+    opts = dict(oned={"enabled": False}, inversion={"enabled": False})
+    rev = cowsim.simulate("baseline", network=doc, **opts)
+    ref = cowsim.simulate("baseline", **opts)
+    signs = {s["label"]: s.get("canonical_sign") for s in rev.record.topology["segments"]}
+    assert all(signs[lab] == -1 for lab in flipped)
+    assert all(v == 1 for k, v in signs.items() if k in ref.summary["vessels"] and
+               k not in flipped)
+    for lab, v in ref.summary["vessels"].items():
+        assert rev.summary["vessels"][lab]["mean_flow_ml_s"] == pytest.approx(
+            v["mean_flow_ml_s"], rel=1e-9, abs=1e-12), lab
+    for lab, v in ref.summary["communicating"].items():
+        assert rev.summary["communicating"][lab]["direction"] == v["direction"]
+    assert rev.summary["zarrinkoob"]["passed"] == ref.summary["zarrinkoob"]["passed"]

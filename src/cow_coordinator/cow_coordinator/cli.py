@@ -266,6 +266,8 @@ def cmd_import(args):
     finally:
         if os.path.exists(tmp):
             os.remove(tmp)
+    for w in doc.get("provenance", {}).get("import_warnings", []):
+        sys.stderr.write(f"cow: warning: {w}\n")
     net = parse_network(doc, out)
     n1d = sum(1 for s in net.segments if s.model == "1d")
     tapered = sum(1 for s in net.segments if s.radii)

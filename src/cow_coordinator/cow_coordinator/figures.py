@@ -172,7 +172,9 @@ def network_map(topology, values, path, title, cmap="viridis", label="mean flow 
                          arrowprops=dict(arrowstyle="-|>", color="red" if rev else "black",
                                          lw=1.3, mutation_scale=12), zorder=4)
             arrows.append((mid - u * h, mid + u * h))
-            body = texts[s["id"]] if texts and s["id"] in texts else f"{v:+.2f}"
+            # the value under the label's canonical direction (cow_network.orientation)
+            body = texts[s["id"]] if texts and s["id"] in texts else \
+                f"{s.get('canonical_sign', 1) * v:+.2f}"
             text = f"{s['label']} {body}{' ↻' if rev else ''}"
             pending.append((tuple(mid), text, (-u[1], u[0]),
                             dict(color="red" if rev else "0.1", zorder=5,

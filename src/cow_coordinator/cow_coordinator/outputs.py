@@ -53,9 +53,12 @@ class RunRecord:
         return self.segment_flow.mean(axis=1)
 
     def label_flows(self) -> dict:
+        """Mean flow per labelled segment, mL/s, in the label's canonical direction (a
+        canonical segment the file runs the other way reports −Q: cow_network.orientation)."""
         seg = self.topology["segments"]
         q = self.mean_flow
-        return {s["label"]: float(q[i]) for i, s in enumerate(seg) if s.get("label")}
+        return {s["label"]: float(s.get("canonical_sign", 1) * q[i])
+                for i, s in enumerate(seg) if s.get("label")}
 
     def id_flows(self) -> dict:
         q = self.mean_flow
@@ -77,9 +80,12 @@ def summary(rec: RunRecord) -> dict:
     comm = {}
     base = rec.baseline_flow or {}
     labels = rec.topology.get("labels", {})
+    sign = {s["id"]: s.get("canonical_sign", 1) for s in rec.topology["segments"]}
     for lab in COMMUNICATING:
         if lab in flows:
-            b = base.get(labels.get(lab, lab))
+            sid = labels.get(lab, lab)
+            b = base.get(sid)
+            b = None if b is None else sign.get(sid, 1) * b
             comm[lab] = {"mean_flow_ml_s": flows[lab], "direction": direction(lab, flows[lab]),
                          "reversed_vs_baseline": bool(b is not None and b * flows[lab] < 0)}
     out = {

@@ -5,6 +5,7 @@ import numpy as np
 
 from cow_interfaces.errors import ContractError
 from cow_network.model import BedLaw
+from cow_network.orientation import canonical_signs
 
 TOPOLOGY_UNITS = {"length": "mm", "radius": "mm", "coordinates": "mm",
                   "resistance": "mmHg*s/mL", "pressure": "mmHg", "flow": "mL/s"}
@@ -13,11 +14,16 @@ TOPOLOGY_UNITS = {"length": "mm", "radius": "mm", "coordinates": "mm",
 def topology_payload(model, condition: str = "") -> dict:
     """/cow/network/topology: everything a consumer needs to read the arrays of a run."""
     net = model.net
+    signs = canonical_signs(net)
     segs = []
     for i, s in enumerate(net.segments):
         d = {"id": s.id, "label": s.label, "from": s.a, "to": s.b,
              "length_mm": s.length * 1e3, "radius_mm": s.radius * 1e3,
              "model": s.model, "resistance": float(model.base_resistance[i])}
+        if s.id in signs:
+            # +1: from → to is the label's canonical direction; −1: the file runs the other
+            # way, and the flow reported under the label is −Q (cow_network.orientation)
+            d["canonical_sign"] = signs[s.id]
         if s.represents:
             d["represents"] = s.represents
         segs.append(d)

@@ -39,6 +39,7 @@ from cow_interfaces.errors import ConfigError
 from cow_interfaces.labels import SOURCES
 from cow_network.inlets import InflowError, parse_inflow, waveform_kind
 from cow_network.loader import FORMAT_2, LENGTH_UNITS, parse_network
+from cow_network.orientation import base_label, upstream_end
 
 DEFAULT_RADIUS_ARRAY = "MaximumInscribedSphereRadius"
 #: where an imported outlet belongs when the centerlines are labelled: the territory of the
@@ -427,15 +428,11 @@ def build_document(name, nodes_mm, segments, source_of_end, sink_of_end, provena
                    description="", inflow=None):
     """A cowsim.network/2 document from nodes (id → xyz mm) and segments (dicts with id, from,
     to, length mm, radius mm[, radius_to | radii], label) oriented so that flow runs from the
-    sources to the sinks; ``source_of_end`` {end node: source label}, ``sink_of_end`` {end
+    sources to the sinks (:func:`orient`); ``source_of_end`` {end node: source label}, ``sink_of_end`` {end
     node: territory}; ``inflow`` {source label: its inflow condition mapping} for the sources
     that take a prescribed inflow instead of the heart (no coupling for them; none at all, and no
     aortic node, when every source has one)."""
-    # orient every segment downstream: breadth-first from the sources' ends
-    adj, order = _hops(segments, source_of_end)
-    for s in segments:
-        if order.get(s["to"], 0) < order.get(s["from"], 0):
-            _reverse(s)
+    adj, _ = _hops(segments, source_of_end)
     inflow = inflow or {}
     heart_fed = [source_of_end[n] for n in source_of_end if source_of_end[n] not in inflow]
     inlets = {lab: nodes_mm[n] for n, lab in source_of_end.items() if lab in heart_fed}
@@ -470,6 +467,22 @@ def build_document(name, nodes_mm, segments, source_of_end, sink_of_end, provena
            "sinks": [{"node": n, "territory": t} for n, t in sink_of_end.items()],
            "provenance": provenance}
     return doc
+
+
+def orient(segments, source_of_end):
+    """Every segment from its upstream end to its downstream one, in place: a labelled
+    canonical vessel by anatomy (its neighbours' labels: cow_network.orientation — a P1 from
+    the basilar tip, a PCoA from the ICA, the ACoA left to right, whatever way the centerline
+    runs), every other segment breadth-first from the sources' ends (a branch of a tree runs
+    away from its root). The sources run from their free end."""
+    _, order = _hops(segments, source_of_end)
+    up = upstream_end([(s["id"], s.get("label"), s["from"], s["to"]) for s in segments])
+    for s in segments:
+        if s["id"] in up:
+            if up[s["id"]] != s["from"]:
+                _reverse(s)
+        elif order.get(s["to"], 0) < order.get(s["from"], 0):
+            _reverse(s)
 
 
 def _hops(segments, starts):
@@ -533,7 +546,9 @@ def import_centerlines(path, units="mm", radius_array=DEFAULT_RADIUS_ARRAY,
             s["label"] = lab if label_count[lab] == 1 else f"{lab}_{label_count[lab]}"
         segs.append(s)
     source_of_end = _sources(path, sources, ends, tol, segs, node_id, labels is not None)
-    sink_of_end = _sinks(path, sinks, ends, tol, segs, source_of_end, labels is not None)
+    orient(segs, source_of_end)
+    sink_of_end, warnings = _sinks(path, sinks, ends, tol, segs, source_of_end,
+                                   labels is not None)
     nodes_mm = {node_id[p]: tuple(pts[p] * scale * 1e3) for p in nodes}
     prov = {"imported_from": os.path.basename(path), "format": "VTK centerlines",
             "radius_array": radius_array, "label_array": label_array, "units": units,
@@ -541,7 +556,7 @@ def import_centerlines(path, units="mm", radius_array=DEFAULT_RADIUS_ARRAY,
             "inflow": "generated aortic coupling (Alastruey 2007)",
             "outlets": "CAM bed of each outlet's territory (Table A2), split by r^3"}
     return _finish(path, name or os.path.splitext(os.path.basename(path))[0], nodes_mm, segs,
-                   source_of_end, sink_of_end, prov, inflow)
+                   source_of_end, sink_of_end, prov, inflow, warnings)
 
 
 def import_csv(paths, units="mm", sources=None, sinks=None, tol_mm=None, name=None,
@@ -565,13 +580,14 @@ def import_csv(paths, units="mm", sources=None, sinks=None, tol_mm=None, name=No
     tol = tol_mm if tol_mm is not None else 1.0
     node_id = {n: n for n in nodes_mm}
     source_of_end = _sources(paths[0], sources, ends, tol, segs, node_id, labelled)
-    sink_of_end = _sinks(paths[0], sinks, ends, tol, segs, source_of_end, labelled)
+    orient(segs, source_of_end)
+    sink_of_end, warnings = _sinks(paths[0], sinks, ends, tol, segs, source_of_end, labelled)
     prov = {"imported_from": [os.path.basename(p) for p in paths], "format": "CSV pair",
             "units": units, "inflow": "generated aortic coupling (Alastruey 2007)",
             "outlets": "CAM bed of each outlet's territory (Table A2), split by r^3"}
     base = os.path.splitext(os.path.basename(paths[0]))[0]
     return _finish(paths[0], name or base, nodes_mm, segs, source_of_end, sink_of_end, prov,
-                   inflow)
+                   inflow, warnings)
 
 
 def _default_tolerance(radii, scale):
@@ -602,7 +618,16 @@ def _sources(path, sources, ends, tol, segs, node_id, labelled):
     return out
 
 
+#: vessels a territory search never crosses: a communicating artery joins two territories'
+#: supplies, and the outlets beyond it belong to neither side's label by way of it
+COMMUNICATING_BASE = ("ACoA", "RPCoA", "LPCoA")
+#: a side's outlet count against the other side's beyond which the import warns
+SIDE_RATIO = 3.0
+
+
 def _sinks(path, sinks, ends, tol, segs, source_of_end, labelled):
+    """(end node → territory, warnings): from the --sinks file, or from the labels: the
+    territory of the nearest labelled vessel upstream of each outlet (:func:`label_territory`)."""
     free = {n: e for n, e in ends.items() if n not in source_of_end}
     if sinks:
         out = _match(sinks, read_points(sinks, "sinks"), free, tol, "sink")
@@ -611,28 +636,97 @@ def _sinks(path, sinks, ends, tol, segs, source_of_end, labelled):
             e = free[rest[0]]
             raise ImportFailed(f"{sinks}: end point at ({e[0]:.2f}, {e[1]:.2f}, {e[2]:.2f}) mm "
                                f"is neither a source nor a sink ({len(rest)} such ends)")
-        return out
+        return out, []
     if not labelled:
         raise ImportFailed(f"{path}: no sinks: give --sinks FILE (x_mm,y_mm,z_mm,territory) "
                            f"or a label array of the vessels")
-    # the territory of the nearest labelled vessel upstream (toward a source)
-    adj, dist = _hops(segs, source_of_end)
-    out = {}
+    into = defaultdict(list)                      # node → the segments that end there
+    for s in segs:
+        into[s["to"]].append(s)
+    out, warnings = {}, []
     for end in free:
-        node, terr = end, None
-        while terr is None and dist.get(node, 0) > 0:
-            s = min(adj[node], key=lambda s: dist.get(s["to"] if s["from"] == node
-                                                      else s["from"], 1e9))
-            t = TERRITORY_OF_LABEL.get(s.get("label", "").split("_")[0])
-            if t:
-                terr = t
-            node = s["to"] if s["from"] == node else s["from"]
-        if terr is None:
-            e = free[end]
-            raise ImportFailed(f"{path}: outlet at ({e[0]:.2f}, {e[1]:.2f}, {e[2]:.2f}) mm has "
-                               f"no labelled vessel upstream that names its territory; give "
-                               f"--sinks FILE")
-        out[end] = terr
+        e = free[end]
+        where = f"outlet at ({e[0]:.2f}, {e[1]:.2f}, {e[2]:.2f}) mm"
+        found = label_territory(end, into)
+        if not found:                 # beyond a communicating artery only: either side's
+            found = label_territory(end, into, across=True)
+            if found:
+                pick = max(found, key=lambda t: found[t][1])
+                warnings.append(f"{where}: only reached across a communicating artery (its "
+                                f"territory is either side's); assigned {pick} "
+                                f"({found[pick][0]}) — give --sinks FILE to set it")
+                out[end] = pick
+                continue
+        if not found:
+            raise ImportFailed(f"{path}: {where} has no labelled vessel upstream that names "
+                               f"its territory; give --sinks FILE")
+        if len(found) > 1:
+            names = " or ".join(f"{t} ({lab})" for t, (lab, _) in found.items())
+            pick = max(found, key=lambda t: found[t][1])
+            warnings.append(f"{where}: the labels leave its territory ambiguous ({names} at "
+                            f"the same distance upstream); assigned {pick}, the larger vessel's "
+                            f"— give --sinks FILE to set it")
+            out[end] = pick
+        else:
+            out[end] = next(iter(found))
+    return out, warnings + territory_warnings(segs, out)
+
+
+def label_territory(end, into, across=False):
+    """Territory → (label, radius mm) of the nearest labelled vessels upstream of the outlet
+    ``end``: breadth first against the flow over the oriented segments (``into``: node → the
+    segments that end there), not across a communicating artery unless ``across``; all those
+    found at the smallest number of segments upstream (one territory, unless the labels leave
+    it open)."""
+    frontier, seen = [end], {end}
+    while frontier:
+        found, nxt = {}, []
+        for node in frontier:
+            for s in into.get(node, ()):
+                lab = base_label(s.get("label"))
+                if lab in COMMUNICATING_BASE and not across:
+                    continue
+                t = TERRITORY_OF_LABEL.get(lab)
+                if t:
+                    r = max([float(s.get("radius", 0.0)), float(s.get("radius_to", 0.0))]
+                            + [float(x) for _, x in s.get("radii", [])])
+                    if t not in found or r > found[t][1]:
+                        found[t] = (s["label"], r)
+                elif s["from"] not in seen:
+                    seen.add(s["from"])
+                    nxt.append(s["from"])
+        if found:
+            return found
+        frontier = nxt
+    return {}
+
+
+def territory_warnings(segs, sink_of_end):
+    """What a labels-only import should say about the territories it assigned: a territory the
+    labels name (a vessel labelled for it) that got no outlet, and sides whose outlet counts
+    differ more than :data:`SIDE_RATIO`-fold."""
+    named = defaultdict(list)
+    for s in segs:
+        t = TERRITORY_OF_LABEL.get(base_label(s.get("label")))
+        if t:
+            named[t].append(s["label"])
+    count = defaultdict(int)
+    for t in sink_of_end.values():
+        count[t] += 1
+    out = []
+    for t, labs in named.items():
+        if not count[t]:
+            out.append(f"territory {t}: vessels are labelled for it ({', '.join(labs)}) but "
+                       f"no outlet was assigned to it — the outlets beyond them went to another "
+                       f"territory; give --sinks FILE (x_mm,y_mm,z_mm,territory)")
+    for t in sorted(named):
+        if t[0] != "R" or "L" + t[1:] not in named:
+            continue
+        r, l_ = count[t], count["L" + t[1:]]
+        if min(r, l_) and max(r, l_) > SIDE_RATIO * min(r, l_):
+            out.append(f"territories {t} and L{t[1:]}: {r} and {l_} outlets, unbalanced "
+                       f"beyond {SIDE_RATIO:g}-fold between the sides; check the labels or "
+                       f"give --sinks FILE")
     return out
 
 
@@ -653,7 +747,8 @@ def inflow_option(text: str):
         raise ImportFailed(f"--inflow {label}: {exc}") from None
 
 
-def _finish(path, name, nodes_mm, segs, source_of_end, sink_of_end, prov, inflow=None):
+def _finish(path, name, nodes_mm, segs, source_of_end, sink_of_end, prov, inflow=None,
+            warnings=()):
     unknown = set(inflow or {}) - set(source_of_end.values())
     if unknown:
         raise ImportFailed(f"--inflow: {', '.join(sorted(unknown))} is not a source of the "
@@ -663,6 +758,8 @@ def _finish(path, name, nodes_mm, segs, source_of_end, sink_of_end, prov, inflow
         prov["inflow"] = (f"prescribed at {given}; the others: {prov['inflow']}"
                           if len(inflow) < len(source_of_end)
                           else f"prescribed at every source: {given}")
+    if warnings:
+        prov["import_warnings"] = list(warnings)
     doc = build_document(name, nodes_mm, segs, source_of_end, sink_of_end, prov,
                          f"imported from {prov['imported_from']}", inflow)
     try:
