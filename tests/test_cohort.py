@@ -302,8 +302,50 @@ def test_failing_subjects_are_rows_and_studies_give_rows_per_level(tmp_path):
     thr = ok.groupby("subject")["thr_RPCoA_pct"].nunique(dropna=False)
     assert (thr == 1).all()                        # one threshold per subject, on every row
     assert meta["status"] == "complete" and meta["counts"]["rows_by_status"]["failed"] >= 1
+    assert (df.loc[fetal, "failure"] == "input").all() and ok["failure"].isna().all()
+    assert meta["counts"]["failures_by_kind"]["input"] == fetal.sum()
     for f in ("reversal_probability.png", "reversal_thresholds.png"):
         assert os.path.getsize(tmp_path / "st" / "figures" / f) > 5000
+
+
+def test_a_failed_level_keeps_the_converged_ones_and_is_classified(tmp_path):
+    """Issue 32.6: no ACoA and no left PCoA, a 90 % left ICA stenosis — the CAM's Eq 5 has no
+    root for the left ACA's beds (a failure of the model's numbers). The subject's 0, 50 and
+    70 % levels are kept as converged rows, the 90 % row says why, its failure is
+    'numerical' (not a configuration error), and cohort.json counts the kinds; the estimate
+    of the cohort's time is printed before it starts."""
+    import io
+
+    s = spec(subjects=2, variants={"no_ACoA_no_LPCoA": 1.0}, radius_cov={},
+             studies=[{"stenosis": {"segment": "LICA", "levels": [0, 50, 70, 90]}}])
+    err = io.StringIO()
+    meta = run_cohort(s, str(tmp_path / "f"), workers=1, dashboard=None, stream=err)
+    df = table(tmp_path / "f")
+    assert list(df["level"]) == [0.0, 50.0, 70.0, 90.0] * 2
+    ok, bad = df[df["level"] < 90], df[df["level"] == 90]
+    assert (ok["status"] == "converged").all() and ok["q_LICA_ml_s"].notna().all()
+    assert (bad["status"] == "failed").all() and (bad["failure"] == "numerical").all()
+    assert bad["message"].str.contains("cam: territory LACA: venous pressure").all()
+    assert not bad["message"].str.contains("ConfigError").any()
+    assert bad["q_LICA_ml_s"].isna().all()
+    assert meta["counts"]["failures_by_kind"] == {"input": 0, "numerical": 2, "contract": 0,
+                                                 "internal": 0, "lost": 0}
+    est = meta["estimate"]
+    assert est["runs_per_subject"] == 4 and est["run_s"] > 0 and est["workers"] == 1
+    line = next(ln for ln in err.getvalue().splitlines() if "estimate" in ln)
+    assert line.startswith("cohort: estimate ~") and "2 subjects × ~4 runs" in line
+
+
+def test_runs_per_subject_counts_every_study_kind():
+    from cow_studies.cohort.run import BISECTED_ARTERIES, runs_per_subject
+
+    assert runs_per_subject([]) == 1
+    assert runs_per_subject([{"kind": "cam"}]) == 2
+    assert runs_per_subject([{"kind": "autoregulation", "levels": [60, 100, 140]}]) == 6
+    st = {"kind": "stenosis", "levels": [50, 70], "bisect": False}
+    assert runs_per_subject([st]) == 3
+    # bisecting the widest gap, 50 %, to 1 %: six halvings per artery chased
+    assert runs_per_subject([{**st, "bisect": True}]) == 3 + BISECTED_ARTERIES * 6
 
 
 # ------------------------------------------------------------------------------ sensitivity

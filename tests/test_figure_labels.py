@@ -144,3 +144,23 @@ def test_network_map_of_a_generated_network(tmp_path):
     d = _map(res.record.topology, res.record.mean_flow, str(tmp_path / "gen.png"))
     assert not any_overlap(d["boxes"]) and len(d["labels"]) >= 18
     assert os.path.getsize(tmp_path / "gen.png") > 20000
+
+
+def test_a_sweeps_levels_are_named_and_tabled(tmp_path):
+    """Issue 32.8: each level's figures name its stenosis; the SweepResult has every segment's,
+    vessel's and territory's flow per level and the change against level 0."""
+    scen = cowsim.load_scenario("baseline", oned={"enabled": False},
+                                inversion={"enabled": False})
+    sw = cowsim.sweep(scen, "RP1", [0, 60], out=str(tmp_path / "sw"), figures=False)
+    res = sw.results[60.0]
+    drawn = F.run_figures(res.record, res.summary, str(tmp_path))
+    assert drawn["network_flow.png"]["title"].startswith("baseline, RP1 60 % stenosis")
+    seg, terr = sw.table("segments"), sw.table("territories", change=True)
+    assert list(seg.index) == [0, 60] and set(seg.columns) == set(res.record.id_flows())
+    assert (terr.loc[0] == 0).all() and terr.loc[60, "RPCA"] < 0 < seg.loc[60, "RP1"]
+    ves = sw.table("vessels", change=True)
+    assert ves.loc[60, "RP1"] == pytest.approx(
+        res.summary["vessels"]["RP1"]["mean_flow_ml_s"]
+        - sw.results[0.0].summary["vessels"]["RP1"]["mean_flow_ml_s"])
+    with pytest.raises(ValueError, match="segments, vessels or territories"):
+        sw.table("nodes")

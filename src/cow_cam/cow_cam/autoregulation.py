@@ -164,14 +164,14 @@ class Autoregulation:
     def check_state(self, q, p_outlet):
         """The network's outlet state must leave room for the bed: an outlet with an outlet
         pressure not above the venous pressure P_v and no forward flow cannot be perfused (a
-        one-line error names the territory). A pressure below P_v with forward flow is a
+        one-line NumericalError names the territory: a state the run reached, not its input). A pressure below P_v with forward flow is a
         passing state of the Newton linearisation (the law of the last step evaluated far from
         its point, e.g. after an occlusion) and is left to the next step."""
         bad = np.flatnonzero(~(np.asarray(p_outlet) > self.beds.P_v)
                              & ~(np.asarray(q) > 0) & ~self.cut_off)
         if bad.size:
             j = int(bad[0])
-            raise ConfigError(f"cam: territory {self.beds.territory[j]}: venous pressure "
+            raise NumericalError(f"cam: territory {self.beds.territory[j]}: venous pressure "
                               f"P_v = {self.beds.P_v[j]:g} mmHg is not below the outlet pressure "
                               f"{float(p_outlet[j]):.4g} mmHg (outlet {j})")
 

@@ -249,6 +249,7 @@ def test_cut_off_outlets_keep_a_fixed_bed_and_do_not_slow_the_others(beds):
     assert upd.q[0] == 0.0 and np.all(upd.q[1:] == q[1:])
     same = Eq6Iteration(Autoregulation(beds, q0), tolerance=1e-10).step(np.r_[q0[0], q[1:]])
     assert np.array_equal(upd.p_out[1:], same.p_out[1:])     # live outlets: Eq 5 as before
-    # a live outlet with neither pressure head nor forward flow is still an error
-    with pytest.raises(ConfigError, match="venous pressure"):
+    # a live outlet with neither pressure head nor forward flow is still an error, of the
+    # run's state (a failure of the model's numbers, not of its input)
+    with pytest.raises(NumericalError, match="venous pressure"):
         auto.check_state(np.r_[0.0, 0.0, q0[2:]], np.r_[5.0, 4.0, np.full(4, 80.0)])

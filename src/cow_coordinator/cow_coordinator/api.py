@@ -75,6 +75,9 @@ class Result:
     out: str | None = None
     transport: str = "inprocess"
     record: object = None          # cow_coordinator.outputs.RunRecord
+    #: why it failed (None unless status is failed or interrupted): input, numerical,
+    #: contract, internal, lost or interrupted (cow_interfaces.errors.FAILURE_KINDS)
+    failure: str | None = None
 
     @property
     def converged(self) -> bool:
@@ -233,4 +236,5 @@ def _result(outcome, transport, out) -> Result:
     else:
         status = "interrupted" if outcome.code == 130 else "failed"
     return Result(status, outcome.error or "", outcome.summary,
-                  None if out is None else os.path.abspath(out), transport, outcome.record)
+                  None if out is None else os.path.abspath(out), transport, outcome.record,
+                  outcome.failure)

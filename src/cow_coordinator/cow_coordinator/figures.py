@@ -206,7 +206,7 @@ def network_map(topology, values, path, title, cmap="viridis", label="mean flow 
     boxes = label_boxes(fig, [t for t, _ in placed])
     fig.savefig(path, dpi=130)
     plt.close(fig)
-    return {"labels": [t.get_text() for t, _ in placed], "boxes": boxes,
+    return {"title": title, "labels": [t.get_text() for t, _ in placed], "boxes": boxes,
             "xlabels": [whole.get_xlabel(), cow.get_xlabel()],
             "ylabels": [whole.get_ylabel(), cow.get_ylabel()],
             "circle_box": None if box is None else [list(map(float, box[0])),
@@ -419,9 +419,18 @@ def collateral_map(topology, block, path, title):
     return {"territories": drawn, "xlabel": ax.get_xlabel(), "title": ax.get_title()}
 
 
+def run_title(scen) -> str:
+    """A run's name in its figures' titles: the scenario, and its stenoses if it has any
+    ('baseline, RP1 50 % stenosis': the levels of a sweep are told apart)."""
+    sten = ", ".join(f"{st['segment']} {st['severity_pct']:g} % stenosis"
+                     for st in scen.data.get("stenosis") or [])
+    return f"{scen.name}, {sten}" if sten else scen.name
+
+
 def run_figures(rec, summ, fig_dir) -> dict:
     """Every figure of a run into ``fig_dir``; returns {file name: what it drew}."""
     drawn = {}
+    summ = {**summ, "scenario": run_title(rec.scenario)}
     rev = set()
     if rec.baseline_flow:
         q = rec.mean_flow

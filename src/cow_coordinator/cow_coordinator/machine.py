@@ -110,7 +110,11 @@ class ConditionResult:
 
 
 class RunFailed(Exception):
-    pass
+    """A run that cannot go on; ``kind``: why (cow_interfaces.errors.FAILURE_KINDS)."""
+
+    def __init__(self, message, kind="numerical"):
+        super().__init__(message)
+        self.kind = kind
 
 
 class RunMachine:
@@ -123,6 +127,7 @@ class RunMachine:
         self.ci = 0                     # condition index
         self.results = []
         self.error = None
+        self.error_kind = None
         self.setpoints = plan.setpoints
         self.inversion_rid = None
         self.history = []               # (phase, request id) for the status topic
@@ -401,7 +406,7 @@ class RunMachine:
             self.inversion_rid = rid
             self.phase = Phase.FINALIZE
             return []
-        raise RunFailed(f"unexpected acknowledgement in phase {phase.value}")
+        raise RunFailed(f"unexpected acknowledgement in phase {phase.value}", "internal")
 
     def drive(self, transport, on_progress=None, save_checkpoint=None, resume=False):
         """Run the machine over ``transport`` to FINALIZE (or FAILED); returns self.
@@ -421,7 +426,7 @@ class RunMachine:
                 if on_progress:
                     on_progress(self)
         except RunFailed as exc:
-            self.fail(str(exc))
+            self.fail(str(exc), exc.kind)
             transport.publish_status(self, error=str(exc))
         return self
 
@@ -430,9 +435,10 @@ class RunMachine:
         self.checkpoint_due = None
         return self._heart()
 
-    def fail(self, message: str):
+    def fail(self, message: str, kind: str = "numerical"):
         self.phase = Phase.FAILED
         self.error = message
+        self.error_kind = kind
 
     @property
     def finished(self) -> bool:

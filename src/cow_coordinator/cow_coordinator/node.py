@@ -141,9 +141,9 @@ class CoordinatorNode(Node, Transport):
         missing = [n for n in self.nodes if n not in self.status]
         if missing:
             raise RunFailed(f"phase startup: node(s) {', '.join(missing)} did not come up "
-                            f"within {self.startup_s:g} s")
+                            f"within {self.startup_s:g} s", "lost")
         raise RunFailed(f"phase startup: nodes did not discover each other within "
-                        f"{self.startup_s:g} s")
+                        f"{self.startup_s:g} s", "lost")
 
     def _links_ok(self, node, topics):
         st = self.status.get(node, {})
@@ -174,7 +174,7 @@ class CoordinatorNode(Node, Transport):
             if ack is not None:
                 if ack.get("state") == "error":
                     raise RunFailed(f"phase {machine.phase.value}: {req.target} node failed: "
-                                    f"{ack.get('error')}")
+                                    f"{ack.get('error')}", ack.get("error_kind") or "internal")
                 asked = time.monotonic()
                 while not all(self.store.has(t, req.request_id) for t in req.expects):
                     spin(0.005)
@@ -187,7 +187,7 @@ class CoordinatorNode(Node, Transport):
                         lost = [t for t in req.expects if not self.store.has(t, req.request_id)]
                         raise RunFailed(f"phase {machine.phase.value}: {req.target} node "
                                         f"acknowledged request {req.request_id} but "
-                                        f"{', '.join(lost)} never arrived")
+                                        f"{', '.join(lost)} never arrived", "lost")
                 compute = float(ack.get("timing_s") or 0.0)
                 wall = time.monotonic() - t0
                 self.timing[req.target] += compute
@@ -198,7 +198,7 @@ class CoordinatorNode(Node, Transport):
             if now > deadline:
                 raise RunFailed(f"phase {machine.phase.value}: {req.target} node did not answer "
                                 f"'{req.phase}' (request {req.request_id}) within "
-                                f"{req.timeout_s:g} s")
+                                f"{req.timeout_s:g} s", "lost")
             if now - nudged > self.NUDGE_S:
                 nudged = now
                 self._nudge(req, t0)
@@ -223,7 +223,7 @@ class CoordinatorNode(Node, Transport):
         now = time.monotonic()
         for n in self._stale(now):
             raise RunFailed(f"phase {machine.phase.value}: {n} node stopped responding "
-                            f"(no heartbeat for {now - self.last_seen[n]:.1f} s)")
+                            f"(no heartbeat for {now - self.last_seen[n]:.1f} s)", "lost")
 
     def _nudge(self, req, sent):
         """A request unanswered for a while: if the target waits for an input that was lost,

@@ -18,7 +18,7 @@ from cow_coordinator.outputs import RunRecord, summary, write_outputs
 from cow_coordinator.scenario import Scenario, load_scenario
 from cow_interfaces import registry
 from cow_interfaces import topics as T
-from cow_interfaces.errors import ConfigError, CowError
+from cow_interfaces.errors import ConfigError, CowError, failure_kind
 
 
 def network_document(scen, parsed=False):
@@ -305,13 +305,14 @@ class Progress:
 @dataclass
 class Outcome:
     """What a run ended with: exit code (0 converged, 3 not converged, 1 failed, 130
-    interrupted), the summary.json dict, the error message, and the run's record (tables and
-    waveforms) when it got that far."""
+    interrupted), the summary.json dict, the error message, the run's record (tables and
+    waveforms) when it got that far, and the kind of failure (input, numerical, …)."""
 
     code: int
     summary: dict | None
     error: str | None
     record: RunRecord | None = None
+    failure: str | None = None      # why it failed: cow_interfaces.errors.FAILURE_KINDS
 
 
 def run(scenario_name, out_dir, single_process=False, domain=None, discovery="localhost",
@@ -352,15 +353,15 @@ def run_inprocess(scenario, out_dir=None, quiet=True, figures=True, on_progress=
         machine = RunMachine(plan, transport.store).drive(transport, progress)
         _done(progress)
         if machine.error:
-            return Outcome(1, None, machine.error)
+            return Outcome(1, None, machine.error, failure=machine.error_kind)
         rec = _record(scen, plan, machine, transport, source, baseline_flows, "in-process",
                       None, nodes, time.monotonic() - t_start, {n: "in-process" for n in nodes})
     except KeyboardInterrupt:
         _done(progress)
-        return Outcome(130, None, "interrupted")
+        return Outcome(130, None, "interrupted", failure="interrupted")
     except (RunFailed, CowError) as exc:
         _done(progress)
-        return Outcome(1, None, str(exc))
+        return Outcome(1, None, str(exc), failure=failure_kind(exc))
     finally:
         transport.close()
     if out_dir is not None:
@@ -460,7 +461,7 @@ def run_ros(scenario_name, out_dir, single_process=False, domain=None, discovery
             rclpy.init(signal_handler_options=SignalHandlerOptions.NO)    # stop_signals instead
             executor = SingleThreadedExecutor()
             local_nodes = []
-            code, error, summ, rec = 0, None, None, None
+            code, error, summ, rec, failure = 0, None, None, None, None
             machine = None
             progress = on_progress or Progress(quiet)
             if not quiet:
@@ -481,7 +482,7 @@ def run_ros(scenario_name, out_dir, single_process=False, domain=None, discovery
                             name, rc = next(iter(dead.items()))
                             phase = machine.phase.value if machine else "startup"
                             raise RunFailed(f"phase {phase}: {name} node process exited "
-                                            f"(code {rc})")
+                                            f"(code {rc})", "lost")
 
                 coord = CoordinatorNode([n for n in nodes], scen.timeouts.heartbeat_s,
                                         scen.timeouts.startup_s, spin=spin)
@@ -498,7 +499,7 @@ def run_ros(scenario_name, out_dir, single_process=False, domain=None, discovery
                                                                          coord.store))
                 _done(progress)
                 if machine.error:
-                    raise RunFailed(machine.error)
+                    raise RunFailed(machine.error, machine.error_kind)
                 rec = _record(scen, plan, machine, coord, source, baseline_flows,
                               "single-process" if single_process else "processes", did, nodes,
                               time.monotonic() - t_start,
@@ -514,10 +515,10 @@ def run_ros(scenario_name, out_dir, single_process=False, domain=None, discovery
                     code, error = 3, _not_converged(plan, rec)
             except KeyboardInterrupt:
                 _done(progress)
-                code, error = 130, "interrupted"
+                code, error, failure = 130, "interrupted", "interrupted"
             except (RunFailed, CowError) as exc:
                 _done(progress)
-                code, error = 1, str(exc)
+                code, error, failure = 1, str(exc), failure_kind(exc)
                 if on_error is not None:
                     on_error(error)
             finally:
@@ -549,7 +550,7 @@ def run_ros(scenario_name, out_dir, single_process=False, domain=None, discovery
                     runs_registry.unregister(entry)
     finally:
         restore_signals(previous_handlers)
-    return Outcome(code, summ, error, rec)
+    return Outcome(code, summ, error, rec, failure)
 
 
 def _shutdown(executor, coord, launcher):
@@ -586,7 +587,7 @@ def _record(scen, plan, machine, transport, source, baseline_flows, mode, did, n
     state = store.get(T.OUTLET_STATE.name, res.mean_rid)
     topo = store.get(T.TOPOLOGY.name, res.topology_rid)
     if flow is None or state is None or topo is None:
-        raise RunFailed("phase finalize: results of the last cycle are missing")
+        raise RunFailed("phase finalize: results of the last cycle are missing", "internal")
     if baseline_flows is None:
         if len(machine.results) > 1:
             b = machine.results[0]

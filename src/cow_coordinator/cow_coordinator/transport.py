@@ -20,6 +20,7 @@ from collections import OrderedDict, defaultdict
 from cow_coordinator.machine import RunFailed
 from cow_interfaces import arrays, jsonmsg
 from cow_interfaces.adapter import failure_text
+from cow_interfaces.errors import failure_kind
 from cow_interfaces.registry import MODEL_NODES, spec
 from cow_interfaces.topics import ARRAY_TOPICS, COMMAND, HEART_METRICS, PATHS, TOPOLOGY, \
     node_status_topic
@@ -151,8 +152,8 @@ class InProcessTransport(Transport):
                 "node": req.target, "state": "done",
                 "info": {"phase": cmd["phase"], **reply.info}}, req.request_id))
         except Exception as exc:  # noqa: BLE001 — the node's one-line error, as over ROS
-            raise RunFailed(f"{where} failed: {failure_text(req.target, req.phase, exc)}") \
-                from None
+            raise RunFailed(f"{where} failed: {failure_text(req.target, req.phase, exc)}",
+                            failure_kind(exc)) from None
         compute = time.perf_counter() - c0
         for topic, msg in messages:
             self._deliver(topic, req.request_id, msg)

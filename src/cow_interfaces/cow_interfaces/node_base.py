@@ -29,7 +29,7 @@ from std_msgs.msg import Float64MultiArray, String
 
 from cow_interfaces import arrays, jsonmsg, qos
 from cow_interfaces.adapter import failure_text
-from cow_interfaces.errors import ContractError, CowError
+from cow_interfaces.errors import ContractError, CowError, failure_kind
 from cow_interfaces.topics import ARRAY_TOPICS, COMMAND, node_status_topic
 
 HEARTBEAT_S = 0.25
@@ -98,8 +98,10 @@ class CowNode(Node):
 
     def _publish_status(self, state, request_id, error, info, timing):
         self.seq += 1
+        kind = getattr(self, "error_kind", None) if error else None
         body = {"node": self.cow_name, "state": state, "seq": self.seq, "pid": os.getpid(),
-                "error": error, "info": info if info is not None else self.heartbeat_info(),
+                "error": error, "error_kind": kind,
+                "info": info if info is not None else self.heartbeat_info(),
                 "timing_s": timing,
                 "inputs_matched": {t: self.count_publishers(t) for t in self.inputs},
                 "command_matched": self.count_publishers(COMMAND.name),
@@ -112,7 +114,8 @@ class CowNode(Node):
             # an acknowledgement: every heartbeat repeats it until the next one, so a lost
             # acknowledgement is recovered by the coordinator (cow_coordinator.node)
             self._last_ack = {"node": self.cow_name, "state": state, "request_id": request_id,
-                              "error": error, "info": info, "timing_s": timing}
+                              "error": error, "error_kind": kind, "info": info,
+                              "timing_s": timing}
         self._status_pub.publish(jsonmsg.to_msg(node_status_topic(self.cow_name), body,
                                                 request_id))
 
@@ -158,8 +161,11 @@ class CowNode(Node):
     #: keep-last history also carries the node's answers to the coordinator
     REPEAT_ERROR_S = 1.0
 
-    def report_error(self, message, request_id=None):
+    def report_error(self, message, request_id=None, kind="contract"):
+        """Log and publish an error (``kind``: cow_interfaces.errors.FAILURE_KINDS; a bad
+        message or command is a contract error)."""
         self.error = message
+        self.error_kind = kind
         if request_id is None:
             now = time.monotonic()
             if now - self._error_times.get(message, -1e9) < self.REPEAT_ERROR_S:
@@ -281,7 +287,7 @@ class CowNode(Node):
             self.state = "ready"
             if not isinstance(exc, CowError):
                 self.get_logger().error(traceback.format_exc())
-            self.report_error(failure_text(self.cow_name, phase, exc), rid)
+            self.report_error(failure_text(self.cow_name, phase, exc), rid, failure_kind(exc))
             return
         if info is DEFERRED:
             self._deferred = (rid, phase, t0)

@@ -5,8 +5,19 @@ target flows: residual_i = (model_i − value_i) / sd_i, each model evaluation a
 scenario through the in-process loop (CAM on or off, 1D on or off, as the scenario says).
 Positive parameters are fitted in log space. The result: the calibrated network document and
 scenario (which `cow run` takes as they are), the fitted values with standard errors from the
-Jacobian ((JᵀJ)⁻¹, the targets' SDs being the measurement errors), every target's residual z,
-the condition number of J, and a warning naming each parameter the targets cannot identify.
+Jacobian J of the weighted residuals at the fit (the targets' SDs being the measurement
+errors), every target's residual z, J's singular values, rank and condition number, and a
+warning naming each parameter the targets cannot identify.
+
+Identifiability comes from J, never from the fit's cost (with more parameters than the targets
+determine, a cost of 0 is reached along a whole family of parameter sets). With the SVD
+J = U S Vᵀ, the covariance of the fitted parameters is V S⁻² Vᵀ over the directions J sees
+(singular values above :data:`RANK_TOL` of the largest); a parameter that takes part in a
+direction J misses (|V_ik| ≥ :data:`NULL_LOAD` there) has an infinite standard error and
+cannot be identified, and one whose relative standard error (SE/|value|; the SE of its log
+for a log-space parameter) exceeds :data:`RSE_MAX` is not identified by the data either. More
+parameters than the rank of J — in particular more than the targets — is a warning naming how
+many combinations the targets leave undetermined.
 
 Targets (CSV ``target,value,sd,unit``): a target is a segment label (canonical or the
 network's own), a territory name, or ``tCBF`` (the four inlets' sum); the unit is ``mL/min``
@@ -322,6 +333,9 @@ class Calibration:
     condition_number: float
     identifiable: list
     warnings: list = field(default_factory=list)
+    singular_values: np.ndarray | None = None   # of J, largest first, padded with 0s
+    rank: int = 0                               # directions of parameter space J sees
+    rse: np.ndarray | None = None               # relative standard errors
     cost: float = 0.0
     evaluations: int = 0
     status: int = 0
@@ -336,10 +350,11 @@ class Calibration:
         import pandas as pd
 
         return pd.DataFrame([{"parameter": p.name, "initial": p.initial, "value": v, "se": e,
-                              "lower": p.lower, "upper": p.upper, "unit": p.unit,
+                              "rse": r, "lower": p.lower, "upper": p.upper, "unit": p.unit,
                               "identifiable": ok}
-                             for p, v, e, ok in zip(self.parameters, self.values, self.se,
-                                                    self.identifiable)]).set_index("parameter")
+                             for p, v, e, r, ok in zip(self.parameters, self.values, self.se,
+                                                       self.rse, self.identifiable)]
+                            ).set_index("parameter")
 
 
 def _evaluate(scen, doc, params, targets, values):
@@ -395,52 +410,68 @@ def calibrate(scenario, targets_csv, specs, max_evaluations=400, stream=None) ->
                            max_nfev=max_evaluations, method="trf")
     x = fit.x
     values = to_values(x)
-    J = fit.jac
-    sv = np.linalg.svd(J, compute_uv=False) if J.size else np.array([0.0])
-    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
-    cov = np.linalg.pinv(J.T @ J)
-    se_fit = np.sqrt(np.clip(np.diag(cov), 0, None))
-    se = np.array([v * s if p.log else s for p, v, s in zip(params, values, se_fit)])
-    identifiable, warnings = _identifiability(J, params)
+    ident = identifiability(fit.jac, params, values)
     model = fit.fun * sd + value
     out_doc = apply(doc, params, values)
-    cal = Calibration(params, values, se, targets, initial_model, model, out_doc,
-                      scen.replace(network=out_doc), cond, identifiable, warnings,
-                      float(fit.cost), calls[0], int(fit.status), str(fit.message))
+    cal = Calibration(params, values, ident["se"], targets, initial_model, model, out_doc,
+                      scen.replace(network=out_doc), ident["condition_number"],
+                      ident["identifiable"], ident["warnings"],
+                      singular_values=ident["singular_values"], rank=ident["rank"],
+                      rse=ident["rse"], cost=float(fit.cost), evaluations=calls[0],
+                      status=int(fit.status), message=str(fit.message))
     return cal
 
 
-#: a parameter whose column of J is below this share of the largest, or that makes up most of
-#: a direction of J whose singular value is below this share of the largest, cannot be
-#: identified from the targets
-IDENTIFIABILITY = 1e-6
+#: singular values of J below this share of the largest are directions the targets miss
+RANK_TOL = 1e-6
+#: a parameter with at least this share of a missed direction (its component in the unit
+#: vector V_i) cannot be identified
+NULL_LOAD = 0.1
+#: a relative standard error above this: the data do not identify the parameter
+RSE_MAX = 0.5
 
 
-def _identifiability(J, params):
-    """(identifiable per parameter, warnings naming the others)."""
-    norms = np.linalg.norm(J, axis=0)
-    ok = [True] * len(params)
-    warnings = []
-    top = float(norms.max()) if norms.size else 0.0
-    for k, p in enumerate(params):
-        if top == 0.0 or norms[k] <= IDENTIFIABILITY * top:
-            ok[k] = False
-            warnings.append(f"{p.name} cannot be identified from these targets: they do not "
-                            f"depend on it (sensitivity {norms[k]:.2g} against {top:.2g})")
+def identifiability(J, params, values) -> dict:
+    """What J (weighted residuals × fitted coordinates, at the fit) says of the parameters:
+    per parameter its standard error (in its unit; inf where J misses a direction it is part
+    of), relative standard error and whether it is identifiable; J's singular values (padded
+    with zeros to the number of parameters), rank and condition number; and the warnings (see
+    the module docstring)."""
+    n_t, n_p = J.shape
     _, s, vt = np.linalg.svd(J, full_matrices=True)
-    s = np.concatenate([s, np.zeros(vt.shape[0] - len(s))])
-    for i in np.flatnonzero(s <= IDENTIFIABILITY * (s[0] if s.size else 0.0)):
-        load = np.abs(vt[i])                     # the parameters in a direction J misses
-        members = [k for k in np.flatnonzero(load >= 0.1) if ok[k]]
-        for k in members:
-            ok[k] = False
+    s = np.concatenate([s, np.zeros(n_p - len(s))])
+    rank = int(np.sum(s > RANK_TOL * s[0])) if n_p and s[0] > 0 else 0
+    seen, missed = vt[:rank], vt[rank:]
+    var = (seen ** 2 / s[:rank, None] ** 2).sum(axis=0)
+    in_null = (np.abs(missed) >= NULL_LOAD).any(axis=0) if len(missed) else np.zeros(n_p, bool)
+    se_fit = np.where(in_null, np.inf, np.sqrt(var))
+    se = np.array([v * e if p.log else e for p, v, e in zip(params, values, se_fit)])
+    rse = np.array([e if p.log else e / abs(v) if v != 0 else np.inf
+                    for p, v, e in zip(params, values, se_fit)])
+    ok = [bool(not nl and r <= RSE_MAX) for nl, r in zip(in_null, rse)]
+    warnings = []
+    if rank < n_p:
+        warnings.append(f"underdetermined: {n_p} parameters against {n_t} targets (J has rank "
+                        f"{rank}): {n_p - rank} combination{'s' if n_p - rank > 1 else ''} of "
+                        f"the parameters {'are' if n_p - rank > 1 else 'is'} not determined by "
+                        f"the targets, and a fit of cost ~0 says nothing of them; give more "
+                        f"independent targets or fewer parameters (one parameter for several "
+                        f"keys: KEY1+KEY2)")
+    for direction in missed:
+        members = [k for k in np.flatnonzero(np.abs(direction) >= NULL_LOAD)]
         if len(members) >= 2:
             warnings.append(f"{', '.join(params[k].name for k in members)} cannot be told "
                             f"apart by these targets (they move the model together)")
         elif members:
             warnings.append(f"{params[members[0]].name} cannot be identified from these "
-                            f"targets")
-    return ok, warnings
+                            f"targets: they do not depend on it")
+    for k, p in enumerate(params):
+        if not in_null[k] and rse[k] > RSE_MAX:
+            warnings.append(f"{p.name} is not identified by these targets: relative standard "
+                            f"error {100 * rse[k]:.0f} % (> {100 * RSE_MAX:.0f} %)")
+    cond = float(s[0] / s[-1]) if n_p and s[-1] > 0 else math.inf
+    return {"se": se, "rse": rse, "identifiable": ok, "singular_values": s, "rank": rank,
+            "condition_number": cond, "warnings": warnings}
 
 
 # ---------------------------------------------------------------------------- outputs, CLI
@@ -462,11 +493,14 @@ def write(cal: Calibration, out_dir: str):
         "calibration.json": json.dumps({
             "scenario": scen.name, "status": cal.status, "message": cal.message,
             "cost": cal.cost, "evaluations": cal.evaluations,
-            "condition_number": cal.condition_number, "warnings": cal.warnings,
+            "condition_number": _finite(cal.condition_number), "rank": cal.rank,
+            "singular_values": [float(x) for x in cal.singular_values],
+            "warnings": cal.warnings,
             "parameters": [{"name": p.name, "initial": p.initial, "value": float(v),
-                            "se": float(e), "unit": p.unit, "identifiable": ok}
-                           for p, v, e, ok in zip(cal.parameters, cal.values, cal.se,
-                                                  cal.identifiable)],
+                            "se": _finite(e), "rse": _finite(r), "unit": p.unit,
+                            "identifiable": ok}
+                           for p, v, e, r, ok in zip(cal.parameters, cal.values, cal.se,
+                                                     cal.rse, cal.identifiable)],
             "targets": [{"target": t.name, "unit": t.unit, "value": t.value, "sd": t.sd,
                          "model_initial": float(a), "model": float(b), "z": float(z)}
                         for t, a, b, z in zip(cal.targets, cal.initial_model, cal.model,
@@ -477,6 +511,11 @@ def write(cal: Calibration, out_dir: str):
             f.write(text)
         os.replace(tmp, os.path.join(out_dir, name))
     return net_path
+
+
+def _finite(x):
+    """A number for JSON: None for an infinite or undefined one (an unidentifiable SE)."""
+    return float(x) if math.isfinite(x) else None
 
 
 def _targets_csv(cal):
@@ -505,11 +544,11 @@ def cmd(args):
                     None if args.quiet else sys.stderr)
     write(cal, args.out)
     print(f"calibrated {len(cal.parameters)} parameters to {len(cal.targets)} targets in "
-          f"{cal.evaluations} runs: cost {cal.cost:.4g}, condition number "
-          f"{cal.condition_number:.3g}")
-    print(cal.table()[["value", "se", "unit", "identifiable"]].to_string())
+          f"{cal.evaluations} runs: cost {cal.cost:.4g}; J: rank {cal.rank} of "
+          f"{len(cal.parameters)}, condition number {cal.condition_number:.3g}")
+    print(cal.table()[["value", "se", "rse", "unit", "identifiable"]].to_string())
     for w in cal.warnings:
-        print(f"warning: {w}")
+        sys.stderr.write(f"cow: warning: {w}\n")
     print(f"outputs: {os.path.abspath(args.out)}/ (scenario.yaml, network.json, parameters.csv, "
           f"targets.csv, calibration.json); run it: cow run "
           f"{os.path.join(args.out, 'scenario.yaml')} --out DIR")

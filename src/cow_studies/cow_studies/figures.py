@@ -16,12 +16,15 @@ def sweep_figure(entries, segment, path, title, requested=None, thresholds=None)
     """Communicating-artery mean flows at each computed stenosis severity — markers only, no
     line through levels that were not run: filled at the requested levels, open at the
     bisection's — ↻ where an artery is reversed against 0 %, and a dotted vertical line at each
-    bisected reversal severity. Returns what it drew (title, axis labels, legend, and the data
-    lines joining points: none)."""
+    bisected reversal severity; a level whose run failed is a grey × on the zero line. Returns
+    what it drew (title, axis labels, legend, and the data lines joining points: none)."""
     entries = sorted(entries, key=lambda e: float(e["level"]))
+    failed = [float(e["level"]) for e in entries if not e["communicating"]]
+    entries = [e for e in entries if e["communicating"]]
     lv = [float(e["level"]) for e in entries]
     req = set(lv) if requested is None else {float(x) for x in requested} | {0.0}
     fig, ax = plt.subplots(figsize=(7, 4))
+    reversed_any = False
     for art, col in zip(COMMUNICATING, ("tab:purple", "tab:red", "tab:blue")):
         q = [e["communicating"].get(art, {}).get("mean_flow_ml_s", np.nan) for e in entries]
         for x, y in zip(lv, q):
@@ -29,6 +32,7 @@ def sweep_figure(entries, segment, path, title, requested=None, thresholds=None)
         ax.plot([], [], "o", color=col, label=art)
         for x, y, e in zip(lv, q, entries):
             if e["reversed"].get(art):
+                reversed_any = True
                 ax.annotate("↻", (x, y), textcoords="offset points", xytext=(4, 4), color=col)
         b = (thresholds or {}).get(art) or {}
         if b.get("reverses"):
@@ -38,6 +42,11 @@ def sweep_figure(entries, segment, path, title, requested=None, thresholds=None)
                         ha="right", fontsize=7, color=col)
     if any(x not in req for x in lv):
         ax.plot([], [], "o", color="0.4", mfc="white", label="bisection run")
+    if reversed_any:
+        ax.plot([], [], ls="none", marker="$↻$", color="0.2", ms=8,
+                label="↻ reversed against 0 %")
+    if failed:
+        ax.plot(failed, [0.0] * len(failed), "x", color="0.5", ms=8, mew=2, label="run failed")
     ax.axhline(0.0, color="0.6", lw=0.8)
     ax.set_xlabel(f"stenosis severity R_s of {segment} (%)")
     ax.set_ylabel("mean flow (mL/s)\nACoA +: left→right, PCoA +: anterior→posterior", fontsize=8)

@@ -11,7 +11,9 @@ each reversed relative to level 0) and ``out/figures/sweep.png``; with ``figures
 level directories have no figures/ of their own (the numbers, sweep.json and sweep.png are the
 same; drawing a run's figures takes longer than its in-process run). With ``bisect`` the
 severity at which each communicating artery changes direction is located to 1 % by further
-runs."""
+runs. With ``keep_failed`` (what a cohort asks for) a level whose run fails is kept as an entry
+with its status, message and kind of failure, and the others still run (level 0 must run:
+it is every other level's reference)."""
 from __future__ import annotations
 
 import contextlib
@@ -23,10 +25,20 @@ from dataclasses import dataclass
 
 from cow_coordinator.api import simulate
 from cow_coordinator.scenario import load_scenario
-from cow_interfaces.errors import ConfigError
+from cow_interfaces.errors import ConfigError, CowError
 from cow_interfaces.labels import COMMUNICATING
 
 SCHEMA = "cowsim.sweep/1"
+
+
+class SweepFailed(CowError):
+    """A sweep that cannot go on (its level 0 failed, or a level failed without
+    ``keep_failed``); ``kind``: the failed run's kind of failure (a failed run, exit 1; a bad
+    input names itself before any run, as a ConfigError)."""
+
+    def __init__(self, message, kind=None):
+        super().__init__(message)
+        self.kind = kind
 
 
 def _level_name(level: float) -> str:
@@ -37,14 +49,22 @@ def _level_key(level: float):
     return int(level) if float(level).is_integer() else level
 
 
-def _entry(level, run, summ, base):
+def _entry(level, run, res, base):
+    """A level of sweep.json from its run's Result (a failed run: its status, message and
+    kind of failure, no flows)."""
+    summ = res.summary
+    if summ is None:
+        return {"level": level, "run": run, "status": res.status, "failure": res.failure,
+                "message": res.message, "converged": False, "communicating": {},
+                "reversed": {}, "vessels": {}, "territories": {}}
     comm = {k: {"mean_flow_ml_s": v["mean_flow_ml_s"], "direction": v["direction"]}
             for k, v in summ["communicating"].items()}
     rev = {k: bool(base is not None and k in base and base[k]["mean_flow_ml_s"]
                    * comm[k]["mean_flow_ml_s"] < 0) for k in comm}
-    return {"level": level, "run": run, "communicating": comm, "reversed": rev,
-            "converged": summ["converged"], "vessels": {k: v["mean_flow_ml_s"] for k, v in
-                                                        summ["vessels"].items()}}
+    return {"level": level, "run": run, "status": summ["status"], "communicating": comm,
+            "reversed": rev, "converged": summ["converged"],
+            "vessels": {k: v["mean_flow_ml_s"] for k, v in summ["vessels"].items()},
+            "territories": {k: v["mean_flow_ml_s"] for k, v in summ["territories"].items()}}
 
 
 def default_length_mm(scen, segment):
@@ -64,7 +84,9 @@ def default_length_mm(scen, segment):
 class SweepResult:
     """``doc``: the sweep.json document; ``results``: level → the run's cowsim Result;
     ``levels``: a pandas DataFrame, one row per run level (communicating flows, reversals,
-    converged); ``thresholds``: the bisection."""
+    converged, status); ``thresholds``: the bisection. Every segment's and territory's mean
+    flow per level, and its change against level 0: :meth:`table` (``segments``, ``vessels``
+    or ``territories``; ``change=True``)."""
 
     doc: dict
     results: dict
@@ -79,17 +101,40 @@ class SweepResult:
 
         rows = []
         for e in self.doc.get("all_runs", self.doc["levels"]):
-            row = {"level": e["level"], "converged": e["converged"]}
+            row = {"level": e["level"], "converged": e["converged"],
+                   "status": e.get("status", "converged" if e["converged"] else
+                                   "not_converged")}
             for k, c in e["communicating"].items():
                 row[f"{k}_ml_s"] = c["mean_flow_ml_s"]
                 row[f"{k}_reversed"] = e["reversed"][k]
             rows.append(row)
         return pd.DataFrame(rows).set_index("level")
 
+    def table(self, of="segments", change=False):
+        """Mean flow (mL/s) per run level (rows) of every segment (by id; ``of="vessels"``:
+        the canonical labels, in their canonical direction; ``"territories"``), or with
+        ``change`` its change against level 0 (mL/s). A failed level's row is empty (NaN)."""
+        import pandas as pd
+
+        if of not in ("segments", "vessels", "territories"):
+            raise ValueError("table: of must be segments, vessels or territories")
+        rows = {}
+        for lv in sorted(self.results):
+            res = self.results[lv]
+            if res.summary is None:
+                rows[_level_key(lv)] = {}
+            elif of == "segments":
+                rows[_level_key(lv)] = res.record.id_flows()
+            else:
+                rows[_level_key(lv)] = {k: v["mean_flow_ml_s"]
+                                        for k, v in res.summary[of].items()}
+        df = pd.DataFrame.from_dict(rows, orient="index").rename_axis("level")
+        return df - df.loc[_level_key(0.0)] if change else df
+
 
 def sweep(scenario, segment, levels, out=None, length_mm=None, bisect=False,
           transport="inprocess", single_process=False, quiet=True, stream=None,
-          figures=True) -> SweepResult:
+          figures=True, keep_failed=False) -> SweepResult:
     """Run ``scenario`` (a Scenario, name or path) at each stenosis severity of ``levels`` (%)
     on ``segment``; see the module docstring."""
     stream = stream or sys.stderr
@@ -118,9 +163,17 @@ def sweep(scenario, segment, levels, out=None, length_mm=None, bisect=False,
         res = simulate(scen.replace(stenosis=sten), transport=transport,
                        out=None if out is None else os.path.join(out, name),
                        single_process=single_process, baseline=baseline, figures=figures)
-        if not res.ok:
-            raise ConfigError(f"sweep: level {lv:g} %: the run {res.status}: {res.message}")
+        if not res.ok and (lv == 0 or not keep_failed or res.status == "interrupted"):
+            if res.status == "interrupted":
+                raise KeyboardInterrupt
+            raise SweepFailed(f"sweep: level {lv:g} %: the run {res.status}: {res.message}",
+                              res.failure)
         results[lv] = (name, res)
+        if not res.ok:
+            if not quiet:
+                stream.write(f"[{time.monotonic() - t0:6.1f} s] {segment} {lv:g} %: "
+                             f"{res.status} ({res.failure}): {res.message}\n")
+            return None
         if not quiet:
             comm = ", ".join(f"{k} {v['mean_flow_ml_s']:+.3f}"
                              for k, v in res.summary["communicating"].items())
@@ -139,7 +192,7 @@ def sweep(scenario, segment, levels, out=None, length_mm=None, bisect=False,
         thresholds = (_bisect(results, lambda lv: run_level(lv, base_result), base) if bisect
                       else {})
     b = base["communicating"]
-    entries = [_entry(_level_key(lv), results[lv][0], results[lv][1].summary, b)
+    entries = [_entry(_level_key(lv), results[lv][0], results[lv][1], b)
                for lv in sorted(results)]
     doc = {"schema": SCHEMA, "scenario": scen.name, "segment": segment,
            "stenosis_length_mm": length, "transport": transport,
@@ -164,7 +217,7 @@ def _bisect(results, run_level, base):
         if art not in base["communicating"]:
             continue
         sign0 = base["communicating"][art]["mean_flow_ml_s"] > 0
-        lv = sorted(results)
+        lv = sorted(v for v in results if results[v][1].ok)       # failed levels: unknown
         hit = next((v for v in lv if (results[v][1].summary["communicating"][art]
                                       ["mean_flow_ml_s"] > 0) != sign0), None)
         if hit is None:
@@ -175,6 +228,8 @@ def _bisect(results, run_level, base):
         while hi - lo > 1.0:
             mid = float(round((lo + hi) / 2.0))
             s = results[mid][1].summary if mid in results else run_level(mid)
+            if s is None:                          # the run failed: no finer bracket
+                break
             if (s["communicating"][art]["mean_flow_ml_s"] > 0) != sign0:
                 hi = mid
             else:

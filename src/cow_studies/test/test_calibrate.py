@@ -72,6 +72,50 @@ def test_an_unidentifiable_parameter_is_named(scen, targets):
     assert cal.condition_number > 1e5
 
 
+def test_more_parameters_than_targets_is_underdetermined_whatever_the_cost(scen, tmp_path):
+    """Issue 32.7: six parameters fitted to four targets reach a cost of ~0 along a family of
+    parameter sets. The fit says so (J's rank 4 of 6), and no parameter of a direction J
+    misses, nor one whose relative standard error exceeds RSE_MAX, is called identifiable;
+    their standard errors are infinite (null in calibration.json)."""
+    import json
+
+    base = simulate(scen)
+    path = tmp_path / "targets.csv"
+    with open(path, "w") as f:
+        f.write("target,value,sd,unit\n")
+        for lab in ("RICA", "LICA", "RMCA", "RA2"):
+            q = 60 * base.vessels.loc[lab, "mean_flow_ml_s"]
+            f.write(f"{lab},{q * 1.03:.6g},{0.02 * q:.6g},mL/min\n")
+    cal = C.calibrate(scen, str(path), ["inlet_resistance", "territory_demand:RMCA+LMCA",
+                                        "territory_demand:RACA+LACA"], max_evaluations=4)
+    assert len(cal.parameters) == 6 and cal.rank <= 4
+    assert cal.singular_values.shape == (6,) and cal.singular_values[-1] == 0.0
+    assert any(w.startswith("underdetermined: 6 parameters against 4 targets (J has rank")
+               for w in cal.warnings)
+    assert sum(cal.identifiable) <= cal.rank
+    for p, ok, se, rse in zip(cal.parameters, cal.identifiable, cal.se, cal.rse):
+        if ok:
+            assert np.isfinite(se) and rse <= C.RSE_MAX, p.name
+    assert not np.all(np.isfinite(cal.se))
+    C.write(cal, str(tmp_path / "out"))
+    doc = json.load(open(tmp_path / "out" / "calibration.json"))
+    assert doc["rank"] == cal.rank and len(doc["singular_values"]) == 6
+    assert any(p["se"] is None and not p["identifiable"] for p in doc["parameters"])
+
+
+def test_a_parameter_of_large_relative_error_is_not_identifiable():
+    """The relative standard error decides, not the fit: a well-conditioned J whose second
+    parameter's SE is 80 % of its value."""
+    params = [C.Parameter("a", "radius", "A", 1.0, 0.1, 10.0, "mm", False),
+              C.Parameter("b", "radius", "B", 1.0, 0.1, 10.0, "mm", False)]
+    J = np.array([[10.0, 0.0], [0.0, 1.25], [0.0, 0.0]])
+    got = C.identifiability(J, params, np.array([1.0, 1.0]))
+    assert got["rank"] == 2 and got["identifiable"] == [True, False]
+    assert got["rse"][1] == pytest.approx(0.8)
+    assert any("b is not identified by these targets: relative standard error 80 %" in w
+               for w in got["warnings"])
+
+
 @pytest.mark.parametrize("content, problem", [
     ("target,value,sd,unit\nNOSUCH,1,1,mL/min\n", "target 'NOSUCH' is neither a segment"),
     ("target,value,sd,unit\nRMCA,1,1,L/h\n", "unit 'L/h' not one of"),

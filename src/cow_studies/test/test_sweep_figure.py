@@ -24,10 +24,18 @@ def test_sweep_figure_axes_labels_and_markers(tmp_path):
     assert drawn["title"] == "baseline: RP1 stenosis at 0, 50, 80 %"
     assert drawn["xlabel"] == "stenosis severity R_s of RP1 (%)"
     assert "mean flow (mL/s)" in drawn["ylabel"]
-    assert drawn["legend"] == ["ACoA", "RPCoA", "LPCoA", "bisection run"]
+    assert drawn["legend"] == ["ACoA", "RPCoA", "LPCoA", "bisection run",
+                               "↻ reversed against 0 %"]           # the marker explained
     assert drawn["data_lines"] == []                 # markers only
     drawn = sweep_figure(entries[:2], "RP1", str(path), "baseline", requested=[0, 50])
     assert "bisection run" not in drawn["legend"]
+    drawn = sweep_figure(entries[:1], "RP1", str(path), "baseline", requested=[0])
+    assert "↻ reversed against 0 %" not in drawn["legend"]       # nothing reversed
+    # a level whose run failed: marked as such, its (absent) flows not drawn
+    failed = {"level": 90, "communicating": {}, "reversed": {}, "status": "failed"}
+    drawn = sweep_figure(entries[:2] + [failed], "RP1", str(path), "baseline",
+                         requested=[0, 50, 90])
+    assert drawn["legend"][-1] == "run failed"
 
 
 def test_autoregulation_figure_draws_every_territory_with_and_without_cam(tmp_path):

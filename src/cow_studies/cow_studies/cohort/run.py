@@ -13,7 +13,7 @@ import os
 import sys
 import time
 
-from cow_interfaces.errors import ConfigError
+from cow_interfaces.errors import FAILURE_KINDS, ConfigError
 from cow_interfaces.labels import ALL_TERRITORIES, SEGMENTS
 from cow_studies.cohort.spec import SCHEMA, CohortSpec, check_against_network, read_spec, \
     varied_labels
@@ -83,6 +83,48 @@ def prepare(spec: CohortSpec):
 
 
 STUDY_ORDER = ("baseline", "cam", "stenosis", "autoregulation")
+#: communicating arteries a bisection is expected to chase (of three; the estimate's guess)
+BISECTED_ARTERIES = 2
+
+
+def runs_per_subject(studies) -> float:
+    """The runs one subject's studies take: a baseline 1, a CAM study 2 (on and off), a
+    stenosis study one per level with 0 % (and, bisecting, ~log₂ of the widest gap between
+    levels for each of :data:`BISECTED_ARTERIES` arteries), an autoregulation study two per
+    pressure (with and without CAM)."""
+    n = 0.0
+    for st in studies or [{"kind": "baseline"}]:
+        if st["kind"] == "baseline":
+            n += 1
+        elif st["kind"] == "cam":
+            n += 2
+        elif st["kind"] == "stenosis":
+            lv = sorted({0.0, *map(float, st["levels"])})
+            n += len(lv)
+            if st["bisect"] and len(lv) > 1:
+                gap = max(b - a for a, b in zip(lv, lv[1:]))
+                n += BISECTED_ARTERIES * max(0, math.ceil(math.log2(max(gap, 1.0))))
+        else:
+            n += 2 * len(st["levels"])
+    return n
+
+
+def estimate(task, spec, sample, workers):
+    """The cohort's expected wall time before it starts: one pilot run of the first subject's
+    scenario in this process (its seconds per run), times :func:`runs_per_subject`, times the
+    subjects, over the workers. None (and why) when the pilot run fails."""
+    from cow_coordinator.api import simulate
+    from cow_studies.cohort.subject import subject_scenario
+
+    t0 = time.perf_counter()
+    try:
+        res = simulate(subject_scenario(task, sample), figures=False)
+    except Exception as exc:  # noqa: BLE001 — an estimate, not a check: the subject reports it
+        return {"wall_s": None, "why": f"{type(exc).__name__}: {exc}".splitlines()[0]}
+    per_run = time.perf_counter() - t0
+    runs = runs_per_subject(task["studies"])
+    return {"wall_s": spec.subjects * runs * per_run / max(workers, 1), "run_s": per_run,
+            "runs_per_subject": runs, "pilot_status": res.status, "workers": workers}
 
 
 def gather(out, columns):
@@ -102,6 +144,19 @@ def gather(out, columns):
     df = df.sort_values(["subject", "_s", "study", "level", "_c"], na_position="first",
                         kind="stable").drop(columns=["_s", "_c"]).reset_index(drop=True)
     return df
+
+
+#: what Dask raises for a task whose worker died or whose data was lost
+LOST = ("KilledWorker", "FuturesCancelledError", "CancelledError", "CommClosedError",
+        "WorkerLost")
+
+
+def task_failure(exc) -> str:
+    """The kind of failure of a subject's task that raised (its own failures are rows): a lost
+    worker, or what cow_interfaces.errors.failure_kind says of the exception."""
+    from cow_interfaces.errors import failure_kind
+
+    return "lost" if type(exc).__name__ in LOST else failure_kind(exc)
 
 
 def warm_worker():
@@ -155,10 +210,13 @@ def run_cohort(spec, out, scheduler=None, workers=None, resume=False, keep_runs=
     samples = {i: sample_subject(spec, i, task["varied"]) for i in todo}
     t0 = time.monotonic()
     engine = open_engine(scheduler, workers, dashboard)
+    eta = estimate(task, spec, samples[todo[0]] if todo else sample_subject(spec, 0,
+                                                                           task["varied"]),
+                   engine.workers) if not resume or todo else None
     meta = {"schema": SCHEMA, "spec": spec.data, "spec_file": spec.path,
             "cluster": engine.info(), "columns": task["columns"], "status": "running",
             "counts": {"subjects": spec.subjects, "resumed_from": len(done)},
-            "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+            "estimate": eta, "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
     _atomic_json(meta, meta_path)
     if not quiet:
         stream.write(f"cohort: {spec.subjects} subjects ({len(done)} done before), "
@@ -166,6 +224,14 @@ def run_cohort(spec, out, scheduler=None, workers=None, resume=False, keep_runs=
                      f" each, on {engine.kind} Dask {engine.address} with "
                      f"{meta['cluster']['workers']} worker"
                      f"{'' if meta['cluster']['workers'] == 1 else 's'}\n")
+        if eta and eta["wall_s"] is not None:
+            left = len(todo) / max(spec.subjects, 1)
+            stream.write(f"cohort: estimate ~{eta['wall_s'] * left:.0f} s: {len(todo)} "
+                         f"subjects × ~{eta['runs_per_subject']:g} runs × {eta['run_s']:.2f} s "
+                         f"a run (a pilot run of subject {todo[0]} here) / "
+                         f"{eta['workers']} worker{'' if eta['workers'] == 1 else 's'}\n")
+        elif eta:
+            stream.write(f"cohort: no estimate (the pilot run failed: {eta['why']})\n")
         if engine.dashboard:
             stream.write(f"cohort: Dask dashboard {engine.dashboard}\n")
         stream.flush()
@@ -177,7 +243,7 @@ def run_cohort(spec, out, scheduler=None, workers=None, resume=False, keep_runs=
         for n, i in enumerate(batches[k]):
             if isinstance(result, BaseException):
                 rows = [{**samples[i], "study": "baseline", "status": "failed",
-                         "converged": False,
+                         "converged": False, "failure": task_failure(result),
                          "message": f"{type(result).__name__}: {result}".splitlines()[0]}]
             else:
                 rows, wall = result[n]
@@ -228,11 +294,14 @@ def finish(out, task, spec, status, wall, walls, resumed_from=0):
     figures = cohort_figures(df, spec, os.path.join(out, "figures")) if len(df) else []
     subjects = df["subject"].nunique() if len(df) else 0
     status_counts = df["status"].value_counts().to_dict() if len(df) else {}
+    failures = df["failure"].value_counts().to_dict() if len(df) else {}
     return {"status": status if subjects == spec.subjects or status != "complete"
             else "incomplete",
             "counts": {"subjects": spec.subjects, "finished": int(subjects), "rows": len(df),
                        "resumed_from": resumed_from,
                        "rows_by_status": {k: int(v) for k, v in status_counts.items()},
+                       "failures_by_kind": {k: int(failures.get(k, 0)) for k in FAILURE_KINDS
+                                            if k != "interrupted" or failures.get(k)},
                        "variants_drawn": {k: int(v) for k, v in df.drop_duplicates("subject")[
                            "variant"].value_counts().items()} if len(df) else {}},
             "timing": {"wall_s": wall, "subjects_this_run": len(walls),

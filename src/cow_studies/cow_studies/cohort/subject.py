@@ -5,7 +5,9 @@ exposes), its rows (one per study level) returned.
 This is what a Dask worker runs. Its inputs are plain data (the base scenario's options, the
 base network document, the spec's studies), so a worker on another host needs cowsim but no
 files. Whatever goes wrong in a study — no convergence, a failed run, an impossible sample —
-becomes rows with that status and message; the function does not raise."""
+becomes rows with that status, message and kind of failure (``failure``: input, numerical,
+contract, internal, lost; cow_interfaces.errors.FAILURE_KINDS), every level that converged
+kept beside a level that failed; the function does not raise."""
 from __future__ import annotations
 
 import copy
@@ -21,8 +23,8 @@ def columns(labels, territories, varied, studies):
     cols = {"subject": "int64", "study": "string", "level": "float64", "cam": "bool",
             "variant": "string", "hr_bpm": "float64", "map_mmHg": "float64"}
     cols.update({f"r_{lab}": "float64" for lab, _ in varied})
-    cols.update({"converged": "bool", "status": "string", "message": "string",
-                 "tcbf_ml_s": "float64", "aortic_mean_mmHg": "float64"})
+    cols.update({"converged": "bool", "status": "string", "failure": "string",
+                 "message": "string", "tcbf_ml_s": "float64", "aortic_mean_mmHg": "float64"})
     cols.update({f"q_{lab}_ml_s": "float64" for lab in labels})
     cols.update({f"t_{t}_ml_s": "float64" for t in territories})
     cols.update({f"t_{t}_rel": "float64" for t in territories})
@@ -63,6 +65,8 @@ def subject_scenario(task, sample):
 
 
 def _flows(row, summary, task):
+    if summary is None:                           # a failed run: no flows
+        return
     heart = summary.get("heart") or {}
     row["tcbf_ml_s"] = summary.get("total_cerebral_flow_ml_s")
     row["aortic_mean_mmHg"] = heart.get("aortic_mean_mmHg")
@@ -78,10 +82,11 @@ def _flows(row, summary, task):
                 row[f"a_{t}_{s}"] = x
 
 
-def _row(sample, study, level, cam, status="failed", message=""):
+def _row(sample, study, level, cam, status="failed", message="", failure=None):
     row = dict(sample)
     row.update({"study": study, "level": level, "cam": cam, "status": status,
-                "converged": status == "converged", "message": message})
+                "converged": status == "converged", "message": message,
+                "failure": failure if status in ("failed", "interrupted") else None})
     return row
 
 
@@ -109,7 +114,7 @@ def _simulate_row(scen, sample, study, level, task, **overrides):
         f"cam-{'on' if overrides['cam']['enabled'] else 'off'}"
     res = simulate(scen, figures=False, out=_run_dir(task, sample, tag), **overrides)
     cam = scen.cam.enabled if "cam" not in overrides else overrides["cam"]["enabled"]
-    row = _row(sample, study, level, cam, res.status, res.message)
+    row = _row(sample, study, level, cam, res.status, res.message, res.failure)
     if res.summary is not None:
         _flows(row, res.summary, task)
         for c, v in res.summary["communicating"].items():
@@ -123,18 +128,20 @@ def _stenosis_rows(scen, sample, st, task):
 
     name = f"stenosis:{st['segment']}"
     sw = sweep(scen, st["segment"], st["levels"], out=_run_dir(task, sample, name),
-               length_mm=st["length_mm"], bisect=st["bisect"], figures=False)
+               length_mm=st["length_mm"], bisect=st["bisect"], figures=False,
+               keep_failed=True)
     ref = None
     rows = []
     for lv in sorted(sw.results):
         if float(lv) not in [float(x) for x in st["levels"]] and lv != 0.0:
             continue                              # a bisection run: only its threshold counts
         res = sw.results[lv]
-        row = _row(sample, name, float(lv), scen.cam.enabled, res.status, res.message)
+        row = _row(sample, name, float(lv), scen.cam.enabled, res.status, res.message,
+                   res.failure)
         _flows(row, res.summary, task)
         entry = next(e for e in sw.doc.get("all_runs", sw.doc["levels"])
                      if float(e["level"]) == float(lv))
-        for c, r in entry["reversed"].items():
+        for c, r in entry["reversed"].items():     # none for a failed level
             if f"rev_{c}" in task["columns"]:
                 row[f"rev_{c}"] = bool(r)
         for c, b in sw.thresholds.items():
@@ -168,15 +175,15 @@ def _autoregulation_rows(scen, sample, st, task):
 
 def run_subject(task, sample):
     """(rows, wall seconds) of one subject (see the module docstring)."""
-    from cow_interfaces.errors import CowError
+    from cow_interfaces.errors import CowError, failure_kind
 
     t0 = time.perf_counter()
     studies = task["studies"] or [{"kind": "baseline"}]
     try:
         scen = subject_scenario(task, sample)
     except (CowError, ValueError) as exc:
-        return [_row(sample, _name(s), None, None, "failed", f"impossible sample: {exc}")
-                for s in studies], \
+        return [_row(sample, _name(s), None, None, "failed", f"impossible sample: {exc}",
+                     "input") for s in studies], \
             time.perf_counter() - t0
     rows = []
     for st in studies:
@@ -192,8 +199,10 @@ def run_subject(task, sample):
             else:
                 rows.extend(_autoregulation_rows(scen, sample, st, task))
         except Exception as exc:  # noqa: BLE001 — a subject's failure is a row, not a crash
-            rows.append(_row(sample, _name(st), None, None, "failed",
-                             f"{type(exc).__name__}: {exc}".splitlines()[0]))
+            kind = failure_kind(exc)
+            text = str(exc) if isinstance(exc, CowError) else f"{type(exc).__name__}: {exc}"
+            rows.append(_row(sample, _name(st), None, None, "failed", text.splitlines()[0],
+                             kind))
     return rows, time.perf_counter() - t0
 
 
