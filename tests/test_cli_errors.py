@@ -16,7 +16,17 @@ def _write(tmp_path, name, text):
 
 
 CASES = [
-    (["run"], "required: scenario, --out"),
+    (["run"], "cow run: missing SCENARIO and --out DIR"),
+    (["run", "baseline"], "cow run: missing --out DIR (cow run SCENARIO --out DIR"),
+    (["run", "baselin", "--out", "OUT"], "scenario 'baselin': not found (did you mean "
+                                          "'baseline'"),
+    (["sweep", "baseline", "--segment", "RIAC", "--levels", "0,50", "--out", "OUT"],
+     "segment 'RIAC' is not in network 'default' (did you mean 'RICA'"),
+    (["run", "BADINDENT", "--out", "OUT"], "invalid YAML at line 3: mapping values are not "
+                                           "allowed here; line 3: ' tolerance_mmHg: 1'; check "
+                                           "its indentation"),
+    (["run", "MISSINGNET", "--out", "OUT"], "field 'network': file 'missing.json' not found "
+                                            "(looked for /"),
     (["run", "baseline", "--out", "OUT", "--domain", "abc"], "--domain: domain must be an integer"),
     (["run", "baseline", "--out", "OUT", "--domain", "300"], "domain must be in 0-232"),
     (["run", "no_such_scenario", "--out", "OUT"], "scenario 'no_such_scenario': not found"),
@@ -54,6 +64,9 @@ def test_one_line_error(tmp_path, args, problem):
     files = {
         "NOTMCAP": _write(tmp_path, "not.mcap", "hello, I am not an MCAP file\n"),
         "BADYAML": _write(tmp_path, "bad.yaml", "cam: {enabled: true\n  x: [1, 2\n"),
+        "BADINDENT": _write(tmp_path, "indent.yaml",
+                            "cam:\n  enabled: true\n   tolerance_mmHg: 1\n"),
+        "MISSINGNET": _write(tmp_path, "missing.yaml", "network: missing.json\n"),
         "UNKNOWNKEY": _write(tmp_path, "unknown.yaml", "cam:\n  speed: 3\n"),
         "BADRANGE": _write(tmp_path, "range.yaml", "oned:\n  cfl: 7\n"),
         "BADVARIANT": _write(tmp_path, "variant.yaml", "variant:\n  - remove: NOSUCH\n"),

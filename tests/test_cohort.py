@@ -49,13 +49,13 @@ def assert_same_rows(reference, out):
 
 # ------------------------------------------------------------------------------ the spec
 @pytest.mark.parametrize("doc,problem", [
-    ({"subjects": 5, "colour": 1}, "unknown field(s) colour"),
+    ({"subjects": 5, "colour": 1}, "unknown field 'colour'"),
     ({"variants": {"complete": 0.5, "no_ACoA": 0.4}}, "sum to 0.9, not 1"),
     ({"variants": {"complete": 0.5, "no_ACoB": 0.5}}, "'variants.no_ACoB': unknown variant"),
     ({"radius_cov": {"ICAX": 0.1}}, "unknown vessel group"),
-    ({"heart_rate_bpm": {"mean": 70, "spread": 3}}, "unknown key(s) spread"),
+    ({"heart_rate_bpm": {"mean": 70, "spread": 3}}, "unknown key 'heart_rate_bpm.spread'"),
     ({"studies": [{"stenosis": {"segment": "LICA", "levels": [0, 70], "typo": 1}}]},
-     "unknown key(s) typo"),
+     "unknown key 'studies[0].stenosis.typo'"),
     ({"subjects": 0}, "'subjects' = 0 outside"),
 ])
 def test_bad_specs_are_one_line_errors(doc, problem):
@@ -87,11 +87,11 @@ def test_a_scheduler_that_does_not_answer_is_a_one_line_error(tmp_path):
 
 def test_default_mix_sums_to_one_and_every_variant_applies():
     assert abs(sum(DEFAULT_MIX.values()) - 1.0) < 1e-12
-    from cow_coordinator.run import network_document
+    from cow_network.build import network_document
     from cow_coordinator.scenario import load_scenario
     from cow_studies.cohort.spec import check_against_network
     scen = load_scenario(BASE)
-    check_against_network(spec(), scen, network_document(scen, parsed=True)[2])
+    check_against_network(spec(), scen, network_document(scen.network, scen.path)[2])
 
 
 # ------------------------------------------------------------------------------ sampling

@@ -82,8 +82,10 @@ def test_off_by_default():
 
 
 def test_bad_collateral_blocks_are_one_line_errors():
-    with pytest.raises(cowsim.ConfigError, match="collaterals: field 'grade' must be an integer"):
+    with pytest.raises(cowsim.ConfigError, match="field 'collaterals.grade' = 7 outside 0..4"):
         cowsim.simulate("baseline", collaterals={"grade": 7})
+    with pytest.raises(cowsim.ConfigError, match="field 'collaterals.grade' must be an integer"):
+        cowsim.simulate("baseline", collaterals={"grade": 2.5})
     with pytest.raises(cowsim.ConfigError, match="variant.*'NOPE' is not in network"):
         cowsim.simulate("baseline", variant=[{"occlude": "NOPE"}])
 

@@ -5,7 +5,8 @@ import pytest
 
 import cowsim
 from cow_inversion.attribution import sink_source_flows, territory_attribution
-from cow_inversion.ensemble import EnsembleSpec, run_ensemble, statistics
+from cow_inversion.ensemble import run_ensemble, statistics
+from cow_inversion.options import EnsembleOptions
 from cow_inversion.paths import enumerate_paths
 from cow_inversion.solve import PathFlowProblem
 from cow_inversion.system import build_system
@@ -55,7 +56,7 @@ def test_fetal_pca_fed_by_ipsilateral_ica(default_runs):
 
 def test_ensemble_serial_equals_parallel(default_runs):
     _, _, system, _, _ = default_runs["baseline"]
-    spec = EnsembleSpec(40, seed=7)
+    spec = EnsembleOptions(40, seed=7)
     serial, _ = run_ensemble(system, spec, workers=1)
     parallel, _ = run_ensemble(system, spec, workers=2)
     assert np.array_equal(serial, parallel)
@@ -65,5 +66,5 @@ def test_ensemble_serial_equals_parallel(default_runs):
     assert np.all(stats["q1"] <= stats["median"]) and np.all(stats["median"] <= stats["q3"])
     assert np.all(stats["whisker_lo"] <= stats["q1"] + 1e-12)
     # a different seed gives a different ensemble
-    other, _ = run_ensemble(system, EnsembleSpec(40, seed=8), workers=1)
+    other, _ = run_ensemble(system, EnsembleOptions(40, seed=8), workers=1)
     assert not np.array_equal(serial, other)

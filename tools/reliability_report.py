@@ -9,6 +9,8 @@ import os
 import re
 import sys
 
+from cow_interfaces.registry import RUN_NODES
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 D = os.path.join(ROOT, "build", "reliability")
 
@@ -39,7 +41,7 @@ def main():
                f"**{sum(v['tracebacks'] for v in fz.values())}** |")
     out += ["", "| node | SIGKILL: named after | run exited after | SIGSTOP: named after | "
             "run exited after | message (SIGKILL) |", "|---|---|---|---|---|---|"]
-    for node in ("heart", "network", "cam", "inversion", "recorder"):
+    for node in RUN_NODES:
         k, h = load(f"faults_kill_{node}"), load(f"faults_hang_{node}")
         out.append(f"| {node} | {k['detected_s']:.3f} s | {k['exited_s']:.2f} s | "
                    f"{h['detected_s']:.2f} s | {h['exited_s']:.2f} s | `{short(k['message'])}` |")

@@ -65,12 +65,13 @@ def scenario_topology(scenario="baseline") -> dict:
     variant's edits and the collaterals."""
     import json
 
-    from cow_coordinator.run import scenario_network
+    from cow_network.build import network_for
     from cow_coordinator.scenario import load_scenario
     from cow_network.conversions import topology_payload
     from cow_network.model import NetworkModel
 
-    net = scenario_network(load_scenario(scenario))
+    scen = load_scenario(scenario)
+    net = network_for(scen.anatomy, where=scen.path)
     return json.loads(json.dumps(topology_payload(NetworkModel(net))))
 
 

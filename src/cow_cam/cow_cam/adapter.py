@@ -13,9 +13,11 @@ from __future__ import annotations
 import numpy as np
 
 from cow_cam.autoregulation import Autoregulation, Eq6Iteration
-from cow_cam.conversions import bed_array, beds_from_topology, outlets_from_topology
+from cow_cam.build import beds_for
+from cow_cam.conversions import bed_array, outlets_from_topology
 from cow_interfaces import topics as T
-from cow_interfaces.adapter import Adapter, Reply, need
+from cow_cam.options import cam_options
+from cow_interfaces.adapter import Adapter, Reply, need, param
 from cow_interfaces.errors import ConfigError, ContractError
 
 
@@ -34,11 +36,12 @@ class CamAdapter(Adapter):
 
     def on_configure(self, p, inputs):
         topo = need(inputs, T.TOPOLOGY.name, "cam", "configure")
+        opts = cam_options(p)
         self.nodes, _, _ = outlets_from_topology(topo)
         self.n_outlets = len(self.nodes)
-        self.beds = beds_from_topology(topo, p.get("territories"), "cam")
-        setpoints = p.get("setpoints")
-        self.enabled = bool(p.get("enabled", True)) and setpoints is not None
+        self.beds = beds_for(topo, opts)
+        setpoints = param(p, "setpoints", self.name, "configure")
+        self.enabled = opts.enabled and setpoints is not None
         self.setpoint_mode = setpoints is None
         reply = Reply()
         if setpoints is None:
@@ -51,9 +54,8 @@ class CamAdapter(Adapter):
         cut = np.array([bool(k.get("cut_off", False)) for k in topo["sinks"]])
         self.auto = Autoregulation(self.beds, q0, self.enabled, cut)
         self.iteration = None
-        self.options = {"tolerance": float(p.get("tolerance_mmHg", 1e-4)),
-                        "max_iterations": int(p.get("max_iterations", 100)),
-                        "trust": float(p.get("trust_region", 0.2))}
+        self.options = {"tolerance": opts.tolerance_mmHg,
+                        "max_iterations": opts.max_iterations, "trust": opts.trust_region}
         reply.info = {"outlets": self.n_outlets, "autoregulation": self.enabled,
                       "active_outlets": int(np.sum(self.auto.active))}
         return reply

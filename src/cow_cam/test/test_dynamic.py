@@ -5,13 +5,13 @@ import pytest
 
 from cow_cam.conversions import beds_from_topology
 from cow_cam.dynamic import DynamicCam
-from cow_network.build import build_model
+from cow_network.build import model_for
 from cow_network.conversions import outlets
 
 
 @pytest.fixture(scope="module")
 def network():
-    model, _ = build_model({"network": None})
+    model, _ = model_for({"network": "default"})
     return model, beds_from_topology(outlets(model.net))
 
 

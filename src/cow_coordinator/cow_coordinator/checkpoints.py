@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cow_interfaces import checkpoint
+from cow_interfaces import checkpoint, registry
 from cow_interfaces.arrays import ArrayMessage
 from cow_interfaces.errors import ConfigError
 
@@ -59,7 +59,7 @@ def save(out_dir, scen, machine, store):
     manifest = {"format": FORMAT, "tag": tag, "outer_iteration":
                 machine.result.outer_iterations, "condition": machine.condition.name,
                 "scenario": {"name": scen.name, "path": scen.path, "data": scen.data},
-                "files": {n: f"{n}-{tag}.npz" for n in ("coordinator", *machine.STATEFUL)}}
+                "files": {n: f"{n}-{tag}.npz" for n in ("coordinator", *registry.STATEFUL)}}
     tmp = os.path.join(d, "manifest.json.tmp")
     with open(tmp, "w") as f:
         json.dump(manifest, f, indent=1)

@@ -167,8 +167,9 @@ def cmd_run(args):
                               "interrupted run's (give neither, or --out DIR)")
         args.out = args.resume
     elif not args.scenario or not args.out:
-        raise ConfigError("cow run: the following arguments are required: scenario, --out "
-                          "(or --resume DIR)")
+        missing = [n for n, v in (("SCENARIO", args.scenario), ("--out DIR", args.out)) if not v]
+        raise ConfigError(f"cow run: missing {' and '.join(missing)} (cow run SCENARIO --out "
+                          f"DIR, or cow run --resume DIR)")
     announced = []
 
     def announce(message):
@@ -184,11 +185,11 @@ def cmd_run(args):
         sys.stderr.flush()
         announced.append(message)
 
-    def started(scen):              # every input checked: the run starts
+    def started(prepared):          # every input checked: the run starts
         if not args.quiet:
-            from cow_coordinator.run import inflow_kinds
+            scen = prepared.scenario
             sys.stderr.write(f"cowsim run '{scen.name}': "
-                             f"{scen.model_description(inflow_kinds(scen))}\n")
+                             f"{scen.model_description(prepared.inflow)}\n")
 
     code, summ, error = run(args.scenario, args.out, single_process=args.single_process,
                             domain=args.domain, discovery=args.discovery, quiet=args.quiet,

@@ -7,7 +7,6 @@ flow that arrives through collaterals (the path inversion's attribution).
 Units: mL/s; ``retained`` is a fraction of the baseline anatomy's territory flow."""
 from __future__ import annotations
 
-import numpy as np
 
 from cow_interfaces.labels import ALL_TERRITORIES, EXTRACRANIAL_TERRITORIES
 
@@ -85,7 +84,7 @@ def collateral_block(rec) -> dict:
                    "via_collaterals": via.get(t)}
     cut = sorted({k["territory"] for k in topo["sinks"] if k.get("cut_off")})
     spec = rec.scenario.collaterals
-    return {"grade": None if spec is None else int(spec.get("grade", 0)),
+    return {"grade": None if spec is None else spec.grade,
             "occluded": [s["label"] or s["id"] for s in segs if s["model"] == "occluded"],
             "links": links, "territories": terr, "cut_off_territories": cut,
             "positive_direction": "from → to: the ACA or PCA outlet into the MCA outlet"}

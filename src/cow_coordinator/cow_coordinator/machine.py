@@ -28,7 +28,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cow_interfaces import registry
 from cow_interfaces import topics as T
+from cow_interfaces.registry import Phases as NP
 
 
 class Phase(enum.Enum):
@@ -79,14 +81,18 @@ class Condition:
 
 @dataclass
 class Plan:
+    """What the machine runs, derived from a scenario (cow_coordinator.plan.build_plan): its
+    conditions, the inversion's configure parameters (None: no inversion) and the loop's limits
+    and tolerances — no defaults of its own (the scenario's options hold them)."""
+
     conditions: list
     inversion: dict | None
-    max_outer: int = 30
-    heart_tolerance: float = 1e-3
-    oned_tolerance: float = 0.01
-    closed_loop: bool = False
-    cam_max_iterations: int = 100
-    phase_timeout_s: float = 300.0
+    max_outer: int
+    heart_tolerance: float
+    oned_tolerance: float
+    closed_loop: bool
+    cam_max_iterations: int
+    phase_timeout_s: float
     setpoints: np.ndarray | None = None      # given (from an earlier baseline run)
     checkpoints: bool = False                # checkpoint the stateful nodes every iteration
 
@@ -143,6 +149,11 @@ class RunMachine:
         return self.results[-1]
 
     def _req(self, phase, target, step, inputs=None, params=None, expects=(), iteration=""):
+        spec = registry.spec(target)
+        if step not in spec.phases and not (spec.stateful and step in (NP.CHECKPOINT,
+                                                                        NP.RESTORE)):
+            raise RunFailed(f"phase {phase.value}: node {target} answers no {step!r} "
+                            f"(cow_interfaces.registry)", "internal")
         self.phase = phase
         r = Request(self._take_id(), target, step, inputs or {}, params or {}, iteration,
                     tuple(expects), self.plan.phase_timeout_s)
@@ -170,31 +181,36 @@ class RunMachine:
         return self._next_config(self._config_queue_for_condition())
 
     def _config_queue_for_condition(self):
-        """(target, params, expected topics, needed input) for the current condition, in
-        order: heart, network (→ topology), cam (needs the topology), inversion (last
-        condition only)."""
+        """(target, params, expected topics, needed inputs) for the current condition, in the
+        registry's configure order (heart, network → topology, cam ← topology, …); a node
+        that runs once (the inversion) is configured for the last condition only, one that
+        does not run not at all."""
         cond = self.condition
-        queue = [("heart", cond.heart, (), None),
-                 ("network", cond.network, (T.TOPOLOGY.name,), None),
-                 ("cam", None, (T.CAM_SETPOINT.name,), "topology")]
-        if self.plan.inversion is not None and self.ci == len(self.plan.conditions) - 1:
-            queue.append(("inversion", self.plan.inversion, (), "topology"))
+        params = {"heart": cond.heart, "network": cond.network, "cam": cond.cam,
+                  "inversion": self.plan.inversion}
+        last = self.ci == len(self.plan.conditions) - 1
+        queue = []
+        for name in registry.MODEL_NODES:
+            spec = registry.spec(name)
+            if params[name] is None:
+                continue                      # not part of this run (the inversion off)
+            if spec.final and not last:
+                continue
+            queue.append((name, params[name], spec.configure_outputs, spec.configure_inputs))
         return queue
 
     def _next_config(self, queue=None):
         if queue is not None:
             self._config_queue = queue
         target, params, expects, needs = self._config_queue.pop(0)
-        inputs = {}
-        if needs == "topology":
-            inputs = {T.TOPOLOGY.name: self.result.topology_rid}
+        inputs = {t: self.result.topology_rid for t in needs}
         if target == "cam":
             cond = self.condition
             params = dict(cond.cam)
             sp = None if cond.setpoint_mode else self.setpoints
             params["setpoints"] = None if sp is None else [float(v) for v in sp]
             expects = (T.CAM_SETPOINT.name,) if sp is not None else ()
-        return self._req(Phase.CONFIGURE, target, "configure", inputs, params, expects)
+        return self._req(Phase.CONFIGURE, target, NP.CONFIGURE, inputs, params, expects)
 
     def _heart(self):
         res = self.result
@@ -202,13 +218,13 @@ class RunMachine:
         inputs = {}
         if self.plan.closed_loop and res.cycle_rid is not None:
             inputs = {T.CEREBRAL_INFLOW.name: res.cycle_rid}
-        return self._req(Phase.HEART, "heart", "cycle", inputs,
+        return self._req(Phase.HEART, "heart", NP.CYCLE, inputs,
                          expects=(T.AORTIC_PRESSURE.name,),
                          iteration=f"{self.condition.name}:{res.outer_iterations}")
 
     def _cam_init(self):
         self.result.cam_iterations.append(0)
-        return self._req(Phase.CAM_INIT, "cam", "init", {},
+        return self._req(Phase.CAM_INIT, "cam", NP.INIT, {},
                          expects=(T.OUTLET_PRESSURE.name, T.OUTLET_BED.name),
                          iteration=self._it())
 
@@ -218,24 +234,24 @@ class RunMachine:
                 T.OUTLET_BED.name: res.cam_rid}
 
     def _network_mean(self):
-        return self._req(Phase.NETWORK_MEAN, "network", "solve_mean", self._bc_inputs(),
+        return self._req(Phase.NETWORK_MEAN, "network", NP.SOLVE_MEAN, self._bc_inputs(),
                          expects=(T.OUTLET_STATE.name,), iteration=self._it())
 
     def _cam_update(self):
-        return self._req(Phase.CAM_UPDATE, "cam", "update",
+        return self._req(Phase.CAM_UPDATE, "cam", NP.UPDATE,
                          {T.OUTLET_STATE.name: self.result.mean_rid},
                          expects=(T.OUTLET_PRESSURE.name, T.OUTLET_BED.name),
                          iteration=self._it())
 
     def _network_cycle(self):
-        return self._req(Phase.NETWORK_CYCLE, "network", "solve_cycle", self._bc_inputs(),
+        return self._req(Phase.NETWORK_CYCLE, "network", NP.SOLVE_CYCLE, self._bc_inputs(),
                          expects=(T.SEGMENT_FLOW.name, T.NODE_PRESSURE.name,
                                   T.CEREBRAL_INFLOW.name, T.SEGMENT_RESISTANCE.name),
                          iteration=self._it())
 
     def _oned(self):
         res = self.result
-        return self._req(Phase.ONED, "network", "solve_1d", {},
+        return self._req(Phase.ONED, "network", NP.SOLVE_1D, {},
                          {"n": res.outer_iterations, "cam_iterations": res.cam_iterations[-1],
                           "cam_residual": res.cam_residuals[-1] if res.cam_residuals else 0.0},
                          expects=(T.CONVERGENCE.name, T.ONED_MIDPOINT.name),
@@ -260,22 +276,18 @@ class RunMachine:
         return self._heart()
 
     # ---- checkpoints (cow run --resume) ---------------------------------------------------
-    #: nodes whose state carries from one outer iteration to the next (CAM restarts its Eq 6
-    #: iteration from the set-points every iteration; the inversion runs once at the end)
-    STATEFUL = ("heart", "network")
-
     def _checkpoint(self, queue=None):
         """CHECKPOINT: the stateful nodes write their state (tag = the iteration), then the
         coordinator saves its own (``checkpoint_due``) and the next outer iteration starts."""
         res = self.result
         if queue is None:
-            queue = list(self.STATEFUL)
+            queue = list(registry.STATEFUL)   # CAM restarts Eq 6 from its set-points anyway
         self._ckpt_queue = queue
         target = queue.pop(0)
         inputs = {}
         if target == "heart" and self.plan.closed_loop and res.cycle_rid is not None:
             inputs = {T.CEREBRAL_INFLOW.name: res.cycle_rid}
-        return self._req(Phase.CHECKPOINT, target, "checkpoint", inputs,
+        return self._req(Phase.CHECKPOINT, target, NP.CHECKPOINT, inputs,
                          {"tag": self.checkpoint_tag()})
 
     def checkpoint_tag(self):
@@ -313,9 +325,9 @@ class RunMachine:
 
     def _restore_next(self, queue=None):
         if queue is None:
-            queue = list(self.STATEFUL)
+            queue = list(registry.STATEFUL)
         self._restore_queue = queue
-        return self._req(Phase.RESTORE, queue.pop(0), "restore", {},
+        return self._req(Phase.RESTORE, queue.pop(0), NP.RESTORE, {},
                          {"tag": self._restore_tag})
 
     def _condition_done(self):
@@ -333,9 +345,9 @@ class RunMachine:
         if self.plan.inversion is not None:
             res = self.result
             expects = (T.PATH_FLOW.name, T.ATTRIBUTION.name, T.PATHS.name)
-            if (self.plan.inversion.get("ensemble") or {}).get("members", 0) > 0:
+            if self.plan.inversion["ensemble"]["members"] > 0:
                 expects += (T.ENSEMBLE.name,)
-            return self._req(Phase.INVERSION, "inversion", "solve",
+            return self._req(Phase.INVERSION, "inversion", NP.SOLVE,
                              {T.TOPOLOGY.name: res.topology_rid,
                               T.SEGMENT_FLOW.name: res.cycle_rid,
                               T.SEGMENT_RESISTANCE.name: res.cycle_rid}, expects=expects)

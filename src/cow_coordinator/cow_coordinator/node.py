@@ -7,7 +7,7 @@ watchdogs: the per-request timeout, the heartbeat of every node (a silent node i
 from __future__ import annotations
 
 import time
-from collections import OrderedDict, defaultdict
+from collections import defaultdict
 
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, String
@@ -16,6 +16,7 @@ from cow_coordinator.machine import Phase, RunFailed
 from cow_coordinator.transport import DATA_JSON, Store, Transport
 from cow_interfaces import arrays, jsonmsg, qos, registry
 from cow_interfaces.errors import CowError
+from cow_interfaces.registry import Phases
 from cow_interfaces.topics import ARRAY_TOPICS, COMMAND, STATUS, node_status_topic
 
 
@@ -275,7 +276,7 @@ class CoordinatorNode(Node, Transport):
     def flush_recorder(self, spin, machine, timeout_s=10.0):
         counts = self.store.counts
         counts[COMMAND.name] = len(self._issued)      # distinct commands (a resend is a copy)
-        req = machine._req(Phase.FINALIZE, "recorder", "flush",
+        req = machine._req(Phase.FINALIZE, "recorder", Phases.FLUSH,
                            params={"counts": counts, "timeout_s": timeout_s})[0]
         req.timeout_s = timeout_s + 5.0
         return self._round_trip(req, spin, machine)

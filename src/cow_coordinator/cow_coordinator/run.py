@@ -5,7 +5,6 @@ recorder is asked to flush and close run.mcap, every node is told to stop (then 
 Fast DDS shared memory left by dead processes is removed, and the domain id is released."""
 from __future__ import annotations
 
-import json
 import os
 import sys
 import time
@@ -13,167 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cow_coordinator.machine import Condition, Plan, RunFailed, RunMachine
+from cow_coordinator.machine import RunFailed, RunMachine
 from cow_coordinator.outputs import RunRecord, summary, write_outputs
-from cow_coordinator.scenario import Scenario, load_scenario
+from cow_coordinator.plan import prepare
 from cow_interfaces import registry
 from cow_interfaces import topics as T
 from cow_interfaces.errors import ConfigError, CowError, failure_kind
-
-
-def network_document(scen, parsed=False):
-    """(document, path naming it) of the scenario's network: the default, a file, or a
-    document given in memory (the Python API); validated now, before any node starts.
-    ``parsed``: also the parsed Network (document, path, network)."""
-    from cow_network.build import resolve_network
-    from cow_network.loader import parse_network, read_document, self_contained
-
-    if isinstance(scen.network, dict):
-        path = f"{scen.path}: network"
-        doc = scen.network
-    else:
-        path = resolve_network(scen.network_path)
-        doc = read_document(path)
-    net = parse_network(doc, path)
-    doc = self_contained(doc, net)
-    return (doc, path, net) if parsed else (doc, path)
-
-
-def scenario_network(scen):
-    """The network a run of ``scen`` (a Scenario) builds: its file or document, the variant's
-    edits, then the collaterals (cow_network.build.network_from_params)."""
-    from cow_network.build import network_from_params
-
-    doc, path = network_document(scen)
-    return network_from_params({"network": doc, "network_file": path, "variant": scen.variant,
-                                "collaterals": scen.collaterals})
-
-
-def inflow_kinds(scen) -> dict:
-    """Source label → its inflow kind (heart, flow, pressure) in the scenario's network."""
-    return network_document(scen, parsed=True)[2].inflow_kinds()
-
-
-def _validate_edits(scen, base_net):
-    from cow_network.model import NetworkModel, parse_stenoses
-    from cow_network.variants import apply_variant
-
-    from cow_network.collaterals import add_collaterals, parse_collaterals
-
-    net = apply_variant(base_net, scen.variant, f"{scen.path}: variant")
-    where = f"{scen.path}: collaterals"
-    net = add_collaterals(net, parse_collaterals(scen.collaterals, where), where)
-    NetworkModel(net, parse_stenoses(scen.stenosis, f"{scen.path}: stenosis"))
-    from cow_cam.conversions import beds_from_topology
-    from cow_network.conversions import outlets
-    beds_from_topology(outlets(net), scen.cam.territories, f"{scen.path}: cam")
-    if scen.heart.mode == "model":
-        from cow_heart.build import build_heart
-        build_heart(scen.data["heart"], scen.samples_per_cycle)
-    return net
-
-
-def _baseline_from_run(run_dir: str, where: str):
-    path = os.path.join(run_dir, "summary.json")
-    try:
-        with open(path) as f:
-            summ = json.load(f)
-        sp = summ["cam_setpoints"]
-        q0 = np.array(sp["q0_ml_s"], dtype=float)
-        outlets = list(sp["outlets"])
-    except (OSError, ValueError, KeyError, TypeError):
-        raise ConfigError(f"{where}: cam.baseline: {path} is not a cowsim run summary with "
-                          f"set-points") from None
-    flows = {}
-    try:
-        import csv
-        with open(os.path.join(run_dir, "flows.csv")) as f:
-            for row in csv.DictReader(f):
-                flows[row["segment"]] = float(row["mean_flow_ml_s"])
-    except (OSError, ValueError, KeyError):
-        flows = None
-    return q0, outlets, flows
-
-
-def _baseline_from_result(result, where):
-    """Set-points and segment flows of an earlier run held in memory (a cowsim Result)."""
-    summ = getattr(result, "summary", None)
-    rec = getattr(result, "record", None)
-    if not summ or rec is None or not summ["cam_setpoints"]["q0_ml_s"]:
-        raise ConfigError(f"{where}: baseline: the given result has no set-points (the run "
-                          f"{getattr(result, 'status', '?')})")
-    sp = summ["cam_setpoints"]
-    return np.array(sp["q0_ml_s"], dtype=float), list(sp["outlets"]), rec.id_flows()
-
-
-def build_plan(scen, doc, path, net, baseline_result=None):
-    data = scen.data                  # the options as the nodes receive them
-    samples = scen.samples_per_cycle
-    oned = data["oned"]
-    common = {"network": doc, "network_file": path, "samples": samples, "oned": oned}
-    if scen.collaterals is not None:          # both conditions: the anatomy has them
-        common["collaterals"] = data["collaterals"]
-    heart = {**data["heart"], "samples": samples}
-    cam = {k: v for k, v in data["cam"].items() if k != "baseline"}
-    base_cond = Condition("baseline", {**common, "variant": [], "stenosis": [],
-                                       "condition": "complete"},
-                          heart, {**cam, "enabled": False}, True, oned["enabled"])
-    target = Condition("scenario", {**common, "variant": data["variant"],
-                                    "stenosis": data["stenosis"],
-                                    "condition": scen.condition}, heart, cam, False,
-                       oned["enabled"])
-    setpoints, baseline_flows, source = None, None, "auto"
-    baseline = scen.cam.baseline
-    if baseline_result is not None:
-        q0, outlets, baseline_flows = _baseline_from_result(baseline_result, scen.path)
-        if outlets != [k.node for k in net.sinks]:
-            raise ConfigError(f"{scen.path}: baseline: the given result's outlets do not match "
-                              f"this network's outlets")
-        setpoints, conditions = q0, [target]
-        source = f"given: run '{baseline_result.summary['scenario']}'"
-    elif scen.is_baseline_anatomy() and baseline == "auto":
-        target.setpoint_mode = True
-        conditions = [target]
-        source = "this run (baseline anatomy: CAM at its set-point)"
-    elif baseline == "auto":
-        conditions = [base_cond, target]
-        source = "baseline condition run first in this run"
-    else:
-        run_dir = baseline if os.path.isabs(baseline) else os.path.join(
-            os.path.dirname(os.path.abspath(scen.path)), baseline)
-        if not os.path.isdir(run_dir) and os.path.isdir(baseline):
-            run_dir = baseline
-        q0, outlets, baseline_flows = _baseline_from_run(run_dir, scen.path)
-        mine = [k.node for k in net.sinks]
-        if outlets != mine:
-            raise ConfigError(f"{scen.path}: cam.baseline: outlets of {run_dir} do not match "
-                              f"this network's outlets")
-        setpoints, conditions, source = q0, [target], os.path.abspath(run_dir)
-    inv = data["inversion"] if scen.inversion.enabled else None
-    plan = Plan(conditions=conditions, inversion=inv,
-                max_outer=scen.outer.max_iterations,
-                heart_tolerance=scen.outer.heart_tolerance,
-                oned_tolerance=oned["tolerance"],
-                closed_loop=scen.heart.mode == "model",
-                cam_max_iterations=scen.cam.max_iterations,
-                phase_timeout_s=scen.timeouts.phase_s, setpoints=setpoints)
-    return plan, source, baseline_flows
-
-
-def prepare(scenario, baseline=None):
-    """Load (a name or path) and check everything a run needs, raising one-line ConfigErrors.
-    ``baseline``: an earlier run's Result whose set-points Q_0 (and segment flows, for the
-    direction changes) this run takes instead of ``cam.baseline``."""
-    scen = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    doc, path, base_net = network_document(scen, parsed=True)
-    try:
-        net = _validate_edits(scen, base_net)
-        plan, source, baseline_flows = build_plan(scen, doc, path, net, baseline)
-    except ConfigError as exc:
-        if scen.path in str(exc) or (path and path in str(exc)):
-            raise
-        raise ConfigError(f"{scen.path}: {exc}") from None     # every error names the file
-    return scen, plan, source, baseline_flows
 
 
 def expected_links(nodes):
@@ -183,8 +27,8 @@ def expected_links(nodes):
 
 def run_nodes(plan):
     """The nodes of a run: every model node (the inversion only if it runs) and the
-    recorder."""
-    return [n for n in registry.RUN_NODES if n != "inversion" or plan.inversion is not None]
+    recorder (cow_interfaces.registry)."""
+    return registry.run_nodes({"inversion": {"enabled": plan.inversion is not None}})
 
 
 def progress_line(machine, t0) -> str:
@@ -343,7 +187,9 @@ def run_inprocess(scenario, out_dir=None, quiet=True, figures=True, on_progress=
     from cow_coordinator.transport import InProcessTransport
 
     t_start = time.monotonic()
-    scen, plan, source, baseline_flows = prepare(scenario, baseline)
+    prepared = prepare(scenario, baseline)
+    scen, plan = prepared.scenario, prepared.plan
+    source, baseline_flows = prepared.setpoint_source, prepared.baseline_flows
     nodes = [n for n in run_nodes(plan) if n != "recorder"]
     transport = InProcessTransport(nodes)
     progress = on_progress or Progress(quiet)
@@ -389,168 +235,247 @@ def run_ros(scenario_name, out_dir, single_process=False, domain=None, discovery
     """Run a scenario over ROS 2 topics (every node in its own process, or all in this one).
 
     ``on_error(message)`` is called as soon as the run fails, before the nodes are stopped;
-    ``on_start(scenario)`` once every input is checked, before any node starts.
+    ``on_start(prepared)`` (cow_coordinator.plan.Prepared) once every input is checked,
+    before any node starts.
     ``resume``: continue the interrupted run in ``out_dir`` from its last checkpoint (the
-    scenario is the one saved there; ``scenario_name`` is ignored)."""
+    scenario is the one saved there; ``scenario_name`` is ignored).
+
+    The steps (:class:`RosRun`): check, the run directory, the stop signals, a reserved
+    domain, launch, drive, outputs, teardown — the teardown whatever happened before it."""
     from cow_coordinator import checkpoints
+    from cow_coordinator.launcher import reserved_domain, restore_signals, stop_signals
 
-    restored = None
-    if resume:
-        restored = checkpoints.load_latest(out_dir)
-        scenario_name = restored.scenario
-    scen, plan, source, baseline_flows = prepare(scenario_name, baseline)
-    nodes = run_nodes(plan)
-    plan.checkpoints = not remote
-    remote = tuple(remote or ())
-    for r in remote:
-        if r not in nodes or r == "recorder":
-            raise ConfigError(f"--remote {r}: not a model node of this run "
-                              f"({', '.join(n for n in nodes if n != 'recorder')})")
-    if remote and domain is None:
-        raise ConfigError("--remote needs an explicit --domain shared with the remote host")
-    out_dir = os.path.abspath(out_dir)
-    os.makedirs(out_dir, exist_ok=True)
-    if resume and remote:
-        raise ConfigError("--resume: runs with --remote nodes keep no checkpoints")
-    mcap_path = os.path.join(out_dir, "run.mcap")
+    restored = checkpoints.load_latest(out_dir) if resume else None
+    prepared = prepare(restored.scenario if restored else scenario_name, baseline)
+    run = RosRun(prepared, out_dir, single_process, tuple(remote or ()), domain, discovery,
+                 quiet, foxglove, on_error, on_progress, figures, restored)
+    run.check()
     if on_start is not None:
-        on_start(scen)
-    if resume:
-        checkpoints.keep_recording(mcap_path)        # run.mcap → run.part<k>.mcap
-    else:
-        checkpoints.clear(out_dir)
-    for stale in STALE_OUTPUTS:
-        p = os.path.join(out_dir, stale)
-        if os.path.exists(p):
-            os.remove(p)
-    from cow_coordinator.launcher import check_stop, restore_signals, stop_signals
-
-    from cow_coordinator.launcher import Launcher, clean_shared_memory, reserved_domain, ros_env
-
+        on_start(prepared)
+    run.directory()
     previous_handlers = stop_signals()
     try:
-        t_start = time.monotonic()
+        with reserved_domain(domain) as did:
+            run.register(did)
+            run.fork()
+            try:
+                run.start_ros()
+                run.drive()
+                run.outputs()
+            except KeyboardInterrupt:
+                run.failed(130, "interrupted", "interrupted")
+            except (RunFailed, CowError) as exc:
+                run.failed(1, str(exc), failure_kind(exc))
+            finally:
+                run.teardown()
+    finally:
+        restore_signals(previous_handlers)
+    return Outcome(run.code, run.summary, run.error, run.record, run.failure)
+
+
+class RosRun:
+    """The state of one run over ROS 2 between its steps (:func:`run_ros`): every object a
+    step makes is an attribute here, None until that step has made it, so the teardown knows
+    what there is to stop."""
+
+    def __init__(self, prepared, out_dir, single_process, remote, domain, discovery, quiet,
+                 foxglove, on_error, on_progress, figures, restored):
+        self.prepared, self.scen, self.plan = prepared, prepared.scenario, prepared.plan
+        self.out_dir = os.path.abspath(out_dir)
+        self.single_process, self.remote, self.domain = single_process, remote, domain
+        self.discovery, self.quiet, self.foxglove = discovery, quiet, foxglove
+        self.on_error, self.figures, self.restored = on_error, figures, restored
+        self.progress = on_progress or Progress(quiet)
+        self.nodes = run_nodes(self.plan)
+        self.mcap_path = os.path.join(self.out_dir, "run.mcap")
+        self.code, self.error, self.failure, self.summary, self.record = 0, None, None, None, None
+        self.did = self.entry = self.launcher = self.executor = self.coord = None
+        self.bridge = self.machine = None
+        self.local_nodes = []
+        self.ros_started = False
+
+    # ---- before any node ---------------------------------------------------------------
+    def check(self):
+        """The options of the transport itself: remote nodes, their domain, resume."""
+        self.plan.checkpoints = not self.remote
+        for r in self.remote:
+            if r not in self.nodes or r == "recorder":
+                raise ConfigError(f"--remote {r}: not a model node of this run "
+                                  f"({', '.join(n for n in self.nodes if n != 'recorder')})")
+        if self.remote and self.domain is None:
+            raise ConfigError("--remote needs an explicit --domain shared with the remote host")
+        if self.restored and self.remote:
+            raise ConfigError("--resume: runs with --remote nodes keep no checkpoints")
+
+    def directory(self):
+        """The run directory: an earlier run's outputs removed (a resumed run's recording
+        kept as run.part<k>.mcap, its checkpoints kept)."""
+        from cow_coordinator import checkpoints
+
+        os.makedirs(self.out_dir, exist_ok=True)
+        if self.restored:
+            checkpoints.keep_recording(self.mcap_path)
+        else:
+            checkpoints.clear(self.out_dir)
+        for stale in STALE_OUTPUTS:
+            p = os.path.join(self.out_dir, stale)
+            if os.path.exists(p):
+                os.remove(p)
+
+    def register(self, did):
+        """The reserved domain: the run announced (cow_interfaces.runs), DDS joined."""
+        from cow_coordinator.launcher import ros_env
         from cow_interfaces import dds
         from cow_interfaces import runs as runs_registry
 
-        with reserved_domain(domain) as did:
-            entry = runs_registry.register(did, out_dir, scen.name)
-            env = ros_env(did, discovery)
-            env["COWSIM_RUN_DIR"] = out_dir          # where the nodes may write checkpoints
-            os.environ["COWSIM_RUN_DIR"] = out_dir   # (the nodes of --single-process, too)
-            dds.join(did, discovery)
-            launcher = None
-            if not single_process:
-                # the node processes fork from this one, so they start before rclpy.init here
-                # (a child must not inherit a ROS context or DDS threads; launcher.fork_safe)
-                launcher = Launcher(env, os.path.join(out_dir, "logs"), fork=True)
-                try:
-                    for n in nodes:
-                        if n not in remote:
-                            launcher.start(n, ("--out", mcap_path) if n == "recorder" else ())
-                except BaseException:
-                    launcher.stop(grace_s=0.0)
-                    runs_registry.unregister(entry)
-                    raise
-            import rclpy
-            from rclpy.executors import SingleThreadedExecutor
-            from rclpy.signals import SignalHandlerOptions
+        self.did, self.t_start = did, time.monotonic()
+        self.entry = runs_registry.register(did, self.out_dir, self.scen.name)
+        self.env = ros_env(did, self.discovery)
+        self.env["COWSIM_RUN_DIR"] = self.out_dir     # where the nodes may write checkpoints
+        os.environ["COWSIM_RUN_DIR"] = self.out_dir   # (the nodes of --single-process, too)
+        dds.join(did, self.discovery)
 
-            from cow_coordinator.node import CoordinatorNode
+    def fork(self):
+        """The node processes, forked from this one before rclpy starts here (a child must not
+        inherit a ROS context or DDS threads; cow_coordinator.launcher.fork_safe)."""
+        from cow_coordinator.launcher import Launcher
+        from cow_interfaces import runs as runs_registry
 
-            rclpy.init(signal_handler_options=SignalHandlerOptions.NO)    # stop_signals instead
-            executor = SingleThreadedExecutor()
-            local_nodes = []
-            code, error, summ, rec, failure = 0, None, None, None, None
-            machine = None
-            progress = on_progress or Progress(quiet)
-            if not quiet:
-                compile_notice(scen, progress.stream)
-            bridge = None
-            try:
-                if single_process:
-                    local_nodes = _local_nodes([n for n in nodes if n not in remote], mcap_path)
-                    for n in local_nodes:
-                        executor.add_node(n)
+        if self.single_process:
+            return
+        self.launcher = Launcher(self.env, os.path.join(self.out_dir, "logs"), fork=True)
+        try:
+            for n in self.nodes:
+                if n not in self.remote:
+                    self.launcher.start(n, ("--out", self.mcap_path) if n == "recorder"
+                                        else ())
+        except BaseException:
+            self.launcher.stop(grace_s=0.0)
+            runs_registry.unregister(self.entry)
+            raise
 
-                def spin(t):
-                    executor.spin_once(timeout_sec=t)
-                    check_stop()
-                    if launcher is not None:
-                        dead = launcher.dead()
-                        if dead:
-                            name, rc = next(iter(dead.items()))
-                            phase = machine.phase.value if machine else "startup"
-                            raise RunFailed(f"phase {phase}: {name} node process exited "
-                                            f"(code {rc})", "lost")
+    # ---- the run ---------------------------------------------------------------------------
+    def start_ros(self):
+        """rclpy, the executor, the nodes of this process (--single-process), the coordinator
+        and the Foxglove bridge."""
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
 
-                coord = CoordinatorNode([n for n in nodes], scen.timeouts.heartbeat_s,
-                                        scen.timeouts.startup_s, spin=spin)
-                executor.add_node(coord)
-                if foxglove is not None:
-                    bridge = registry.load(registry.TOOLS["foxglove"])(port=foxglove)
-                    executor.add_node(bridge)
-                coord.wait_for_nodes(spin, expected_links(nodes))
-                machine = RunMachine(plan, coord.store)
-                if restored is not None:
-                    restored.apply(machine, coord.store)
-                machine.drive(coord, progress, resume=restored is not None,
-                              save_checkpoint=lambda m: checkpoints.save(out_dir, scen, m,
-                                                                         coord.store))
-                _done(progress)
-                if machine.error:
-                    raise RunFailed(machine.error, machine.error_kind)
-                rec = _record(scen, plan, machine, coord, source, baseline_flows,
-                              "single-process" if single_process else "processes", did, nodes,
-                              time.monotonic() - t_start,
-                              {n: "in-process" for n in nodes} if single_process else
-                              {n: launcher.started.get(n, "remote") for n in nodes})
-                coord.flush_recorder(spin, machine)
-                # the nodes are done: they exit while the outputs are written (the finally block
-                # below collects their acknowledgements and exit codes)
-                coord.request_shutdown()
-                summ = write_outputs(rec, out_dir, figures=figures)
-                checkpoints.clear(out_dir)               # finished: nothing left to resume
-                if not rec.converged:
-                    code, error = 3, _not_converged(plan, rec)
-            except KeyboardInterrupt:
-                _done(progress)
-                code, error, failure = 130, "interrupted", "interrupted"
-            except (RunFailed, CowError) as exc:
-                _done(progress)
-                code, error, failure = 1, str(exc), failure_kind(exc)
-                if on_error is not None:
-                    on_error(error)
-            finally:
-                acked, hung = set(), set()
-                try:
-                    if locals().get("coord") is not None:
-                        hung = coord.unresponsive()
-                    if launcher is None or "recorder" not in launcher.dead():
-                        acked = _shutdown(executor, locals().get("coord"), launcher)
-                finally:
-                    for n in local_nodes:
-                        n.close()
-                        n.destroy_node()
-                    if bridge is not None:
-                        bridge.close()
-                    coord_node = locals().get("coord")
-                    executor.shutdown()
-                    if coord_node is not None:
-                        coord_node.destroy_node()
-                    if rclpy.ok():
-                        rclpy.shutdown()
-                    import gc
-                    gc.collect()
-                    pids = []
-                    if launcher is not None:
-                        launcher.stop(acked=acked if code else None, hung=hung if code else ())
-                        pids = [p.pid for p in launcher.procs.values()]
-                    clean_shared_memory(pids)
-                    runs_registry.unregister(entry)
-    finally:
-        restore_signals(previous_handlers)
-    return Outcome(code, summ, error, rec, failure)
+        from cow_coordinator.node import CoordinatorNode
+
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)    # stop_signals instead
+        self.ros_started = True
+        self.executor = SingleThreadedExecutor()
+        if not self.quiet:
+            compile_notice(self.scen, self.progress.stream)
+        if self.single_process:
+            self.local_nodes = _local_nodes([n for n in self.nodes if n not in self.remote],
+                                            self.mcap_path)
+            for n in self.local_nodes:
+                self.executor.add_node(n)
+        self.coord = CoordinatorNode(list(self.nodes), self.scen.timeouts.heartbeat_s,
+                                     self.scen.timeouts.startup_s, spin=self.spin)
+        self.executor.add_node(self.coord)
+        if self.foxglove is not None:
+            self.bridge = registry.load(registry.TOOLS["foxglove"])(port=self.foxglove)
+            self.executor.add_node(self.bridge)
+
+    def spin(self, t):
+        """One turn of the executor; a stop signal or a node process that died ends the
+        run."""
+        from cow_coordinator.launcher import check_stop
+
+        self.executor.spin_once(timeout_sec=t)
+        check_stop()
+        if self.launcher is not None:
+            dead = self.launcher.dead()
+            if dead:
+                name, rc = next(iter(dead.items()))
+                phase = self.machine.phase.value if self.machine else "startup"
+                raise RunFailed(f"phase {phase}: {name} node process exited (code {rc})",
+                                "lost")
+
+    def drive(self):
+        """Every node up and linked, then the Fig. 2 machine to its end (checkpointing every
+        outer iteration, or resuming from one)."""
+        from cow_coordinator import checkpoints
+
+        self.coord.wait_for_nodes(self.spin, expected_links(self.nodes))
+        self.machine = RunMachine(self.plan, self.coord.store)
+        if self.restored is not None:
+            self.restored.apply(self.machine, self.coord.store)
+        self.machine.drive(self.coord, self.progress, resume=self.restored is not None,
+                           save_checkpoint=lambda m: checkpoints.save(
+                               self.out_dir, self.scen, m, self.coord.store))
+        _done(self.progress)
+        if self.machine.error:
+            raise RunFailed(self.machine.error, self.machine.error_kind)
+
+    def outputs(self):
+        """The record of the run, the recording flushed, the nodes told to stop (they exit
+        while the outputs are written), the run directory's files."""
+        from cow_coordinator import checkpoints
+
+        prep = self.prepared
+        start = ({n: "in-process" for n in self.nodes} if self.single_process else
+                 {n: self.launcher.started.get(n, "remote") for n in self.nodes})
+        self.record = _record(self.scen, self.plan, self.machine, self.coord,
+                              prep.setpoint_source, prep.baseline_flows,
+                              "single-process" if self.single_process else "processes",
+                              self.did, self.nodes, time.monotonic() - self.t_start, start)
+        self.coord.flush_recorder(self.spin, self.machine)
+        self.coord.request_shutdown()
+        self.summary = write_outputs(self.record, self.out_dir, figures=self.figures)
+        checkpoints.clear(self.out_dir)               # finished: nothing left to resume
+        if not self.record.converged:
+            self.code, self.error = 3, _not_converged(self.plan, self.record)
+
+    def failed(self, code, error, failure):
+        _done(self.progress)
+        self.code, self.error, self.failure = code, error, failure
+        if code == 1 and self.on_error is not None:
+            self.on_error(error)
+
+    # ---- whatever happened ---------------------------------------------------------------
+    def teardown(self):
+        """The recording closed and every node stopped (asked, then terminated), this
+        process's ROS objects destroyed, Fast DDS shared memory of dead processes removed,
+        the run unregistered."""
+        import gc
+
+        import rclpy
+
+        from cow_coordinator.launcher import clean_shared_memory
+        from cow_interfaces import runs as runs_registry
+
+        acked, hung = set(), set()
+        try:
+            if self.coord is not None:
+                hung = self.coord.unresponsive()
+            if self.executor is not None and (self.launcher is None
+                                              or "recorder" not in self.launcher.dead()):
+                acked = _shutdown(self.executor, self.coord, self.launcher)
+        finally:
+            for n in self.local_nodes:
+                n.close()
+                n.destroy_node()
+            if self.bridge is not None:
+                self.bridge.close()
+            if self.executor is not None:
+                self.executor.shutdown()
+            if self.coord is not None:
+                self.coord.destroy_node()
+            if self.ros_started and rclpy.ok():
+                rclpy.shutdown()
+            gc.collect()
+            pids = []
+            if self.launcher is not None:
+                self.launcher.stop(acked=acked if self.code else None,
+                                   hung=hung if self.code else ())
+                pids = [p.pid for p in self.launcher.procs.values()]
+            clean_shared_memory(pids)
+            runs_registry.unregister(self.entry)
 
 
 def _shutdown(executor, coord, launcher):

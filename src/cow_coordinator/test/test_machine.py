@@ -71,7 +71,8 @@ def plan(conditions=1, oned=True, closed_loop=False, max_outer=10, checkpoints=F
     if conditions == 2:
         conds.append(Condition("scenario", {"net": 2}, {"mode": "m"}, {"enabled": True}, False,
                                oned))
-    return Plan(conds, {"lambda1": 1.0} if inversion else None, max_outer=max_outer,
+    return Plan(conds, {"lambda1": 1.0, "ensemble": {"members": 0}} if inversion else None,
+                max_outer=max_outer,
                 oned_tolerance=0.01, closed_loop=closed_loop, heart_tolerance=1e-3,
                 cam_max_iterations=5, phase_timeout_s=phase_timeout_s, checkpoints=checkpoints)
 

@@ -66,9 +66,39 @@ def test_overrides_merge_sections_and_replace_values():
 def test_load_scenario_with_overrides_is_validated():
     s = load_scenario("baseline", cam={"enabled": False}, stenosis=[
         {"segment": "RP1", "severity_pct": 50, "length_mm": 2.5}])
-    assert s.name == "baseline" and not s.cam.enabled and s.stenosis[0]["segment"] == "RP1"
+    assert s.name == "baseline" and not s.cam.enabled and s.stenosis[0].segment == "RP1"
+    assert s.stenosis[0].length_mm == 2.5 and s.data["stenosis"][0]["severity_pct"] == 50.0
     assert s.heart.mode == "model"                         # from the file
     with pytest.raises(ConfigError, match="must be true or false"):
         load_scenario("baseline", cam={"enabled": "no"})
     again = s.replace(**{"oned.enabled": False})
     assert not again.oned.enabled and not again.cam.enabled and s.oned.enabled
+
+
+@pytest.mark.parametrize("override, problem", [
+    ({"stenosis": [{"segment": "RICA", "severity": 70}]},
+     r"unknown field 'stenosis\[0\].severity' \(did you mean 'stenosis\[0\].severity_pct'\? "
+     r"valid: segment, severity_pct, length_mm\)"),
+    ({"stenosis": [{"segment": "RICA", "severity_pct": "70%"}]},
+     r"field 'stenosis\[0\].severity_pct' must be a number \(got '70%'\)"),
+    ({"stenosis": [{"severity_pct": 70}]}, r"field 'stenosis\[0\].segment' is required"),
+    ({"collaterals": {"grade": 7}}, r"field 'collaterals.grade' = 7 outside 0\.\.4"),
+    ({"variant": [{"remove": "RP1", "x": 1}]}, "each edit is a mapping with one key"),
+    ({"cam": {"territories": {"RMCA": {"G_qq": 1}}}}, "unknown parameter 'G_qq'"),
+    ({"heart": {"parameters": {"valves": {"av": {"R": -1}}}}}, "heart"),
+])
+def test_overrides_are_validated_when_built_and_name_the_override(override, problem):
+    """Issue 32.5: a bad override is refused by load_scenario and by replace — not later, at
+    simulate — and the error names the override, not the shipped file."""
+    for make in (lambda: load_scenario("baseline", **override),
+                 lambda: load_scenario("baseline").replace(**override)):
+        with pytest.raises(ConfigError, match=problem) as e:
+            make()
+        key = next(iter(override))
+        assert str(e.value).startswith(f"override {key} (on baseline.yaml): "), str(e.value)
+
+
+def test_a_misspelt_scenario_gets_suggestions():
+    with pytest.raises(ConfigError, match=r"scenario 'baselin': not found \(did you mean "
+                                          r"'baseline'.*shipped: .*fetal_pca"):
+        load_scenario("baselin")

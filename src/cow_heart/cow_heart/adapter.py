@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from cow_heart.build import build_heart
 from cow_interfaces import topics as T
-from cow_interfaces.adapter import Adapter, Reply
+from cow_interfaces.adapter import Adapter, Reply, param
 from cow_interfaces.errors import ContractError
 
 
@@ -36,7 +36,7 @@ class HeartAdapter(Adapter):
             raise ContractError(f"topic {topic}: {msg.shape[0]} samples, run uses {self.samples}")
 
     def on_configure(self, p, inputs):
-        self.samples = int(p.get("samples", 100))
+        self.samples = int(param(p, "samples", self.name, "configure"))
         self.heart = build_heart(p, self.samples)
         return Reply({"mode": self.heart.mode})
 

@@ -1,27 +1,29 @@
-"""From the heart section of a scenario to a heart object with ``cycle(q_cerebral)``."""
+"""The heart package's builder: from its typed options (cow_heart.options.HeartOptions) to a
+heart object with ``cycle(q_cerebral)`` — for the heart node and the coordinator's validation
+(:func:`validate`, the registry's hook) alike."""
 from __future__ import annotations
 
+from cow_heart.options import HeartOptions, heart_options
 from cow_heart.prescribed import PrescribedHeart
-from cow_interfaces.errors import ConfigError
 
-MODES = ("prescribed", "model")
-KEYS = {"prescribed": {"mode", "period_s", "waveform", "mean_mmHg", "samples"},
-        "model": {"mode", "period_s", "parameters", "samples", "initial_cerebral_inflow_ml_s",
-                  "waveform", "mean_mmHg"}}
+
+def heart_for(opts: HeartOptions, samples: int):
+    """A prescribed aortic pressure or the closed-loop heart of ``opts``, sampled ``samples``
+    times a cycle."""
+    if opts.mode == "prescribed":
+        return PrescribedHeart(opts.waveform, opts.period_s, samples, opts.mean_mmHg)
+    from cow_heart.closed_loop import ClosedLoopHeart
+    return ClosedLoopHeart.from_options(opts, samples)
 
 
 def build_heart(p: dict, samples: int):
-    mode = p.get("mode", "prescribed")
-    if mode not in MODES:
-        raise ConfigError(f"heart.mode must be one of {', '.join(MODES)} (got {mode!r})")
-    unknown = set(p) - KEYS[mode]
-    if unknown:
-        raise ConfigError(f"heart: unknown field(s) {', '.join(sorted(map(str, unknown)))} for "
-                          f"mode '{mode}'")
-    period = float(p.get("period_s", 1.0))
-    if not 0.2 <= period <= 3.0:
-        raise ConfigError(f"heart.period_s must be in 0.2-3.0 s (got {period})")
-    if mode == "prescribed":
-        return PrescribedHeart(p.get("waveform"), period, samples, p.get("mean_mmHg"))
-    from cow_heart.closed_loop import ClosedLoopHeart
-    return ClosedLoopHeart.from_params(p, samples)
+    """The heart of a configure command's parameters (the heart section's keys)."""
+    return heart_for(heart_options(p), samples)
+
+
+def validate(params: dict, context: dict, where: str) -> dict:
+    """The registry's validation hook of the heart node: the heart of the configure
+    parameters the coordinator would send, built (a waveform read, the closed loop's
+    parameters checked) before any node starts."""
+    heart_for(heart_options(params, where), int(params["samples"]))
+    return {}

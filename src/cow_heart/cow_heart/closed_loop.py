@@ -32,6 +32,7 @@ import numpy as np
 from numba import njit
 
 from cow_heart.elastance import e_atrium, e_ventricle
+from cow_heart.options import HeartOptions
 from cow_heart.parameters import heart_parameters
 from cow_interfaces.errors import ConfigError, NumericalError
 
@@ -203,8 +204,12 @@ class ClosedLoopHeart:
 
     mode = "model"
 
-    def __init__(self, params: dict, period: float, samples: int):
+    def __init__(self, params: dict, period: float, samples: int, q_initial=None):
+        """``q_initial``: the cerebral inflow (mL/s, constant) assumed before the network has
+        answered; None: the heart options' default (cow_heart.options.HeartOptions)."""
         self.params = params
+        self.q_initial = (HeartOptions.initial_cerebral_inflow_ml_s if q_initial is None
+                          else float(q_initial))
         self.period = float(period)
         self.samples = int(samples)
         num = params["numerics"]
@@ -223,19 +228,13 @@ class ClosedLoopHeart:
         self.last = None
         self.openings = np.zeros(4, dtype=np.int64)
 
-    #: cerebral inflow assumed before the network has answered (mL/s, constant)
-    INITIAL_CEREBRAL_INFLOW = 8.0
-    q_initial = INITIAL_CEREBRAL_INFLOW
-
     @classmethod
-    def from_params(cls, p: dict, samples: int):
-        params = heart_parameters(p.get("parameters"))
-        heart = cls(params, float(p.get("period_s", 1.0)), samples)
-        q0 = p.get("initial_cerebral_inflow_ml_s", cls.INITIAL_CEREBRAL_INFLOW)
-        if isinstance(q0, bool) or not isinstance(q0, (int, float)) or not 0 <= q0 <= 100:
-            raise ConfigError("heart.initial_cerebral_inflow_ml_s must be in 0-100 mL/s")
-        heart.q_initial = float(q0)
-        return heart
+    def from_options(cls, opts, samples: int):
+        """The heart of typed options (cow_heart.options.HeartOptions): its parameters with
+        the overrides, its period, and the cerebral inflow assumed before the network has
+        answered (constant, mL/s)."""
+        return cls(heart_parameters(opts.parameters), opts.period_s, samples,
+                   opts.initial_cerebral_inflow_ml_s)
 
     @staticmethod
     def initial_state(params) -> np.ndarray:

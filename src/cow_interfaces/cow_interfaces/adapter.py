@@ -80,6 +80,15 @@ def failure_text(node: str, phase, exc: BaseException) -> str:
             f"{' '.join(str(exc).split())}")
 
 
+def param(params: dict, key: str, node: str, phase: str):
+    """The run-level parameter ``key`` of a command (the exchange's samples per cycle, the
+    condition, …), which the coordinator always sends: a ContractError names it when it is
+    missing — a node has no default of its own for it."""
+    if key not in params:
+        raise ContractError(f"{node}: command {phase!r} lacks its parameter {key!r}")
+    return params[key]
+
+
 def need(inputs: dict, topic: str, node: str, what: str):
     """The input message ``topic`` of a command, or a ContractError naming what needs it."""
     msg = inputs.get(topic)

@@ -13,7 +13,8 @@ import numpy as np
 from cow_interfaces import topics as T
 from cow_interfaces.adapter import Adapter, Reply
 from cow_interfaces.errors import ContractError
-from cow_inversion.model import InversionOptions, invert
+from cow_inversion.model import invert
+from cow_inversion.options import InversionOptions, inversion_options
 
 ENSEMBLE_FIELDS = ("median", "q1", "q3", "whisker_lo", "whisker_hi", "mean", "sd", "score")
 
@@ -31,7 +32,7 @@ class InversionAdapter(Adapter):
         warm_up()
 
     def on_configure(self, p, inputs):
-        self.options = InversionOptions.from_params(p)
+        self.options = inversion_options(p)
         return Reply({"solver": self.options.solver, "ensemble": self.options.ensemble.members})
 
     def on_solve(self, p, inputs):

@@ -15,10 +15,10 @@ from __future__ import annotations
 import multiprocessing as mp
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
 
 import numpy as np
 
+from cow_inversion.options import EnsembleOptions
 from cow_inversion.solve import PathFlowProblem
 
 _WORKER = {}
@@ -26,16 +26,7 @@ _POOL = {}          # persistent worker pools by size (spawned once per process)
 CHUNKS_PER_WORKER = 4
 
 
-@dataclass
-class EnsembleSpec:
-    members: int
-    eta: tuple = (0.05, 0.10)
-    delta_range: tuple = (0.01, 100.0)
-    sigma_range: tuple = (0.01, 100.0)
-    seed: int = 2025
-
-
-def draw(spec: EnsembleSpec, n_b: int):
+def draw(spec: EnsembleOptions, n_b: int):
     """(b factors (members × n_b), δ (members,), σ (members,), η (members,))."""
     rng = np.random.default_rng(spec.seed)
     eta = rng.uniform(spec.eta[0], spec.eta[1], spec.members)
@@ -86,7 +77,7 @@ def shutdown_pools():
     _POOL.clear()
 
 
-def run_ensemble(system, spec: EnsembleSpec, solver="CLARABEL", workers=1, rebuild=None):
+def run_ensemble(system, spec: EnsembleOptions, solver="CLARABEL", workers=1, rebuild=None):
     """x of every member (members × paths) and the wall time.
 
     ``rebuild`` (the baselines of the DPP benchmark, serial): "parametric" builds the

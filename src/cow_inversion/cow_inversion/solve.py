@@ -30,9 +30,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from cow_interfaces.errors import ConfigError, NumericalError
+from cow_inversion.options import SOLVERS
 
 UL_PER_ML = 1000.0
-SOLVERS = ("CLARABEL", "OSQP", "SCS")
 CLARABEL_OPTS = {"presolve_enable": False}     # presolve forbids the persistent data update
 
 

@@ -15,10 +15,10 @@ from __future__ import annotations
 import numpy as np
 
 from cow_interfaces import topics as T
-from cow_interfaces.adapter import Adapter, Reply
+from cow_interfaces.adapter import Adapter, Reply, param
 from cow_interfaces.errors import ContractError
 from cow_interfaces.units import ML_M3
-from cow_network.build import build_model
+from cow_network.build import model_for
 from cow_network.conversions import bed_law, topology_payload
 
 
@@ -73,10 +73,10 @@ class NetworkAdapter(Adapter):
         return p_ao, bed_law(p_out, bed, self.model.n_outlets)
 
     def on_configure(self, p, inputs):
-        self.model, self.oned = build_model(p)
-        self.samples = int(p.get("samples", 100))
+        self.samples = int(param(p, "samples", self.name, "configure"))
+        self.model, self.oned = model_for(p)
         self.cycle, self.mean = None, None
-        topo = topology_payload(self.model, p.get("condition", ""))
+        topo = topology_payload(self.model, param(p, "condition", self.name, "configure"))
         return (Reply({"segments": len(self.model.net.segments),
                        "outlets": self.model.n_outlets}).add(T.TOPOLOGY.name, topo))
 

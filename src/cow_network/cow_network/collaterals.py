@@ -25,57 +25,28 @@ join in. Positive flow runs from the ACA or PCA side into the MCA side."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 from cow_interfaces.errors import ConfigError
+from cow_interfaces.options import build
 from cow_network.network import Segment
+from cow_network.options import CollateralOptions
 from cow_network.zerod import poiseuille_resistance
 
 #: grade → (anastomoses per border zone, diameter mm); 0: none
 GRADES = {0: (0, 0.0), 1: (3, 0.20), 2: (6, 0.30), 3: (10, 0.40), 4: (15, 0.50)}
-LENGTH_MM = 20.0
 #: (upstream territory kind, MCA): the border zones of one hemisphere
 BORDER_ZONES = (("ACA", "MCA"), ("PCA", "MCA"))
-FIELDS = ("grade", "length_mm", "links")
 MODEL = "collateral"
 
 
-@dataclass(frozen=True)
-class CollateralSpec:
-    grade: int
-    length_mm: float = LENGTH_MM
-    links: tuple = ()          # ((outlet node, outlet node), ...) named by the scenario
-
-
-def parse_collaterals(spec, where="collaterals") -> CollateralSpec | None:
-    """The scenario's ``collaterals`` block (None: no collaterals)."""
-    if spec is None:
-        return None
+def parse_collaterals(spec, where="collaterals") -> CollateralOptions | None:
+    """The scenario's ``collaterals`` block (None: no collaterals) as its typed options
+    (cow_network.options.CollateralOptions: grade, length_mm, links)."""
+    if spec is None or isinstance(spec, CollateralOptions):
+        return spec
     if not isinstance(spec, dict):
         raise ConfigError(f"{where}: must be a mapping {{grade: 0..4}}")
-    unknown = set(spec) - set(FIELDS)
-    if unknown:
-        raise ConfigError(f"{where}: unknown field(s) {', '.join(sorted(map(str, unknown)))} "
-                          f"(it takes {', '.join(FIELDS)})")
-    g = spec.get("grade")
-    if isinstance(g, bool) or not isinstance(g, int) or g not in GRADES:
-        raise ConfigError(f"{where}: field 'grade' must be an integer 0..4 (got {g!r})")
-    length = spec.get("length_mm", LENGTH_MM)
-    if isinstance(length, bool) or not isinstance(length, (int, float)) \
-            or not 0.1 <= length <= 500:
-        raise ConfigError(f"{where}: field 'length_mm' must be a number in 0.1..500 "
-                          f"(got {length!r})")
-    links = spec.get("links", [])
-    if not isinstance(links, list):
-        raise ConfigError(f"{where}: field 'links' must be a list of {{from, to}} outlets")
-    pairs = []
-    for i, ln in enumerate(links):
-        if not isinstance(ln, dict) or set(ln) != {"from", "to"} \
-                or not all(isinstance(ln[k], str) for k in ("from", "to")):
-            raise ConfigError(f"{where}: links[{i}] must be {{from: OUTLET, to: OUTLET}} "
-                              f"(outlet node ids)")
-        pairs.append((ln["from"], ln["to"]))
-    return CollateralSpec(int(g), float(length), tuple(pairs))
+    return build(CollateralOptions, where, spec)
 
 
 def zone_resistance(grade: int, length_m: float, viscosity: float) -> float:
@@ -122,15 +93,15 @@ def border_links(net) -> list:
     return out
 
 
-def add_collaterals(net, spec: CollateralSpec | None, where="collaterals"):
+def add_collaterals(net, spec: CollateralOptions | None, where="collaterals"):
     """A copy of ``net`` with the collateral segments of ``spec`` appended (``net`` itself when
     there are none to add: no block, or grade 0)."""
     if spec is None or spec.grade == 0:
         return net
     sinks = {k.node: k for k in net.sinks}
-    if spec.links:
+    if spec.pairs:
         links = []
-        for i, (x, y) in enumerate(spec.links):
+        for i, (x, y) in enumerate(spec.pairs):
             for node in (x, y):
                 if node not in sinks:
                     raise ConfigError(f"{where}: links[{i}]: '{node}' is not an outlet node of "

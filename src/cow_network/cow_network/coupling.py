@@ -21,9 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cow_interfaces.errors import ConfigError
 from cow_interfaces.units import MMHG_PA, ML_M3, RES_MMHG_S_ML
 from cow_network.oned import OneDSolver
+from cow_network.options import OneDOptions, oned_options
 
 Q_FLOOR = 1e-3
 
@@ -41,27 +41,24 @@ class CouplingResult:
 
 
 class OneDCoupling:
-    OPTIONS = ("enabled", "gamma", "tolerance", "dx_max_mm", "min_cells", "cfl",
-               "tube_law", "reference")
+    """The Eq 9–10 coupling of a network model's 1D segments (typed options:
+    cow_network.options.OneDOptions)."""
 
-    def __init__(self, model, opts: dict):
-        unknown = set(opts) - set(self.OPTIONS)
-        if unknown:
-            raise ConfigError(f"oned: unknown option(s) {', '.join(sorted(unknown))}")
+    def __init__(self, model, opts):
+        """``opts``: the typed 1D options, or their mapping (a configure command's)."""
+        if not isinstance(opts, OneDOptions):
+            opts = oned_options(opts)
         net = model.net
-        self.gamma = float(opts.get("gamma", 0.5))
-        self.reference = opts.get("reference", "initial")
-        if self.reference not in ("initial", "network"):
-            raise ConfigError("oned.reference must be 'initial' or 'network'")
+        self.gamma = opts.gamma
+        self.reference = opts.reference
         self.mask = np.array([s.model == "1d" for s in net.segments])
         self.idx = np.flatnonzero(self.mask)
         segs = [net.segments[i] for i in self.idx]
         self.solver = OneDSolver(
             [s.length for s in segs], [s.radius for s in segs], [s.youngs_modulus for s in segs],
             [net.wall_thickness(s) for s in segs], net.density, net.viscosity,
-            opts.get("tube_law", "paper"), float(opts.get("dx_max_mm", 1.0)) * 1e-3,
-            int(opts.get("min_cells", 10)), float(opts.get("cfl", 0.9)), [s.name for s in segs],
-            tapers=[s.radii for s in segs])
+            opts.tube_law, opts.dx_max_mm * 1e-3, opts.min_cells, opts.cfl,
+            [s.name for s in segs], tapers=[s.radii for s in segs])
         nidx = net.node_index
         self.lrow = np.array([nidx[s.a] for s in segs])
         self.rrow = np.array([nidx[s.b] for s in segs])

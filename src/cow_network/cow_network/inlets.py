@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cow_interfaces.errors import ConfigError
+from cow_interfaces.options import unknown_fields
 from cow_interfaces.units import MMHG_PA
 
 KINDS = ("heart", "flow", "pressure")
@@ -96,9 +98,12 @@ def parse_inflow(spec, base_dir: str = ".", resistance_scale: float = 1.0):
     only, in the file's resistance unit, ``resistance_scale`` to mmHg·s/mL)."""
     if not isinstance(spec, dict):
         raise InflowError("must be a mapping with 'kind' (one of heart, flow, pressure)")
-    unknown = set(spec) - KEYS
+    unknown = [k for k in spec if k not in KEYS]
     if unknown:
-        raise InflowError(f"unknown field(s) {', '.join(sorted(map(str, unknown)))}")
+        try:
+            unknown_fields("inflow", spec, sorted(KEYS))
+        except ConfigError as exc:
+            raise InflowError(str(exc).removeprefix("inflow: ")) from None
     kind = spec.get("kind")
     if kind not in KINDS:
         raise InflowError(f"field 'kind' must be one of {', '.join(KINDS)} (got {kind!r})")

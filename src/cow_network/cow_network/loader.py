@@ -12,6 +12,7 @@ from collections import defaultdict, deque
 
 from cow_interfaces.errors import ConfigError
 from cow_interfaces.labels import ALL_TERRITORIES, EXTRACRANIAL_TERRITORIES, TERRITORIES
+from cow_interfaces.options import unknown_fields
 from cow_interfaces.units import MMHG_PA, RES_MMHG_S_ML
 from cow_network.inlets import InflowError, parse_inflow
 from cow_network.network import Network, Segment, Sink
@@ -99,12 +100,23 @@ def load_network(path: str) -> Network:
 
 
 class _Ctx:
+    """Where a load is (the file) and how it fails: one line naming the file and element."""
+
     def __init__(self, where):
         self.where = where
 
     def fail(self, element, problem):
         raise NetworkFileError(f"{self.where}: {element}: {problem}" if element
                                else f"{self.where}: {problem}")
+
+    def unknown(self, element, given, valid, extra=""):
+        """Fail on keys of ``given`` outside ``valid`` (the valid ones and a close match in
+        the message: cow_interfaces.options.unknown_fields)."""
+        try:
+            unknown_fields(f"{self.where}: {element}" if element else self.where, given,
+                           sorted(valid))
+        except ConfigError as exc:
+            raise NetworkFileError(f"{exc}{extra}") from None
 
 
 def _number(ctx, element, field, value, positive=True, allow_zero=False):
@@ -125,25 +137,51 @@ def _string(ctx, element, field, value):
 
 
 def parse_network(doc, where: str = "<network>") -> Network:
+    """A network from a file's document (docs/network-format.md), section by section; the
+    first problem found is a one-line NetworkFileError naming the file and the element."""
     ctx = _Ctx(where)
+    v2 = _header(ctx, doc)
+    name = _string(ctx, "", "name", doc["name"])
+    scale = _units(ctx, doc["units"])
+    density, viscosity = _blood(ctx, doc.get("blood", {}) or {})
+    p_ref = _number(ctx, "", "reference_pressure", doc.get("reference_pressure", 0.0),
+                    positive=False) * scale["pressure"]
+    defaults = _defaults(ctx, doc.get("defaults", {}) or {}, scale)
+    nodes = _nodes(ctx, doc["nodes"], scale)
+    segments = _segments(ctx, doc["segments"], nodes, scale, defaults, v2)
+    sources, inflow = _sources(ctx, doc["sources"], segments, scale, v2)
+    aortic = _aortic_node(ctx, doc.get("aortic_node"), nodes, segments, sources, inflow, v2)
+    sinks = _sinks(ctx, doc["sinks"], nodes, scale, v2)
+    territories = _territories(ctx, doc.get("territories"), {k.territory for k in sinks})
+    net = Network(name=name, nodes=nodes, segments=segments, aortic_node=aortic,
+                  sources=sources, sinks=sinks, density=density, viscosity=viscosity,
+                  reference_pressure=p_ref, description=str(doc.get("description", "")),
+                  provenance=doc.get("provenance", {}) or {}, source_file=where,
+                  territories=territories, inflow=inflow)
+    check_topology(net, where)
+    return net
+
+
+def _header(ctx, doc) -> bool:
+    """The format (whether it is version 2), the top level's fields and the required ones."""
     if not isinstance(doc, dict):
         ctx.fail("", "top level must be a mapping (object)")
     if doc.get("format") not in FORMATS:
         ctx.fail("", f"field 'format' must be one of {', '.join(FORMATS)} "
                      f"(got {doc.get('format')!r})")
     v2 = doc.get("format") == FORMAT_2
-    unknown = set(doc) - TOP_KEYS - (V2_TOP_KEYS if v2 else set())
     if not v2 and set(doc) & V2_TOP_KEYS:
         ctx.fail("", f"field 'territories' needs format {FORMAT_2}")
-    if unknown:
-        ctx.fail("", f"unknown top-level field(s) {', '.join(sorted(map(str, unknown)))}")
+    ctx.unknown("", doc, TOP_KEYS | (V2_TOP_KEYS if v2 else set()))
     for key in ("name", "units", "aortic_node", "nodes", "segments", "sources", "sinks"):
         if key not in doc and not (v2 and key == "aortic_node"):
             ctx.fail("", f"missing field '{key}'")
-    name = _string(ctx, "", "name", doc["name"])
+    return v2
 
-    # --- units ---------------------------------------------------------------------------
-    units = doc["units"]
+
+def _units(ctx, units) -> dict:
+    """Quantity → factor to SI (coordinates and wall thickness default to length and radius;
+    resistance mmHg·s/mL and compliance mL/mmHg, the model's own, by default)."""
     if not isinstance(units, dict):
         ctx.fail("units", "must be a mapping")
     for key in REQUIRED_UNITS:
@@ -163,8 +201,11 @@ def parse_network(doc, where: str = "<network>") -> Network:
     scale.setdefault("youngs_modulus", None)
     scale.setdefault("resistance", 1.0)
     scale.setdefault("compliance", 1.0)
+    return scale
 
-    blood = doc.get("blood", {}) or {}
+
+def _blood(ctx, blood):
+    """(density kg/m³, viscosity Pa·s), checked against plausible ranges."""
     if not isinstance(blood, dict):
         ctx.fail("blood", "must be a mapping")
     density = _number(ctx, "blood", "density", blood.get("density", 1050.0))
@@ -173,15 +214,14 @@ def parse_network(doc, where: str = "<network>") -> Network:
         ctx.fail("blood", f"density {density} kg/m^3 out of range 500-2000 (unit mismatch?)")
     if not 1e-4 <= viscosity <= 0.1:
         ctx.fail("blood", f"viscosity {viscosity} Pa*s out of range 1e-4..0.1 (unit mismatch?)")
-    p_ref = _number(ctx, "", "reference_pressure", doc.get("reference_pressure", 0.0),
-                    positive=False) * scale["pressure"]
+    return density, viscosity
 
-    defaults = doc.get("defaults", {}) or {}
+
+def _defaults(ctx, defaults, scale):
+    """(Young's modulus Pa, wall thickness / radius, model) of the segments that give none."""
     if not isinstance(defaults, dict):
         ctx.fail("defaults", "must be a mapping")
-    unknown = set(defaults) - {"youngs_modulus", "wall_thickness_ratio", "model"}
-    if unknown:
-        ctx.fail("defaults", f"unknown field(s) {', '.join(sorted(map(str, unknown)))}")
+    ctx.unknown("defaults", defaults, {"youngs_modulus", "wall_thickness_ratio", "model"})
     if "youngs_modulus" in defaults and scale["youngs_modulus"] is None:
         ctx.fail("units", "missing unit for 'youngs_modulus'")
     default_e = (_number(ctx, "defaults", "youngs_modulus", defaults["youngs_modulus"])
@@ -191,12 +231,15 @@ def parse_network(doc, where: str = "<network>") -> Network:
     default_model = defaults.get("model", "1d")
     if default_model not in ("1d", "0d"):
         ctx.fail("defaults", f"model must be '1d' or '0d' (got {default_model!r})")
+    return default_e, default_h_ratio, default_model
 
-    # --- nodes ---------------------------------------------------------------------------
-    if not isinstance(doc["nodes"], list) or not doc["nodes"]:
+
+def _nodes(ctx, given, scale) -> dict:
+    """Node id → (x, y, z) in mm."""
+    if not isinstance(given, list) or not given:
         ctx.fail("nodes", "must be a non-empty list")
     nodes = {}
-    for i, nd in enumerate(doc["nodes"]):
+    for i, nd in enumerate(given):
         el = f"nodes[{i}]"
         if not isinstance(nd, dict):
             ctx.fail(el, "must be a mapping")
@@ -206,9 +249,7 @@ def parse_network(doc, where: str = "<network>") -> Network:
         if not isinstance(nid, str) or not nid:
             ctx.fail(el, f"field 'id' must be a non-empty string (got {nid!r})")
         el = f"node '{nid}'"
-        unknown = set(nd) - NODE_KEYS
-        if unknown:
-            ctx.fail(el, f"unknown field(s) {', '.join(sorted(map(str, unknown)))}")
+        ctx.unknown(el, nd, NODE_KEYS)
         if nid in nodes:
             ctx.fail(el, "duplicate node id")
         xyz = nd.get("xyz", [0.0, 0.0, 0.0])
@@ -216,12 +257,14 @@ def parse_network(doc, where: str = "<network>") -> Network:
             ctx.fail(el, "field 'xyz' must be a list of 3 numbers")
         nodes[nid] = tuple(_number(ctx, el, "xyz", v, positive=False) * scale["coordinates"]
                            * 1e3 for v in xyz)      # stored in mm
+    return nodes
 
-    # --- segments ------------------------------------------------------------------------
-    if not isinstance(doc["segments"], list) or not doc["segments"]:
+
+def _segments(ctx, given, nodes, scale, defaults, v2) -> list:
+    if not isinstance(given, list) or not given:
         ctx.fail("segments", "must be a non-empty list")
     segments, seen, labels = [], set(), {}
-    for i, sd in enumerate(doc["segments"]):
+    for i, sd in enumerate(given):
         el = f"segments[{i}]"
         if not isinstance(sd, dict):
             ctx.fail(el, "must be a mapping")
@@ -230,88 +273,99 @@ def parse_network(doc, where: str = "<network>") -> Network:
         sid = sd["id"]
         if not isinstance(sid, str) or not sid:
             ctx.fail(el, f"field 'id' must be a non-empty string (got {sid!r})")
-        el = f"segment '{sid}'"
-        unknown = set(sd) - SEGMENT_KEYS - (V2_SEGMENT_KEYS if v2 else set())
-        if unknown:
-            extra = (f" ({', '.join(sorted(unknown & V2_SEGMENT_KEYS))} need format "
-                     f"{FORMAT_2})") if unknown & V2_SEGMENT_KEYS else ""
-            ctx.fail(el, f"unknown field(s) {', '.join(sorted(map(str, unknown)))}{extra}")
         if sid in seen:
-            ctx.fail(el, "duplicate segment id")
+            ctx.fail(f"segment '{sid}'", "duplicate segment id")
         seen.add(sid)
-        for key in ("from", "to", "length"):
-            if key not in sd:
-                ctx.fail(el, f"missing field '{key}'")
-        if "radius" not in sd and "radii" not in sd:
-            ctx.fail(el, "missing field 'radius'")
-        a, b = sd["from"], sd["to"]
-        for key, nid in (("from", a), ("to", b)):
-            if not isinstance(nid, str) or nid not in nodes:
-                ctx.fail(el, f"field '{key}' names unknown node {nid!r}")
-        if a == b:
-            ctx.fail(el, f"'from' and 'to' are the same node {a!r}")
-        length = _number(ctx, el, "length", sd["length"]) * scale["length"]
-        knots = _taper(ctx, el, sd, length, scale)
-        radius = (_number(ctx, el, "radius", sd["radius"]) * scale["radius"]
-                  if knots is None else equivalent_radius(knots))
-        for key, val in (("length", length), ("radius", radius)):
-            lo, hi = RANGES[key]
-            if not lo <= val <= hi:
-                ctx.fail(el, f"{key} {val:.4g} m outside the plausible range {lo:g}-{hi:g} m "
-                             f"(unit mismatch?)")
-        model = sd.get("model", default_model)
-        if model not in ("1d", "0d"):
-            ctx.fail(el, f"field 'model' must be '1d' or '0d' (got {model!r})")
-        label = sd.get("label")
-        if label is not None:
-            label = _string(ctx, el, "label", label)
-            if label in labels:
-                ctx.fail(el, f"label '{label}' already used by segment '{labels[label]}'")
-            labels[label] = sid
-        if "youngs_modulus" in sd:
-            if scale["youngs_modulus"] is None:
-                ctx.fail("units", "missing unit for 'youngs_modulus'")
-            e_mod = _number(ctx, el, "youngs_modulus", sd["youngs_modulus"]) \
-                * scale["youngs_modulus"]
-        else:
-            e_mod = default_e
-        lo, hi = RANGES["youngs_modulus"]
-        if not lo <= e_mod <= hi:
-            ctx.fail(el, f"youngs_modulus {e_mod:.4g} Pa outside {lo:g}-{hi:g} Pa "
+        seg = _segment(ctx, f"segment '{sid}'", sid, sd, nodes, scale, defaults, v2)
+        if seg.label is not None:
+            if seg.label in labels:
+                ctx.fail(f"segment '{sid}'", f"label '{seg.label}' already used by segment "
+                                             f"'{labels[seg.label]}'")
+            labels[seg.label] = sid
+        segments.append(seg)
+    return segments
+
+
+def _segment(ctx, el, sid, sd, nodes, scale, defaults, v2) -> Segment:
+    """One segment: its nodes, length, radius (or taper), model, label, wall and resistance,
+    each checked against a plausible range in SI (a unit mistake shows as one)."""
+    default_e, default_h_ratio, default_model = defaults
+    v2_only = set(sd) & V2_SEGMENT_KEYS - (V2_SEGMENT_KEYS if v2 else set())
+    ctx.unknown(el, sd, SEGMENT_KEYS | (V2_SEGMENT_KEYS if v2 else set()),
+                f" ({', '.join(sorted(v2_only))} need format {FORMAT_2})" if v2_only else "")
+    for key in ("from", "to", "length"):
+        if key not in sd:
+            ctx.fail(el, f"missing field '{key}'")
+    if "radius" not in sd and "radii" not in sd:
+        ctx.fail(el, "missing field 'radius'")
+    a, b = sd["from"], sd["to"]
+    for key, nid in (("from", a), ("to", b)):
+        if not isinstance(nid, str) or nid not in nodes:
+            ctx.fail(el, f"field '{key}' names unknown node {nid!r}")
+    if a == b:
+        ctx.fail(el, f"'from' and 'to' are the same node {a!r}")
+    length = _number(ctx, el, "length", sd["length"]) * scale["length"]
+    knots = _taper(ctx, el, sd, length, scale)
+    radius = (_number(ctx, el, "radius", sd["radius"]) * scale["radius"]
+              if knots is None else equivalent_radius(knots))
+    for key, val in (("length", length), ("radius", radius)):
+        lo, hi = RANGES[key]
+        if not lo <= val <= hi:
+            ctx.fail(el, f"{key} {val:.4g} m outside the plausible range {lo:g}-{hi:g} m "
                          f"(unit mismatch?)")
-        if "wall_thickness" in sd:
-            h = _number(ctx, el, "wall_thickness", sd["wall_thickness"]) * scale["wall_thickness"]
-            lo, hi = RANGES["wall_thickness"]
-            if not lo <= h <= hi:
-                ctx.fail(el, f"wall_thickness {h:.4g} m outside {lo:g}-{hi:g} m "
-                             f"(unit mismatch?)")
-        else:
-            h = default_h_ratio * radius
-        res = None
-        if sd.get("resistance") is not None:
-            res = _number(ctx, el, "resistance", sd["resistance"]) * scale["resistance"]
-        if knots is not None and "wall_thickness" not in sd:
-            h = default_h_ratio * radius
-        represents = None
-        if sd.get("represents") is not None:
-            represents = _string(ctx, el, "represents", sd["represents"])
-        segments.append(Segment(sid, a, b, length, radius, model, label, e_mod, h, res, knots,
-                                represents))
+    model = sd.get("model", default_model)
+    if model not in ("1d", "0d"):
+        ctx.fail(el, f"field 'model' must be '1d' or '0d' (got {model!r})")
+    label = sd.get("label")
+    if label is not None:
+        label = _string(ctx, el, "label", label)
+    if "youngs_modulus" in sd:
+        if scale["youngs_modulus"] is None:
+            ctx.fail("units", "missing unit for 'youngs_modulus'")
+        e_mod = _number(ctx, el, "youngs_modulus", sd["youngs_modulus"]) \
+            * scale["youngs_modulus"]
+    else:
+        e_mod = default_e
+    lo, hi = RANGES["youngs_modulus"]
+    if not lo <= e_mod <= hi:
+        ctx.fail(el, f"youngs_modulus {e_mod:.4g} Pa outside {lo:g}-{hi:g} Pa "
+                     f"(unit mismatch?)")
+    if "wall_thickness" in sd:
+        h = _number(ctx, el, "wall_thickness", sd["wall_thickness"]) * scale["wall_thickness"]
+        lo, hi = RANGES["wall_thickness"]
+        if not lo <= h <= hi:
+            ctx.fail(el, f"wall_thickness {h:.4g} m outside {lo:g}-{hi:g} m "
+                         f"(unit mismatch?)")
+    else:
+        h = default_h_ratio * radius
+    res = None
+    if sd.get("resistance") is not None:
+        res = _number(ctx, el, "resistance", sd["resistance"]) * scale["resistance"]
+    if knots is not None and "wall_thickness" not in sd:
+        h = default_h_ratio * radius
+    represents = None
+    if sd.get("represents") is not None:
+        represents = _string(ctx, el, "represents", sd["represents"])
+    return Segment(sid, a, b, length, radius, model, label, e_mod, h, res, knots, represents)
+
+
+def _sources(ctx, given, segments, scale, v2):
+    """(source segment ids, their prescribed inflow conditions by id)."""
     label_to_id = {s.label: s.id for s in segments if s.label}
     by_id = {s.id: s for s in segments}
-
-    # --- sources (with their inflow conditions), aortic node, sinks ----------------------
-    if not isinstance(doc["sources"], list) or not doc["sources"]:
+    if not isinstance(given, list) or not given:
         ctx.fail("sources", "must be a non-empty list of inflow segment ids or labels")
     sources, inflow = [], {}
+    where = ctx.where
     base_dir = os.path.dirname(os.path.abspath(where)) if os.path.exists(where) else "."
-    for i, entry in enumerate(doc["sources"]):
+    for i, entry in enumerate(given):
         key = entry
         if isinstance(entry, dict):
             if not v2:
                 ctx.fail(f"sources[{i}]", f"a source with an inflow condition needs format "
                                           f"{FORMAT_2}")
-            if set(entry) - {"segment", "inflow"} or "segment" not in entry:
+            ctx.unknown(f"sources[{i}]", entry, {"segment", "inflow"})
+            if "segment" not in entry:
                 ctx.fail(f"sources[{i}]", "a source mapping has fields 'segment' and 'inflow'")
             key = entry["segment"]
         sid = label_to_id.get(key, key) if isinstance(key, str) else None
@@ -327,7 +381,12 @@ def parse_network(doc, where: str = "<network>") -> Network:
                 ctx.fail(f"source '{key}'", f"inflow: {exc}")
             if cond is not None:
                 inflow[sid] = cond
-    aortic = doc.get("aortic_node")
+    return sources, inflow
+
+
+def _aortic_node(ctx, aortic, nodes, segments, sources, inflow, v2):
+    """The node of the heart's pressure: given when a source takes it, null otherwise."""
+    by_id = {s.id: s for s in segments}
     heart_fed = [s for s in sources if s not in inflow]
     if aortic is None and v2:
         if heart_fed:
@@ -339,18 +398,21 @@ def parse_network(doc, where: str = "<network>") -> Network:
     elif not heart_fed:
         ctx.fail("aortic_node", "every source has its own inflow condition: no source uses the "
                                 "heart, so aortic_node must be null (and no aortic coupling)")
-    if not isinstance(doc["sinks"], list) or not doc["sinks"]:
+    return aortic
+
+
+def _sinks(ctx, given, nodes, scale, v2) -> list:
+    if not isinstance(given, list) or not given:
         ctx.fail("sinks", "must be a non-empty list")
     sinks, sink_nodes = [], set()
-    for i, kd in enumerate(doc["sinks"]):
+    for i, kd in enumerate(given):
         el = f"sinks[{i}]"
         if not isinstance(kd, dict):
             ctx.fail(el, "must be a mapping with 'node' and 'territory'")
-        unknown = set(kd) - SINK_KEYS - (V2_SINK_KEYS if v2 else set())
-        if unknown:
-            extra = (f" ({', '.join(sorted(unknown & V2_SINK_KEYS))} need format "
-                     f"{FORMAT_2})") if unknown & V2_SINK_KEYS else ""
-            ctx.fail(el, f"unknown field(s) {', '.join(sorted(map(str, unknown)))}{extra}")
+        v2_only = set(kd) & V2_SINK_KEYS - (V2_SINK_KEYS if v2 else set())
+        ctx.unknown(el, kd, SINK_KEYS | (V2_SINK_KEYS if v2 else set()),
+                    f" ({', '.join(sorted(v2_only))} need format {FORMAT_2})" if v2_only
+                    else "")
         node = kd.get("node")
         if not isinstance(node, str) or node not in nodes:
             ctx.fail(el, f"field 'node' names unknown node {node!r}")
@@ -374,15 +436,7 @@ def parse_network(doc, where: str = "<network>") -> Network:
             ctx.fail(el, f"territory {terr} is outside the brain and not autoregulated: give "
                          f"the outlet a fixed model (kind resistance or windkessel)")
         sinks.append(Sink(node, terr, kd.get("label"), weight, model))
-
-    territories = _territories(ctx, doc.get("territories"), {k.territory for k in sinks})
-    net = Network(name=name, nodes=nodes, segments=segments, aortic_node=aortic,
-                  sources=sources, sinks=sinks, density=density, viscosity=viscosity,
-                  reference_pressure=p_ref, description=str(doc.get("description", "")),
-                  provenance=doc.get("provenance", {}) or {}, source_file=where,
-                  territories=territories, inflow=inflow)
-    check_topology(net, where)
-    return net
+    return sinks
 
 
 def _taper(ctx, el, sd, length, scale):
@@ -426,10 +480,7 @@ def _outlet_model(ctx, el, model, scale):
             ctx.fail(el, "model kind 'cam' takes no parameters (Table A2 and the scenario's cam)")
         return None
     need = OUTLET_MODELS[kind]
-    unknown = set(model) - {"kind", "P_v", *need}
-    if unknown:
-        ctx.fail(el, f"model {kind}: unknown field(s) {', '.join(sorted(map(str, unknown)))} "
-                     f"(it takes {', '.join(need)}, P_v)")
+    ctx.unknown(f"{el}: model {kind}", model, {"kind", "P_v", *need})
     out = {"kind": kind}
     for key in need:
         if key not in model:
@@ -455,8 +506,9 @@ def _territories(ctx, given, used):
         el = f"territories.{t}"
         if t not in ALL_TERRITORIES:
             ctx.fail(el, f"unknown territory (one of {', '.join(ALL_TERRITORIES)})")
-        if not isinstance(v, dict) or set(v) - TERRITORY_KEYS:
+        if not isinstance(v, dict):
             ctx.fail(el, "must be a mapping with maps_to and/or demand")
+        ctx.unknown(el, v, TERRITORY_KEYS)
         d = {}
         if "maps_to" in v:
             if v["maps_to"] is not None and v["maps_to"] not in TERRITORIES:

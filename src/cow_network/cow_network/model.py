@@ -22,6 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from cow_interfaces.errors import ConfigError, NumericalError
+from cow_interfaces.options import build
+from cow_network.options import StenosisOptions
 from cow_network.stenosis import Stenosis, excess_coefficients
 from cow_network.zerod import (ZeroDNetwork, segment_resistances, solve_periodic,
                                windkessel_impedance)
@@ -78,8 +80,7 @@ class NetworkModel:
         self.stenoses = []
         for st in stenoses:
             if not net.has_segment(st.segment):
-                raise ConfigError(f"stenosis: segment {st.segment!r} is not in network "
-                                  f"'{net.name}'")
+                raise net.unknown_segment(st.segment, "stenosis")
             seg = net.segment(st.segment)
             if seg.model in ("occluded", "collateral"):
                 raise ConfigError(f"stenosis on '{seg.name}': the segment is "
@@ -183,29 +184,18 @@ class NetworkModel:
 
 
 def parse_stenoses(items, where="stenosis"):
-    """Scenario ``stenosis`` list → [Stenosis]."""
+    """The stenoses of a scenario — its ``stenosis`` list (mappings or typed
+    cow_network.options.StenosisOptions) — as the model's Stenosis objects (L_s in m)."""
     if items is None:
         return []
-    if not isinstance(items, list):
+    if isinstance(items, (str, bytes, dict)) or not hasattr(items, "__iter__"):
         raise ConfigError(f"{where}: must be a list")
     out = []
     for i, it in enumerate(items):
         w = f"{where}[{i}]"
-        if not isinstance(it, dict):
-            raise ConfigError(f"{w}: must be a mapping with segment, severity_pct, length_mm")
-        unknown = set(it) - {"segment", "severity_pct", "length_mm"}
-        if unknown:
-            raise ConfigError(f"{w}: unknown field(s) {', '.join(sorted(map(str, unknown)))}")
-        seg = it.get("segment")
-        sev = it.get("severity_pct")
-        ls = it.get("length_mm", 5.0)
-        if not isinstance(seg, str):
-            raise ConfigError(f"{w}: field 'segment' must be a segment label or id")
-        for name, v in (("severity_pct", sev), ("length_mm", ls)):
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
-                raise ConfigError(f"{w}: field '{name}' must be a number (got {v!r})")
+        opt = it if isinstance(it, StenosisOptions) else build(StenosisOptions, w, it)
         try:
-            out.append(Stenosis(seg, float(sev), float(ls) * 1e-3))
+            out.append(Stenosis(opt.segment, opt.severity_pct, opt.length_mm * 1e-3))
         except ConfigError as exc:
             raise ConfigError(f"{w}: {exc}") from None
     return out

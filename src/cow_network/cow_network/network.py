@@ -6,10 +6,13 @@ return edited copies."""
 from __future__ import annotations
 
 import copy
+import difflib
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from cow_interfaces.errors import ConfigError
+from cow_interfaces.labels import SEGMENTS
 from cow_interfaces.units import MMHG_PA
 
 
@@ -127,6 +130,19 @@ class Network:
 
     def has_segment(self, key: str) -> bool:
         return key in self._maps()[0]
+
+    def unknown_segment(self, key, where: str) -> ConfigError:
+        """The error for a segment ``key`` this network does not have: its close matches
+        among the labels and ids, and the labels there are (canonical first)."""
+        labels = [s.label for s in self.segments if s.label]
+        names = labels + [s.id for s in self.segments if s.id not in labels]
+        close = difflib.get_close_matches(str(key), names, n=3)
+        hint = f"did you mean {' or '.join(repr(c) for c in close)}? " if close else ""
+        shown = [lab for lab in SEGMENTS if lab in labels] + sorted(
+            lab for lab in labels if lab not in SEGMENTS)
+        more = f", … ({len(shown) - 40} more)" if len(shown) > 40 else ""
+        return ConfigError(f"{where}: segment {key!r} is not in network '{self.name}' "
+                           f"({hint}labels: {', '.join(shown[:40])}{more})")
 
     def label_map(self) -> dict:
         """label -> segment id for every labelled segment."""

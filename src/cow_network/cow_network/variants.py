@@ -17,6 +17,7 @@ Every edit is checked; the edited network must still pass the loader's topology 
 from __future__ import annotations
 
 from cow_interfaces.errors import ConfigError
+from cow_interfaces.options import unknown_fields
 from cow_network.loader import NetworkFileError, check_topology
 
 HYPOPLASTIC_RADIUS_M = 0.35e-3
@@ -37,7 +38,7 @@ def _set_radius(seg, r):
 
 def _target(net, where, key):
     if not isinstance(key, str) or not net.has_segment(key):
-        raise ConfigError(f"{where}: segment {key!r} is not in network '{net.name}'")
+        raise net.unknown_segment(key, where)
     return net.segment(key)
 
 
@@ -48,25 +49,33 @@ def _positive(where, name, value, lo, hi):
     return float(value)
 
 
-def apply_variant(net, edits, where="variant"):
-    """Return an edited copy of ``net``; ``edits`` is the scenario's ``variant`` list."""
-    if edits is None:
-        return net
+def check_edits(edits, where="variant"):
+    """The form of an edit list, without a network: a list of one-key mappings of a known
+    kind, each mapping argument with known fields only (the segments they name are checked
+    when the edits are applied)."""
     if not isinstance(edits, list):
         raise ConfigError(f"{where}: must be a list of edits")
-    out = net.copy()
     for i, edit in enumerate(edits):
         w = f"{where}[{i}]"
         if not isinstance(edit, dict) or len(edit) != 1:
             raise ConfigError(f"{w}: each edit is a mapping with one key of "
                               f"{', '.join(EDIT_KINDS)}")
         (kind, arg), = edit.items()
+        if kind not in EDIT_KINDS:
+            unknown_fields(w, edit, EDIT_KINDS, what="edit")
         if isinstance(arg, dict) and kind in EDIT_FIELDS:
-            unknown = set(arg) - EDIT_FIELDS[kind]
-            if unknown:
-                raise ConfigError(f"{w}: {kind}: unknown field(s) "
-                                  f"{', '.join(sorted(map(str, unknown)))} (it takes "
-                                  f"{', '.join(sorted(EDIT_FIELDS[kind]))})")
+            unknown_fields(f"{w}: {kind}", arg, sorted(EDIT_FIELDS[kind]))
+
+
+def apply_variant(net, edits, where="variant"):
+    """Return an edited copy of ``net``; ``edits`` is the scenario's ``variant`` list."""
+    if edits is None:
+        return net
+    check_edits(edits, where)
+    out = net.copy()
+    for i, edit in enumerate(edits):
+        w = f"{where}[{i}]"
+        (kind, arg), = edit.items()
         if kind == "remove":
             seg = _target(out, w, arg)
             if seg.id in out.sources:
@@ -107,8 +116,6 @@ def apply_variant(net, edits, where="variant"):
             ratio = out.wall_thickness(seg) / seg.radius
             _set_radius(seg, seg.radius * f)
             seg.wall_thickness = ratio * seg.radius
-        else:
-            raise ConfigError(f"{w}: unknown edit '{kind}' (use one of {', '.join(EDIT_KINDS)})")
     try:
         check_topology(out, where)
     except NetworkFileError as exc:

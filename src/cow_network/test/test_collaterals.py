@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from cow_interfaces.errors import ConfigError
-from cow_network.build import default_network_path, network_from_params
+from cow_network.build import default_network_path, network_for
+from cow_network.options import anatomy_options
 from cow_network.collaterals import (GRADES, add_collaterals, border_links, parse_collaterals,
                                      zone_resistance)
 from cow_network.conversions import sinks_payload
@@ -82,7 +83,7 @@ def test_grade_zero_or_absent_leaves_the_network_unchanged():
     net = load_network(default_network_path())
     assert add_collaterals(net, parse_collaterals(None)) is net
     assert add_collaterals(net, parse_collaterals({"grade": 0})) is net
-    same = network_from_params({"network": default_network_path()})
+    same = network_for(anatomy_options({"network": default_network_path()}))
     assert [(s.id, s.model, s.resistance) for s in same.segments] == \
         [(s.id, s.model, s.resistance) for s in net.segments]
 

@@ -168,7 +168,7 @@ FLOW = {"kind": "flow", "value": 2.0, "unit": "mL/s"}
 
 @pytest.mark.parametrize("edit, problem", [
     (lambda d: d["sources"][0].update(inflow={"kind": "jet"}), "'kind' must be one of"),
-    (lambda d: d["sources"][0].update(inflow={**FLOW, "typo": 1}), "unknown field(s) typo"),
+    (lambda d: d["sources"][0].update(inflow={**FLOW, "typo": 1}), "unknown field 'typo'"),
     (lambda d: d["sources"][0].update(inflow={"kind": "flow", "unit": "mL/s"}),
      "exactly one of"),
     (lambda d: d["sources"][0].update(inflow={**FLOW, "unit": "L/h"}), "'unit' must be one of"),

@@ -91,7 +91,7 @@ MALFORMED = [
     ("unknown unit", m(["units", "radius"], "furlong"), "unit 'furlong' for radius"),
     ("missing units", m(["units"], DELETE), "missing field 'units'"),
     ("wrong format tag", m(["format"], "other/2"), "field 'format'"),
-    ("unknown segment field", m(["segments", 0, "colour"], "red"), "unknown field(s) colour"),
+    ("unknown segment field", m(["segments", 0, "colour"], "red"), "unknown field 'colour'"),
     ("self loop", m(["segments", 4, "to"], "B"), "same node"),
     ("dead end not a sink", m(["sinks"], [{"node": "o1", "territory": "RMCA"},
                                            {"node": "o2", "territory": "LMCA"}]),

@@ -101,16 +101,21 @@ def test_stable_to_99_percent_with_1d(net, sev):
 
 
 @pytest.mark.parametrize("item, problem", [
-    ({"segment": "RP1", "severity_pct": 120}, "outside 0-99"),
-    ({"segment": "RP1", "severity_pct": -5}, "outside 0-99"),
-    ({"segment": "RP1", "severity_pct": 50, "length_mm": 0}, "length must be > 0"),
-    ({"segment": "RP1"}, "must be a number"),
-    ({"segment": "RP1", "severity_pct": 50, "shape": "round"}, "unknown field"),
-    ({"severity_pct": 50}, "segment"),
+    ({"segment": "RP1", "severity_pct": 120}, r"'severity_pct' = 120 outside 0\.\.99"),
+    ({"segment": "RP1", "severity_pct": -5}, r"'severity_pct' = -5 outside 0\.\.99"),
+    ({"segment": "RP1", "severity_pct": 50, "length_mm": 0}, r"'length_mm' = 0 outside"),
+    ({"segment": "RP1"}, "field 'severity_pct' is required"),
+    ({"segment": "RP1", "severity_pct": "70%"}, r"'severity_pct' must be a number \(got '70%'\)"),
+    ({"segment": "RP1", "severity_pct": 50, "shape": "round"},
+     r"unknown field 'shape' \(valid: segment, severity_pct, length_mm\)"),
+    ({"segment": "RP1", "severity": 50}, r"unknown field 'severity' \(did you mean "
+                                         r"'severity_pct'\? valid"),
+    ({"severity_pct": 50}, "field 'segment' is required"),
 ])
 def test_bad_stenosis_entries(item, problem):
-    with pytest.raises(ConfigError, match=problem):
+    with pytest.raises(ConfigError, match=problem) as e:
         parse_stenoses([item], "scenario.yaml: stenosis")
+    assert str(e.value).startswith("scenario.yaml: stenosis[0]: ")
 
 
 def test_stenosis_longer_than_segment(net):

@@ -37,6 +37,6 @@ def test_bad_edits(net, edits, problem):
 
 
 def test_unknown_fields_of_an_edit_are_named(net):
-    with pytest.raises(ConfigError, match=r"variant\[0\]: scale_radius: unknown field\(s\) "
-                                          r"typo \(it takes factor, segment\)"):
+    with pytest.raises(ConfigError, match=r"variant\[0\]: scale_radius: unknown field 'typo' "
+                                          r"\(valid: factor, segment\)"):
         apply_variant(net, [{"scale_radius": {"segment": "RPCoA", "factor": 1.4, "typo": 1}}])

@@ -17,6 +17,7 @@ among them); above the plateau, where a territory's CAM flow exceeds its passive
 flow (forced dilatation, :func:`breakthrough`), the figure marks the breakthrough."""
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 from dataclasses import dataclass
@@ -80,12 +81,10 @@ def _own_anatomy(scen):
     anatomy (not the complete circle) is the baseline whose flows are the set-points Q_0."""
     if not scen.variant:
         return scen
-    from cow_coordinator.run import network_document
-    from cow_network.loader import parse_network, to_document
-    from cow_network.variants import apply_variant
+    from cow_network.build import network_for
+    from cow_network.loader import to_document
 
-    doc, path = network_document(scen)
-    net = apply_variant(parse_network(doc, path), scen.variant, f"{scen.path}: variant")
+    net = network_for(dataclasses.replace(scen.anatomy, collaterals=None), where=scen.path)
     return scen.replace(network=to_document(net), variant=[])
 
 

@@ -228,7 +228,8 @@ def _inversion_system(net):
 
 
 def bench_inversion(members=500, rebuild_members=50, sizes=(100, 1000, 10000), repeats=5):
-    from cow_inversion.ensemble import EnsembleSpec, pool, run_ensemble
+    from cow_inversion.ensemble import pool, run_ensemble
+    from cow_inversion.options import EnsembleOptions
     from cow_inversion.solve import PathFlowProblem
     from cow_network.build import default_network_path
     from cow_network.generate import generate_network
@@ -244,17 +245,17 @@ def bench_inversion(members=500, rebuild_members=50, sizes=(100, 1000, 10000), r
     t_first = time.perf_counter() - t0
     out = {"default": {"paths": paths.n_paths, "enumeration_s": t_enum,
                        "build_and_first_solve_s": t_first, "residual_rel": res.residual_rel}}
-    spec = EnsembleSpec(members)
-    run_ensemble(system, EnsembleSpec(4), workers=2)          # spawn the pool (warm)
+    spec = EnsembleOptions(members)
+    run_ensemble(system, EnsembleOptions(4), workers=2)          # spawn the pool (warm)
     times = {"dpp": [], "rebuild": [], "const": [], "par": []}
     # interleaved, so a slow spell of this VM hits all of them; the serial DPP run sits between
     # its two comparisons, and each speed-up is the median of the ratios within a repeat
     for _ in range(repeats):
-        times["rebuild"].append(run_ensemble(system, EnsembleSpec(rebuild_members),
+        times["rebuild"].append(run_ensemble(system, EnsembleOptions(rebuild_members),
                                              rebuild="parametric")[1] / rebuild_members)
         times["dpp"].append(run_ensemble(system, spec, workers=1)[1] / members)
         times["par"].append(run_ensemble(system, spec, workers=2)[1] / members)
-        times["const"].append(run_ensemble(system, EnsembleSpec(rebuild_members),
+        times["const"].append(run_ensemble(system, EnsembleOptions(rebuild_members),
                                            rebuild="constant")[1] / rebuild_members)
 
     def paired(num, den):

@@ -51,7 +51,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cow_interfaces.errors import ConfigError
-from cow_interfaces.labels import SOURCES, TERRITORIES
+from cow_interfaces.labels import TERRITORIES
 
 UNITS = ("mL/min", "mL/s", "%")
 FAMILIES = ("inlet_resistance", "territory_demand", "distal_length_ratio", "radius")
@@ -376,12 +376,12 @@ def calibrate(scenario, targets_csv, specs, max_evaluations=400, stream=None) ->
     of ``targets_csv``; see the module docstring."""
     import scipy.optimize as so
 
-    from cow_coordinator.run import network_document
+    from cow_network.build import network_document
     from cow_coordinator.scenario import load_scenario
     from cow_network.loader import to_document
 
     scen = load_scenario(scenario)
-    _, path, net = network_document(scen, parsed=True)
+    _, path, net = network_document(scen.network, scen.path)
     doc = to_document(net)                    # mm, mmHg·s/mL: what the parameters act on
     known = {s.label for s in net.segments if s.label} | {s.id for s in net.segments}
     targets = read_targets(targets_csv, known, {k.territory for k in net.sinks})

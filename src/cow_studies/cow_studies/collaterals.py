@@ -70,7 +70,7 @@ def collateral_curve(scenario="m1_occlusion_grade3", grades=tuple(sorted(GRADES)
                           f"variant: [{{occlude: SEGMENT}}])")
     if not grades or any(g not in GRADES for g in grades):
         raise ConfigError(f"collaterals: grades must be among {sorted(GRADES)}")
-    given = dict(scen.collaterals or {})
+    given = {} if scen.collaterals is None else scen.data["collaterals"]
     base = scen.replace(oned={"enabled": bool(oned)})
     rows, maps, affected = [], {}, None
     for g in grades:

@@ -47,13 +47,13 @@ def spontaneous_pressure(map0=MAP_MMHG, dt=SPONT_DT_S, duration=SPONT_S, seed=SE
 
 def _model(scenario):
     from cow_cam.conversions import beds_from_topology
-    from cow_coordinator.run import scenario_network
+    from cow_network.build import network_for
     from cow_coordinator.scenario import load_scenario
     from cow_network.conversions import outlets
     from cow_network.model import NetworkModel
 
     scen = load_scenario(scenario)
-    net = scenario_network(scen)
+    net = network_for(scen.anatomy, where=scen.path)
     model = NetworkModel(net)
     beds = beds_from_topology(outlets(net), scen.cam.territories, f"{scen.path}: cam")
     mca = [s for s in net.segments if s.label == "RMCA"] or [

@@ -26,7 +26,7 @@ from cow_coordinator.api import simulate
 from cow_coordinator.run import progress_line
 from cow_coordinator.scenario import load_scenario
 from cow_coordinator.velocity import tcd_comparison
-from cow_interfaces.labels import COMMUNICATING, SOURCES, TERRITORIES
+from cow_interfaces.labels import COMMUNICATING, SOURCES
 
 VARIANTS = ("baseline", "fetal_pca", "hypoplastic_a1")
 #: the share a territory must take from a source for "mostly / almost exclusively / almost

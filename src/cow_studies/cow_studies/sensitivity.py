@@ -35,6 +35,7 @@ import time
 import numpy as np
 
 from cow_interfaces.errors import ConfigError
+from cow_interfaces.options import unknown_fields
 
 KEYS = ("method", "samples", "seed", "model", "scenario", "parameters", "outputs", "stenosis",
         "chunk")
@@ -65,10 +66,7 @@ def read_spec(path) -> dict:
 def parse_spec(doc, path="<memory>") -> dict:
     if not isinstance(doc, dict):
         raise ConfigError(f"{path}: a sensitivity spec is a mapping")
-    unknown = set(doc) - set(KEYS)
-    if unknown:
-        raise ConfigError(f"{path}: unknown field(s) {', '.join(sorted(map(str, unknown)))} "
-                          f"(known: {', '.join(KEYS)})")
+    unknown_fields(path, doc, list(KEYS))
     spec = {"method": doc.get("method", "sobol"), "model": doc.get("model", "cowsim"),
             "seed": doc.get("seed", 7), "samples": doc.get("samples", 64),
             "scenario": doc.get("scenario", "baseline"), "stenosis": doc.get("stenosis")}
@@ -124,13 +122,13 @@ def prepare(spec) -> dict:
             "outputs": spec["outputs"], "stenosis": spec["stenosis"]}
     if spec["model"] == "ishigami":
         return task
-    from cow_coordinator.run import network_document
+    from cow_network.build import network_document
     from cow_coordinator.scenario import load_scenario
     from cow_interfaces.labels import COMMUNICATING
     from cow_studies.calibrate import CalibrationError, parameters
 
     scen = load_scenario(spec["scenario"])
-    doc, _, net = network_document(scen, parsed=True)
+    doc, _, net = network_document(scen.network, scen.path)
     names = [n for n in spec["parameters"] if n != "map_mmHg"]
     try:
         parameters(names, doc) if names else None
@@ -148,8 +146,8 @@ def prepare(spec) -> dict:
                               f"territory, tCBF or threshold:<ACoA|RPCoA|LPCoA> of network "
                               f"'{net.name}'")
     if spec["stenosis"] and not net.has_segment(spec["stenosis"]["segment"]):
-        raise ConfigError(f"{spec['path']}: field 'stenosis.segment': "
-                          f"{spec['stenosis']['segment']!r} is not in network '{net.name}'")
+        raise net.unknown_segment(spec["stenosis"]["segment"],
+                                  f"{spec['path']}: field 'stenosis.segment'")
     task.update({"scenario": scen.data, "scenario_name": scen.name, "network": doc})
     return task
 

@@ -69,14 +69,11 @@ def _entry(level, run, res, base):
 
 def default_length_mm(scen, segment):
     """Half the segment, at most 10 mm."""
-    from cow_coordinator.run import network_document
-    from cow_network.loader import parse_network
-    from cow_network.variants import apply_variant
+    from cow_network.build import network_for
 
-    doc, path = network_document(scen)
-    net = apply_variant(parse_network(doc, path), scen.variant)
+    net = network_for(scen.anatomy, where=scen.path)
     if not net.has_segment(segment):
-        raise ConfigError(f"sweep: segment {segment!r} is not in network '{net.name}'")
+        raise net.unknown_segment(segment, "sweep")
     return min(10.0, 0.5 * net.segment(segment).length * 1e3)
 
 

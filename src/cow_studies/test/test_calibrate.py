@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from cow_coordinator.api import simulate
-from cow_coordinator.run import network_document
+from cow_network.build import network_document
 from cow_coordinator.scenario import load_scenario
 from cow_network.loader import to_document
 from cow_studies import calibrate as C
@@ -24,7 +24,7 @@ def scen():
 @pytest.fixture(scope="module")
 def targets(scen, tmp_path_factory):
     """Flows of the model at TRUTH (mL/min and shares), SD 1 %."""
-    _, _, net = network_document(scen, parsed=True)
+    _, _, net = network_document(scen.network, scen.path)
     doc = to_document(net)
     params = C.parameters(list(TRUTH), doc)
     res = simulate(scen.replace(network=C.apply(doc, params, list(TRUTH.values()))))

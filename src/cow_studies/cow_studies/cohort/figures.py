@@ -63,6 +63,8 @@ def _reference_rows(df):
 
 def _failed_subjects(df):
     """Variant → the subjects none of whose rows converged or ran (their flows are missing)."""
+    if "status" not in df:
+        return {}
     ok = df[df["status"] != "failed"]["subject"].unique()
     bad = df[~df["subject"].isin(ok)].drop_duplicates("subject")
     return bad["variant"].value_counts().to_dict()

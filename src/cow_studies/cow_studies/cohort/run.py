@@ -58,7 +58,7 @@ def _clean(row, columns):
 def prepare(spec: CohortSpec):
     """The task every subject shares: the base scenario's options and network document, the
     variant edits, the studies and the table's columns — validated against the network."""
-    from cow_coordinator.run import network_document
+    from cow_network.build import network_document
     from cow_coordinator.scenario import load_scenario
     from cow_studies.cohort.subject import columns
 
@@ -66,7 +66,7 @@ def prepare(spec: CohortSpec):
     if scen.stenosis and any(s.kind == "stenosis" for s in spec.studies):
         raise ConfigError(f"{spec.path}: a stenosis study needs a base scenario without a "
                           f"stenosis ({scen.path} has one)")
-    doc, _, net = network_document(scen, parsed=True)
+    doc, _, net = network_document(scen.network, scen.path)
     check_against_network(spec, scen, net)
     present = {s.label for s in net.segments if s.label}
     labels = [lab for lab in SEGMENTS if lab in present]

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 from cow_interfaces.errors import ConfigError
 from cow_interfaces.labels import SEGMENTS
+from cow_interfaces.options import unknown_fields
 
 SCHEMA = "cowsim.cohort/1"
 
@@ -145,11 +146,7 @@ def _num(where, key, v, lo, hi, integer=False):
 
 def _known_keys(where, key, given, allowed):
     """One-line error naming the keys of mapping ``given`` (field ``key``) outside ``allowed``."""
-    unknown = set(given) - set(allowed)
-    if unknown:
-        takes = f"it takes {', '.join(sorted(allowed))}" if allowed else "it takes none"
-        raise ConfigError(f"{where}: field '{key}': unknown key(s) "
-                          f"{', '.join(sorted(map(str, unknown)))} ({takes})")
+    unknown_fields(where, given, sorted(allowed), f"{key}.", what="key")
 
 
 def _distribution(where, key, v, lo, hi):
@@ -279,10 +276,7 @@ def parse_spec(doc, path="<memory>") -> CohortSpec:
     variants are checked against the network by :func:`check_against_network`)."""
     if not isinstance(doc, dict):
         raise ConfigError(f"{path}: a cohort spec is a mapping (subjects, seed, scenario, ...)")
-    unknown = set(doc) - set(KEYS)
-    if unknown:
-        raise ConfigError(f"{path}: unknown field(s) {', '.join(sorted(map(str, unknown)))} "
-                          f"(known: {', '.join(KEYS)})")
+    unknown_fields(path, doc, list(KEYS))
     spec = CohortSpec(path=path)
     spec.subjects = _num(path, "subjects", doc.get("subjects", 200), 1, 10 ** 7, integer=True)
     spec.seed = _num(path, "seed", doc.get("seed", 7), 0, 2 ** 32 - 1, integer=True)

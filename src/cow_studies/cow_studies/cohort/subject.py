@@ -53,7 +53,7 @@ def subject_scenario(task, sample):
     net = apply_variant(net, scale, f"{where}: radius sample")
     data = copy.deepcopy(task["scenario"])
     data["network"] = to_document(net)
-    data["variant"] = list(data.get("variant", [])) + copy.deepcopy(
+    data["variant"] = list(data["variant"]) + copy.deepcopy(
         task["variant_edits"][sample["variant"]])
     if not math.isnan(sample["hr_bpm"]):
         data["heart"]["period_s"] = 60.0 / sample["hr_bpm"]
