@@ -108,7 +108,8 @@ class NetworkAdapter(Adapter):
             raise ContractError("network: the 1D model is disabled in this run")
         if self.cycle is None:
             raise ContractError("network: solve_1d before any solve_cycle")
-        result = self.oned.run_cycle(self.model, self.cycle.pressure, self.period)
+        result = self.oned.run_cycle(self.model, self.cycle.pressure, self.period,
+                                     self.cycle.flow)
         conv = np.array([float(p.get("n", result.cycle)), result.J,
                          float(p.get("cam_iterations", 0)), float(p.get("cam_residual", 0.0)),
                          float(self.mean.stenosis_iterations if self.mean else 0)])

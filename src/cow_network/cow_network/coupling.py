@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cow_interfaces.units import MMHG_PA, ML_M3, RES_MMHG_S_ML
+from cow_network import oned_kernel as K
 from cow_network.oned import OneDSolver
 from cow_network.options import OneDOptions, oned_options
 
@@ -97,10 +98,24 @@ class OneDCoupling:
         self.previous = None if prev is None else OneDCycle(
             **{k: np.asarray(prev[k]) for k in self.PREVIOUS}, cell_steps=0, wall_s=0.0)
 
-    def run_cycle(self, model, node_pressure_mmhg, period) -> CouplingResult:
+    def run_cycle(self, model, node_pressure_mmhg, period, segment_flow_ml_s=None
+                  ) -> CouplingResult:
+        """One 1D cycle driven by the 0D cycle: every segment by the node pressures at its two
+        ends — a tapered one, given the 0D segment flows, by its inflow Q(t) at the inlet and
+        the pressure at its outlet (with a pressure at both ends a widening taper has no state
+        once the drop exceeds its Bernoulli recovery's maximum, R²/(4k) of ΔP = RQ − kQ²,
+        k = ρ/2 (1/A_in² − 1/A_out²): the flow runs away) — then the Eq 9 update."""
         p = np.asarray(node_pressure_mmhg, float) * MMHG_PA
         nt = p.shape[1]
         solver = self.solver
+        ltype, lrow, qtab = None, self.lrow, None
+        tapered = np.flatnonzero(solver.tap)
+        if segment_flow_ml_s is not None and tapered.size:
+            q = np.asarray(segment_flow_ml_s, float)[self.idx[tapered]] * ML_M3
+            ltype = np.where(solver.tap != 0, K.Q_TYPE, K.P_TYPE)
+            lrow = self.lrow.copy()
+            lrow[tapered] = np.arange(tapered.size)
+            qtab = q
         if self.cycle == 0:
             if self.reference == "initial":
                 solver.set_reference_pressure(0.5 * (p[self.lrow, 0] + p[self.rrow, 0]))
@@ -108,7 +123,7 @@ class OneDCoupling:
             else:
                 solver.set_reference_pressure(model.net.reference_pressure)
                 solver.reset_state()
-        cyc = solver.run_cycle(period, nt, p, self.lrow, self.rrow)
+        cyc = solver.run_cycle(period, nt, p, lrow, self.rrow, ltype=ltype, qtab=qtab)
         self.cycle += 1
         r_eff = np.full(len(model.resistance), np.nan)
         r_eff[self.idx] = cyc.r_eff / RES_MMHG_S_ML
