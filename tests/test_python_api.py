@@ -74,7 +74,8 @@ def test_tables_and_waveforms_agree_with_the_summary(tmp_path):
     w = r.waveforms
     assert w.flow_ml_s.shape == (len(seg), len(w.time_s)) == w.pressure_mmHg.shape
     assert np.allclose(w.flow_ml_s.mean(axis=1), seg["mean_flow_ml_s"], rtol=0, atol=1e-12)
-    assert w.units == {"time": "s", "flow": "mL/s", "pressure": "mmHg", "area": "mm^2"}
+    assert w.units == {"time": "s", "flow": "mL/s", "pressure": "mmHg", "area": "mm^2",
+                       "velocity": "cm/s"}
     assert w.midpoint_segments == [] and w.midpoint_flow_ml_s is None       # 1D off
     # the run directory: the files of `cow run` without the recording
     for name in ("summary.json", "flows.csv", "resistances.csv", "scenario.yaml",
@@ -87,7 +88,7 @@ def test_tables_and_waveforms_agree_with_the_summary(tmp_path):
 
 def test_the_1d_midpoint_waveforms_carry_the_0d_flow_and_give_the_velocities():
     """Issue 18: with 1D on, each 1D segment's middle node Q(t), A(t) over the last 1D cycle
-    (/cow/network/oned_midpoint): its cycle-mean flow is the converged 0D flow of the segment
+    (/cow/network/oned_waveforms): its cycle-mean flow is the converged 0D flow of the segment
     (the coupling's fixed point, to its J tolerance), its area near the reference πr², and
     the summary's velocities are Q/A there."""
     r = cowsim.simulate("baseline")

@@ -148,5 +148,5 @@ def test_the_tcd_table_compares_the_baseline_with_published_normals(report):
         m, sd = float(r["normal_mean_cm_s"]), float(r["normal_sd_cm_s"])
         assert (r["band_meets_normal"] == "PASS") == (lo <= m + sd and hi >= m - sd)
     assert base["waveforms"]["RMCA"]["model"] == "1d"
-    assert base["waveforms"]["RMCA"]["waveform"].startswith("1D midpoint")
+    assert base["waveforms"]["RMCA"]["waveform"].startswith("1D middle node")
     assert "Velocities against normal TCD" in page and len(data["tcd"]) == len(rows)

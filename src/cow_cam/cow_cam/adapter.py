@@ -4,10 +4,11 @@ cow_interfaces.adapter).
 
 * ``configure`` (input: /cow/network/topology; params: cam options, the set-points Q_0 [mL/s]
   or none for the set-point mode) → /cow/cam/setpoint when Q_0 is given;
-* ``init`` → the bed law of iteration 0: /cow/cam/outlet_bed and /cow/cam/outlet_pressure
+* ``init`` → the bed law of iteration 0: /cow/cam/outlet_bed, /cow/cam/outlet_compliance
+  [mL/mmHg] and /cow/cam/outlet_pressure
   [mmHg] (at Q_0; in set-point mode, Q_0 unknown, the fixed beds at zero flow: P_v);
 * ``update`` (input: /cow/network/outlet_state [mL/s, mmHg]) → one Eq 5 step of the Eq 6
-  iteration, the same two outputs; ``info`` says whether it converged."""
+  iteration, the same three outputs; ``info`` says whether it converged."""
 from __future__ import annotations
 
 import numpy as np
@@ -63,6 +64,7 @@ class CamAdapter(Adapter):
     @staticmethod
     def _bed_law(upd, info):
         return (Reply(info).add(T.OUTLET_BED.name, bed_array(upd))
+                .add(T.OUTLET_COMPLIANCE.name, upd.compliance)
                 .add(T.OUTLET_PRESSURE.name, upd.p_out))
 
     def on_init(self, p, inputs):

@@ -18,6 +18,7 @@ import numpy as np
 
 from cow_interfaces.errors import ConfigError
 from cow_interfaces.labels import ALL_TERRITORIES
+from cow_network.network import split_weights
 
 P_V = 5.0      # venous pressure, mmHg (Table A2)
 P_IC = 10.0    # intracranial pressure, mmHg (Table A2)
@@ -123,14 +124,6 @@ def check_parameters(p: BedParameters, where: str):
                           f"mL/mmHg; the compliance would become negative under constriction")
     if p.P_ic < 0 or p.P_v < 0:
         raise ConfigError(f"{where}: P_v and P_ic must be >= 0 mmHg")
-
-
-def split_weights(radii) -> np.ndarray:
-    """w_j ∝ r_j³, Σ w_j = 1 (Murray's law: flow ∝ r³)."""
-    r3 = np.asarray(radii, dtype=float) ** 3
-    if np.any(r3 <= 0):
-        raise ConfigError("cam split: outlet radii must be > 0")
-    return r3 / r3.sum()
 
 
 @dataclass

@@ -22,7 +22,8 @@ from functools import cached_property
 import numpy as np
 
 from cow_coordinator.scenario import Scenario, load_scenario
-from cow_coordinator.velocity import midpoint_rows
+from cow_coordinator.velocity import oned_rows
+from cow_interfaces import topics as T
 from cow_interfaces.errors import ConfigError
 from cow_interfaces.labels import SOURCES
 
@@ -39,9 +40,11 @@ class Waveforms:
     ``pressure_mmHg`` (segments × nt, mmHg: the mean of its two end nodes' pressures, the 0D
     network's value along the segment); ``node_pressure_mmHg`` (nodes × nt). ``segments`` and
     ``nodes`` are the ids in array order, ``labels`` the segments' labels ('' if none).
-    With 1D on, ``midpoint_segments`` (the 1D segments' ids) and their middle node's
-    ``midpoint_flow_ml_s`` and ``midpoint_area_mm2`` (1D segments × nt) over the last 1D cycle
-    (/cow/network/oned_midpoint); empty with 1D off."""
+    With 1D on, ``oned_segments`` (the ids of the segments resolved in 1D) and ``oned``: their
+    P (mmHg), Q (mL/s), A (mm²) and U = Q/A (cm/s) at the inlet, middle and outlet node over
+    the last 1D cycle (1D segments × place × field × nt; /cow/network/oned_waveforms;
+    :meth:`oned_waveform` by label); ``midpoint_segments``, ``midpoint_flow_ml_s`` and
+    ``midpoint_area_mm2`` are its middle-node Q and A. Empty with 1D off."""
 
     time_s: np.ndarray
     segments: list
@@ -50,16 +53,38 @@ class Waveforms:
     flow_ml_s: np.ndarray
     pressure_mmHg: np.ndarray
     node_pressure_mmHg: np.ndarray
-    midpoint_segments: list = field(default_factory=list)
-    midpoint_flow_ml_s: np.ndarray | None = None
-    midpoint_area_mm2: np.ndarray | None = None
+    oned_segments: list = field(default_factory=list)
+    oned: np.ndarray | None = None
     units: dict = field(default_factory=lambda: {"time": "s", "flow": "mL/s",
-                                                 "pressure": "mmHg", "area": "mm^2"})
+                                                 "pressure": "mmHg", "area": "mm^2",
+                                                 "velocity": "cm/s"})
+    PLACES = T.PLACES
+    FIELDS = tuple(f for f, _ in T.ONED_WAVEFORMS.axes[2].fields)
 
     def segment(self, key):
         """(flow mL/s, pressure mmHg) waveforms of a segment by label or id."""
         i = self.labels.index(key) if key in self.labels else self.segments.index(key)
         return self.flow_ml_s[i], self.pressure_mmHg[i]
+
+    def oned_waveform(self, key) -> dict:
+        """A 1D segment's waveforms by label or id: {field: {place: (nt,)}} with fields P
+        (mmHg), Q (mL/s), A (mm²), U (cm/s) and places inlet, middle, outlet."""
+        sid = self.segments[self.labels.index(key)] if key in self.labels else key
+        k = self.oned_segments.index(sid)
+        return {f: {p: self.oned[k, j, m] for j, p in enumerate(self.PLACES)}
+                for m, f in enumerate(self.FIELDS)}
+
+    @property
+    def midpoint_segments(self) -> list:
+        return self.oned_segments
+
+    @property
+    def midpoint_flow_ml_s(self):
+        return None if self.oned is None else self.oned[:, 1, 1]
+
+    @property
+    def midpoint_area_mm2(self):
+        return None if self.oned is None else self.oned[:, 1, 2]
 
 
 @dataclass
@@ -180,16 +205,15 @@ class Result:
         b = [nidx[s["to"]] for s in topo["segments"]]
         p = rec.node_pressure
         nt = rec.segment_flow.shape[1]
-        mid = rec.oned_midpoint
+        wf = rec.oned_waveforms
         return Waveforms(np.arange(nt) * (rec.period / nt),
                          [s["id"] for s in topo["segments"]],
                          [s.get("label") or "" for s in topo["segments"]],
                          [n["id"] for n in topo["nodes"]], np.array(rec.segment_flow),
                          0.5 * (p[a] + p[b]), np.array(p),
-                         [] if mid is None else [topo["segments"][i]["id"]
-                                                 for i in midpoint_rows(topo)],
-                         None if mid is None else np.array(mid[:, 0]),
-                         None if mid is None else np.array(mid[:, 1]))
+                         [] if wf is None else [topo["segments"][i]["id"]
+                                                for i in oned_rows(topo)],
+                         None if wf is None else np.array(wf))
 
     @property
     def heart(self) -> dict:

@@ -345,23 +345,26 @@ def velocity_waveforms(rec, summ, path, title):
     """v(t) over the cycle of the vessels clinicians measure (cow_coordinator.velocity: the 1D
     midpoint Q/A of a 1D segment, the 0D cycle's Q over πr² of a 0D one), each with its PI and
     RI."""
-    from cow_coordinator.velocity import SHORT, vessel_velocities
+    from cow_coordinator.velocity import SHORT, vessel_waveforms
 
-    vel = vessel_velocities(rec.topology, rec.segment_flow, rec.oned_midpoint)
+    vel = vessel_waveforms(rec.topology, rec.segment_flow, rec.node_pressure,
+                           rec.oned_waveforms)
     labs = [lab for lab in summ.get("waveforms", {}) if lab in vel]
     if not labs:
         return
-    fig, ax = plt.subplots(figsize=(7.5, 4.6))
+    fig, ax = plt.subplots(figsize=(8.0, 6.0))
     for lab in labs:
         v = vel[lab][0]
         t = np.arange(len(v)) * rec.period / len(v)
         w = summ["waveforms"][lab]
         ax.plot(t, v, lw=1.3,
-                label=f"{lab} ({SHORT[vel[lab][1]]})  PI {w['pi']:.2f}  RI {w['ri']:.2f}")
+                label=f"{lab} ({SHORT[vel[lab][2]]})  PI {w['pi']:.2f}  RI {w['ri']:.2f}")
     ax.set_xlabel("time in the cycle (s)")
     ax.set_ylabel("cross-sectional mean velocity Q/A (cm/s)")
     ax.set_title(title, fontsize=10)
-    ax.legend(fontsize=7, ncol=2)
+    # below the axes, where it covers no peak
+    ax.legend(fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.13),
+              frameon=False)
     fig.tight_layout()
     return _save(fig, path)
 

@@ -77,6 +77,7 @@ class Condition:
     cam: dict                    # cam configure params except set-points
     setpoint_mode: bool          # CAM at fixed beds; the final outlet flows become Q_0
     oned: bool
+    cam_compliance: bool         # the network reads /cow/cam/outlet_compliance
 
 
 @dataclass
@@ -222,16 +223,19 @@ class RunMachine:
                          expects=(T.AORTIC_PRESSURE.name,),
                          iteration=f"{self.condition.name}:{res.outer_iterations}")
 
+    def _cam_outputs(self):
+        bed = (T.OUTLET_PRESSURE.name, T.OUTLET_BED.name)
+        return bed + (T.OUTLET_COMPLIANCE.name,) if self.condition.cam_compliance else bed
+
     def _cam_init(self):
         self.result.cam_iterations.append(0)
-        return self._req(Phase.CAM_INIT, "cam", NP.INIT, {},
-                         expects=(T.OUTLET_PRESSURE.name, T.OUTLET_BED.name),
+        return self._req(Phase.CAM_INIT, "cam", NP.INIT, {}, expects=self._cam_outputs(),
                          iteration=self._it())
 
     def _bc_inputs(self):
         res = self.result
-        return {T.AORTIC_PRESSURE.name: res.heart_rid, T.OUTLET_PRESSURE.name: res.cam_rid,
-                T.OUTLET_BED.name: res.cam_rid}
+        return {T.AORTIC_PRESSURE.name: res.heart_rid, **{t: res.cam_rid
+                                                          for t in self._cam_outputs()}}
 
     def _network_mean(self):
         return self._req(Phase.NETWORK_MEAN, "network", NP.SOLVE_MEAN, self._bc_inputs(),
@@ -240,8 +244,7 @@ class RunMachine:
     def _cam_update(self):
         return self._req(Phase.CAM_UPDATE, "cam", NP.UPDATE,
                          {T.OUTLET_STATE.name: self.result.mean_rid},
-                         expects=(T.OUTLET_PRESSURE.name, T.OUTLET_BED.name),
-                         iteration=self._it())
+                         expects=self._cam_outputs(), iteration=self._it())
 
     def _network_cycle(self):
         return self._req(Phase.NETWORK_CYCLE, "network", NP.SOLVE_CYCLE, self._bc_inputs(),
@@ -254,7 +257,7 @@ class RunMachine:
         return self._req(Phase.ONED, "network", NP.SOLVE_1D, {},
                          {"n": res.outer_iterations, "cam_iterations": res.cam_iterations[-1],
                           "cam_residual": res.cam_residuals[-1] if res.cam_residuals else 0.0},
-                         expects=(T.CONVERGENCE.name, T.ONED_MIDPOINT.name),
+                         expects=(T.CONVERGENCE.name, T.ONED_WAVEFORMS.name),
                          iteration=self._it())
 
     def _check(self):

@@ -46,7 +46,8 @@ class RunRecord:
     warnings: list = field(default_factory=list)
     segment_resistance: np.ndarray | None = None   # (segments,) final 0D R, mmHg·s/mL
     outlet_bed: np.ndarray | None = None           # (outlets, 3) final bed law dPdQ, R, Q
-    oned_midpoint: np.ndarray | None = None        # (1D segments, {Q mL/s, A mm²}, nt), last
+    #: (1D segments, place, {P mmHg, Q mL/s, A mm², U cm/s}, nt) of the last 1D cycle
+    oned_waveforms: np.ndarray | None = None
 
     @property
     def mean_flow(self) -> np.ndarray:
@@ -125,8 +126,8 @@ def summary(rec: RunRecord) -> dict:
         "run": {"mode": rec.mode, "domain_id": rec.domain_id, "node_start": rec.node_start},
         "mass_residual": mass_residual(rec),
         "boundary_conditions": boundary_conditions(rec),
-        "waveforms": velocity.waveform_block(rec.topology, rec.segment_flow,
-                                             rec.oned_midpoint),
+        "waveforms": velocity.waveform_block(rec.topology, rec.segment_flow, rec.node_pressure,
+                                             rec.period, rec.oned_waveforms),
     }
     if scen.cam.enabled:
         # the Eq 6 iterations of each outer iteration; with CAM off the CAM node supplies the

@@ -102,11 +102,11 @@ def build_plan(scen, document, network_file, outlet_nodes, baseline_result=None)
     conditions to run — the scenario alone (its own anatomy is the baseline, or the set-points
     are given), or the baseline anatomy first — with every node's configure parameters."""
     heart = heart_params(scen)
-    oned = scen.oned.enabled
+    oned, c_a = scen.oned.enabled, scen.oned.needs_cam_compliance
     base_cond = Condition("baseline", network_params(scen, document, network_file, True),
-                          heart, cam_params(scen, enabled=False), True, oned)
+                          heart, cam_params(scen, enabled=False), True, oned, c_a)
     target = Condition("scenario", network_params(scen, document, network_file), heart,
-                       cam_params(scen), False, oned)
+                       cam_params(scen), False, oned, c_a)
     setpoints, baseline_flows = None, None
     baseline = scen.cam.baseline
     if baseline_result is not None:

@@ -46,6 +46,8 @@ def progress_line(machine, t0) -> str:
 #: the numba kernels of each part of the model: (module, the modules of the compiled functions
 #: it calls, when the run needs it)
 KERNELS = (("cow_network.oned_kernel", ("cow_network.tube_law",), lambda scen: scen.oned.enabled),
+           ("cow_network.network_kernel", ("cow_network.tube_law", "cow_network.oned_kernel"),
+            lambda scen: scen.oned.enabled and scen.oned.mode == "network"),
            ("cow_heart.closed_loop", ("cow_heart.elastance",),
             lambda scen: scen.heart.mode == "model"))
 
@@ -554,7 +556,7 @@ def _record(scen, plan, machine, transport, source, baseline_flows, mode, did, n
         warnings=list(transport.bad_inputs[:20]),
         segment_resistance=_values(store.get(T.SEGMENT_RESISTANCE.name, res.cycle_rid)),
         outlet_bed=_values(store.get(T.OUTLET_BED.name, res.cam_rid)),
-        oned_midpoint=_values(store.get(T.ONED_MIDPOINT.name, res.oned_rid)))
+        oned_waveforms=_values(store.get(T.ONED_WAVEFORMS.name, res.oned_rid)))
 
 
 def _values(msg):

@@ -1,34 +1,44 @@
-"""The flow-velocity indices clinicians measure with transcranial Doppler and PC-MRI, from a
-run's converged cycle (summary.json ``waveforms``; docs/model.md, "Velocity waveforms").
+"""The waveforms clinicians measure with transcranial Doppler, PC-MRI and tonometry, from a run's
+converged cycle (summary.json ``waveforms``; docs/model.md, "Waveforms as outputs").
 
-For each vessel of :data:`VESSELS` present, the cross-sectional mean velocity v(t) over the
-cycle, and from it
+For each vessel of :data:`VESSELS` present, the cross-sectional mean velocity v(t) and the
+pressure p(t) at its middle over the cycle, and from them
 
     v_mean = (1/T)∫v dt,  v_sys = max v (peak systolic),  v_dia = min v (end-diastolic: the foot
     of the next systolic upstroke of a periodic waveform),
-    PI = (v_sys − v_dia)/v_mean  (Gosling & King 1974),  RI = (v_sys − v_dia)/v_sys  (Pourcelot).
+    PI = (v_sys − v_dia)/v_mean  (Gosling & King 1974),  RI = (v_sys − v_dia)/v_sys  (Pourcelot),
+    pulse pressure = max p − min p,
+    transit time = the foot of p(t) there minus the foot of the root's (the aortic node's)
+    P_ao(t), each foot by the intersecting-tangent method (the tangent at the steepest upstroke
+    meets the minimum before it; :func:`foot_time`),
 
-Where the waveform comes from (``waveform`` in the block):
+and, for a segment resolved in 1D, its wave speed c₀ (the tube law at the reference area).
 
-* a 1D segment: v(t) = Q(t)/A(t) at its middle node over the last 1D cycle of the run
-  (/cow/network/oned_midpoint; Eq 8 with the wall's compliance, so its own shape);
-* a 0D segment (or a run with 1D off): Q(t) of the 0D network's converged cycle over the
-  reference area πr² (the equivalent radius of a taper). The 0D network is resistive from the
-  aortic node to the beds, so this is the shape of P_ao(t) − P_v: it has no waveform of its own
-  and every 0D vessel has the same PI.
+Where the waveforms come from (``waveform`` in the block):
+
+* a segment resolved in 1D: v(t) = Q(t)/A(t) and p(t) at its middle node over the last 1D cycle
+  of the run (/cow/network/oned_waveforms; Eq 8 with the wall's compliance, so its own shape);
+* another segment (or a run with 1D off): Q(t) of the converged cycle over the reference area
+  πr² (the equivalent radius of a taper) and the mean of its end nodes' pressures. In the
+  per-segment mode the 0D network is resistive from the aortic node to the beds, so this is
+  the shape of P_ao(t) − P_v: no waveform of its own, no transit time.
 
 TCD measures the velocity of the fastest blood (the spectral envelope): between the
 cross-sectional mean (a flat profile) and twice it (a parabolic one); :func:`tcd_comparison`
 compares with published normal values on that interval. PI and RI are ratios and compare
-directly. Velocities in cm/s, flows in mL/s, areas in mm²."""
+directly. Velocities in cm/s, flows in mL/s, areas in mm², pressures in mmHg, times in s."""
 from __future__ import annotations
 
 import math
 
 import numpy as np
 
-#: the vessels clinicians insonate or measure (TCD windows, PC-MRI planes)
-VESSELS = ("RICA", "LICA", "BA", "RMCA", "LMCA", "RA1", "LA1", "RP1", "LP1")
+#: the vessels clinicians insonate or measure (TCD windows, PC-MRI planes, the neck)
+VESSELS = ("RCCA", "LCCA", "RICA", "LICA", "RVA", "LVA", "BA", "RMCA", "LMCA", "RA1", "LA1",
+           "RP1", "LP1")
+#: the places along a 1D segment (/cow/network/oned_waveforms) and its fields
+INLET, MIDDLE, OUTLET = 0, 1, 2
+P_, Q_, A_, U_ = 0, 1, 2, 3
 
 
 def indices(v) -> dict:
@@ -47,53 +57,100 @@ def velocity_cm_s(flow_ml_s, radius_m):
     return np.asarray(flow_ml_s, float) / area_cm2
 
 
-def midpoint_velocity_cm_s(flow_ml_s, area_mm2):
-    """Q(t)/A(t): mL/s over mm² → cm/s."""
-    return np.asarray(flow_ml_s, float) / (np.asarray(area_mm2, float) * 1e-2)
+def foot_time(p, period) -> float:
+    """The foot of a periodic pressure waveform (uniform samples over ``period``) by the
+    intersecting-tangent method: the tangent at the steepest upstroke (its time and slope to a
+    fraction of a sample by a parabola through the three largest central slopes) meets the
+    horizontal through the minimum of the half cycle before it. s, in [0, period)."""
+    p = np.asarray(p, float)
+    nt = p.shape[0]
+    dt = period / nt
+    dp = (np.roll(p, -1) - np.roll(p, 1)) / (2.0 * dt)
+    i = int(np.argmax(dp))
+    ym, y0, yp = dp[(i - 1) % nt], dp[i], dp[(i + 1) % nt]
+    den = ym - 2.0 * y0 + yp
+    off = 0.5 * (ym - yp) / den if den < 0 else 0.0
+    off = min(max(off, -0.5), 0.5)
+    slope = y0 - 0.25 * (ym - yp) * off
+    t_tan = (i + off) * dt
+    p_tan = np.interp(t_tan, np.arange(nt + 1) * dt, np.append(p, p[0]), period=period)
+    before = p[[(i - k) % nt for k in range(nt // 2 + 1)]]
+    if not slope > 0:
+        return math.nan
+    return float((t_tan - (p_tan - before.min()) / slope) % period)
+
+
+def transit_time(p, p_root, period) -> float:
+    """The foot of ``p`` after the foot of ``p_root`` (s, in [−T/2, T/2))."""
+    d = foot_time(p, period) - foot_time(p_root, period)
+    return float((d + 0.5 * period) % period - 0.5 * period)
 
 
 #: what a vessel's waveform is (summary.json ``waveform``) → its short name in figure legends
-MIDPOINT = "1D midpoint Q(t)/A(t), last 1D cycle"
+MIDPOINT = "1D middle node Q(t)/A(t) and P(t), last 1D cycle"
 CYCLE_0D = "0D cycle flow over the reference area (the shape of P_ao - P_v)"
-SHORT = {MIDPOINT: "1D midpoint", CYCLE_0D: "0D cycle"}
+SHORT = {MIDPOINT: "1D middle node", CYCLE_0D: "0D cycle"}
 
 
-def midpoint_rows(topology) -> dict:
-    """Segment index → its row in /cow/network/oned_midpoint (the topology's 1D segments, in
-    order)."""
+def oned_rows(topology) -> dict:
+    """Segment index → its row in /cow/network/oned_waveforms (the topology's segments marked
+    ``oned``, in order)."""
     return {i: k for k, i in enumerate(i for i, s in enumerate(topology["segments"])
-                                       if s["model"] == "1d")}
+                                       if s.get("oned"))}
 
 
-def vessel_velocities(topology, segment_flow, oned_midpoint=None) -> dict:
-    """Per vessel of :data:`VESSELS` present: (v(t) cm/s, forward; what the waveform is).
-    ``oned_midpoint``: (1D segments, {Q mL/s, A mm²}, nt) of /cow/network/oned_midpoint, rows
-    the topology's 1D segments in order (None: every vessel from the 0D cycle)."""
+def vessel_waveforms(topology, segment_flow, node_pressure, oned_waveforms=None) -> dict:
+    """Per vessel of :data:`VESSELS` present: (v(t) cm/s, forward; p(t) mmHg at its middle;
+    what the waveform is). ``oned_waveforms``: /cow/network/oned_waveforms (None: every vessel
+    from the cycle's segment flows and node pressures)."""
     out = {}
     segs = topology["segments"]
+    nidx = {n["id"]: k for k, n in enumerate(topology["nodes"])}
     where = {s.get("label"): i for i, s in enumerate(segs) if s.get("label")}
-    row = midpoint_rows(topology)
+    row = oned_rows(topology)
     for lab in VESSELS:
         if lab not in where:
             continue
         i = where[lab]
-        if oned_midpoint is not None and i in row:
-            v = midpoint_velocity_cm_s(oned_midpoint[row[i], 0], oned_midpoint[row[i], 1])
+        if oned_waveforms is not None and i in row:
+            v = oned_waveforms[row[i], MIDDLE, U_]
+            p = oned_waveforms[row[i], MIDDLE, P_]
             what = MIDPOINT
         else:
             v = velocity_cm_s(segment_flow[i], segs[i]["radius_mm"] * 1e-3)
+            p = 0.5 * (node_pressure[nidx[segs[i]["from"]]] + node_pressure[nidx[segs[i]["to"]]])
             what = CYCLE_0D
-        out[lab] = (-v if np.mean(v) < 0 else v), what   # a vessel flowing against its + sense
+        out[lab] = (-v if np.mean(v) < 0 else v), np.asarray(p, float), what
     return out
 
 
-def waveform_block(topology, segment_flow, oned_midpoint=None) -> dict:
-    """summary.json ``waveforms``: per vessel of :data:`VESSELS` present, its indices, the
-    segment's model (0d/1d) and what the waveform is (:func:`vessel_velocities`)."""
-    model = {s.get("label"): s["model"] for s in topology["segments"]}
-    return {lab: {**indices(v), "model": model[lab], "waveform": what}
-            for lab, (v, what) in vessel_velocities(topology, segment_flow,
-                                                    oned_midpoint).items()}
+def root_pressure(topology, node_pressure):
+    """P_ao(t) of the run (its aortic node's), or None without one."""
+    ao = topology.get("aortic_node")
+    if ao is None:
+        return None
+    nidx = {n["id"]: k for k, n in enumerate(topology["nodes"])}
+    return np.asarray(node_pressure[nidx[ao]], float)
+
+
+def waveform_block(topology, segment_flow, node_pressure, period, oned_waveforms=None) -> dict:
+    """summary.json ``waveforms``: per vessel of :data:`VESSELS` present, its velocity indices,
+    pulse pressure, transit time from the root (None without an aortic node), wave speed (a 1D
+    segment), the segment's model in the run (1d: resolved in 1D — in ``oned.mode: network``
+    also a segment of ``network_model: 1d``) and what the waveform is (:func:`vessel_waveforms`)."""
+    segs = topology["segments"]
+    by_label = {s.get("label"): s for s in segs}
+    root = root_pressure(topology, node_pressure)
+    out = {}
+    for lab, (v, p, what) in vessel_waveforms(topology, segment_flow, node_pressure,
+                                              oned_waveforms).items():
+        s = by_label[lab]
+        out[lab] = {**indices(v), "pulse_pressure_mmHg": float(np.max(p) - np.min(p)),
+                    "transit_time_s": None if root is None else transit_time(p, root, period),
+                    "wave_speed_m_s": s.get("wave_speed_m_s"),
+                    "model": "1d" if s.get("oned") else s["model"],
+                    "waveform": what}
+    return out
 
 
 def tcd_normals() -> list:

@@ -13,14 +13,16 @@ from cow_coordinator.run import stale_kernels
 
 
 def warm() -> list:
-    """Compile (or load) every kernel: one short 1D cycle and one closed-loop heart cycle."""
+    """Compile (or load) every kernel: one short 1D cycle, a few steps of the coupled 1D
+    network and one closed-loop heart cycle."""
     todo = stale_kernels(drop=True)
     if not todo:
         return []
     from cow_heart.build import build_heart
-    from cow_network.oned import warm_up
+    from cow_network import oned, oned_network
 
-    warm_up()
+    oned.warm_up()
+    oned_network.warm_up()
     build_heart({"mode": "model"}, 100).cycle()
     return todo
 

@@ -61,6 +61,8 @@ def test_the_notice_names_the_kernels_a_run_needs(monkeypatch):
     line = compile_notice(load_scenario("baseline"), out)
     assert "oned_kernel" in line and "closed_loop" in line and out.getvalue() == line + "\n"
     assert [os.path.basename(f) for f in dropped] == ["oned_kernel.py", "closed_loop.py"]
+    net = compile_notice(load_scenario("baseline", oned={"mode": "network"}), io.StringIO())
+    assert "network_kernel" in net and "oned_kernel" in net      # the network's and its parts'
     zerod = load_scenario("baseline", oned={"enabled": False}, heart={"mode": "prescribed"})
     assert compile_notice(zerod, io.StringIO()) is None     # nothing to compile
     monkeypatch.setattr(R, "cache_is_stale", lambda source, depends=(): False)
@@ -69,7 +71,8 @@ def test_the_notice_names_the_kernels_a_run_needs(monkeypatch):
 
 def test_make_test_compiles_every_stale_kernel_once(monkeypatch):
     """`python -m cow_coordinator.warm` (make test's first step) compiles the kernels of every
-    model part when their cache is stale — a 1D cycle and a closed-loop heart cycle — and does
+    model part when their cache is stale — a 1D cycle, the coupled network's steps and a
+    closed-loop heart cycle — and does
     nothing when it is current."""
     import cow_coordinator.run as R
     from cow_coordinator import warm
@@ -82,12 +85,14 @@ def test_make_test_compiles_every_stale_kernel_once(monkeypatch):
             calls.append("cycle")
 
     monkeypatch.setattr("cow_network.oned.warm_up", lambda: calls.append("oned"))
+    monkeypatch.setattr("cow_network.oned_network.warm_up", lambda: calls.append("network"))
     monkeypatch.setattr("cow_heart.build.build_heart",
                         lambda p, n: calls.append(("heart", p["mode"], n)) or Heart())
     monkeypatch.setattr(R, "cache_is_stale", lambda source, depends=(): True)
-    assert warm.warm() == ["cow_network.oned_kernel", "cow_heart.closed_loop"]
-    assert calls == ["oned_kernel.py", "closed_loop.py", "oned", ("heart", "model", 100),
-                     "cycle"]
+    assert warm.warm() == ["cow_network.oned_kernel", "cow_network.network_kernel",
+                           "cow_heart.closed_loop"]
+    assert calls == ["oned_kernel.py", "network_kernel.py", "closed_loop.py", "oned", "network",
+                     ("heart", "model", 100), "cycle"]
     calls.clear()
     monkeypatch.setattr(R, "cache_is_stale", lambda source, depends=(): False)
     assert warm.warm() == [] and calls == []

@@ -49,6 +49,7 @@ class FakeTransport(Transport):
             self._cam_k = 0 if req.phase == "init" else self._cam_k + 1
             self._put(T.OUTLET_PRESSURE.name, rid, np.full(N_OUT, 50.0))
             self._put(T.OUTLET_BED.name, rid, np.ones((N_OUT, 3)))
+            self._put(T.OUTLET_COMPLIANCE.name, rid, np.full(N_OUT, 0.01))
             if req.phase == "update":
                 return {"k": self._cam_k, "residual": 10.0 ** -self._cam_k,
                         "converged": self._cam_k >= self.cam_updates, "worst_outlet": "o1"}
@@ -66,11 +67,12 @@ class FakeTransport(Transport):
 
 
 def plan(conditions=1, oned=True, closed_loop=False, max_outer=10, checkpoints=False,
-         inversion=True, phase_timeout_s=42.0):
-    conds = [Condition("baseline", {"net": 1}, {"mode": "m"}, {"enabled": False}, True, oned)]
+         inversion=True, phase_timeout_s=42.0, cam_compliance=False):
+    conds = [Condition("baseline", {"net": 1}, {"mode": "m"}, {"enabled": False}, True, oned,
+                       cam_compliance)]
     if conditions == 2:
         conds.append(Condition("scenario", {"net": 2}, {"mode": "m"}, {"enabled": True}, False,
-                               oned))
+                               oned, cam_compliance))
     return Plan(conds, {"lambda1": 1.0, "ensemble": {"members": 0}} if inversion else None,
                 max_outer=max_outer,
                 oned_tolerance=0.01, closed_loop=closed_loop, heart_tolerance=1e-3,
@@ -108,6 +110,17 @@ def test_inputs_name_the_request_ids_they_read():
     assert mean[3] == {T.AORTIC_PRESSURE.name: heart_rid, T.OUTLET_PRESSURE.name: cam_init_rid,
                        T.OUTLET_BED.name: cam_init_rid}
     assert by[("cam", "configure")][3] == {T.TOPOLOGY.name: 2}      # the network's configure
+
+
+def test_the_coupled_network_reads_the_cams_compliances_from_the_same_request():
+    """oned.mode network with bed_compliance cam: the network's solves name
+    /cow/cam/outlet_compliance of the CAM request that gave the bed law, and the machine waits
+    for it; without, a CAM that publishes only the bed law and pressures (protocol 1) will do."""
+    m, t = run(plan(inversion=False, cam_compliance=True),
+               FakeTransport(J=(0.001,), cam_updates=1))
+    by = {(s[1], s[2]): s for s in t.sent}
+    cam_rid = max(i + 1 for i, s in enumerate(t.sent) if s[1] == "cam")
+    assert by[("network", "solve_cycle")][3][T.OUTLET_COMPLIANCE.name] == cam_rid
 
 
 def test_without_1d_one_outer_iteration_converges():

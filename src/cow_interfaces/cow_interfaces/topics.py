@@ -112,6 +112,10 @@ OUTLET_BED = ArrayTopic(
     "nonneg",
     "per outlet: the bed law linearised at flow Q (P = P_outlet + dPdQ (Q' - Q): the Newton "
     "step of the Eq 6 iteration) and the bed's instantaneous resistance R = R_sa + R_v")
+OUTLET_COMPLIANCE = ArrayTopic(
+    "/cow/cam/outlet_compliance", (Axis("outlet"),), "mL/mmHg", "nonneg",
+    "per outlet: the bed's arteriolar compliance C_a (Eq 5b; 0 for a fixed outlet model), with "
+    "/cow/cam/outlet_bed (same request id); the coupled 1D network's outlet Windkessels use it")
 CAM_SETPOINT = ArrayTopic(
     "/cow/cam/setpoint", (Axis("outlet"),), "mL/s", "positive",
     "Q_outlet,0: autoregulation set-point flow per outlet (baseline run)")
@@ -130,12 +134,16 @@ CONVERGENCE = ArrayTopic(
                            ("cam_residual", "mmHg"), ("stenosis_iterations", "1"))),),
     "", "nonneg",
     "outer iteration n, J_n of Eq 10, CAM iterations and residual of the last inner loop")
-ONED_MIDPOINT = ArrayTopic(
-    "/cow/network/oned_midpoint",
-    (Axis("segment_1d"), Axis("field", fields=(("Q", "mL/s"), ("A", "mm^2"))), TIME), "",
-    "any",
-    "Q(t) and A(t) at the middle node of every 1D segment (rows: the topology's 1D segments in "
-    "order) over the last 1D cycle (Eq 8)")
+#: the places of /cow/network/oned_waveforms
+PLACES = ("inlet", "middle", "outlet")
+ONED_WAVEFORMS = ArrayTopic(
+    "/cow/network/oned_waveforms",
+    (Axis("segment_1d"), Axis("place", fields=tuple((p, "1") for p in PLACES)),
+     Axis("field", fields=(("P", "mmHg"), ("Q", "mL/s"), ("A", "mm^2"), ("U", "cm/s"))), TIME),
+    "", "any",
+    "P(t), Q(t), A(t) and the cross-sectional mean velocity U = Q/A at the inlet, middle and "
+    "outlet node of every 1D segment (rows: the topology's segments marked oned, in order) "
+    "over the last 1D cycle (Eq 8)")
 PATH_FLOW = ArrayTopic(
     "/cow/inversion/path_flow", (Axis("path"),), "mL/s", "nonneg",
     "x_p of Eq 15")
@@ -150,8 +158,9 @@ ENSEMBLE = ArrayTopic(
     "", "nonneg", "Appendix B ensemble statistics per path")
 
 ARRAY_TOPICS = {t.name: t for t in (
-    AORTIC_PRESSURE, CEREBRAL_INFLOW, OUTLET_STATE, OUTLET_PRESSURE, OUTLET_BED, CAM_SETPOINT,
-    SEGMENT_FLOW, NODE_PRESSURE, SEGMENT_RESISTANCE, CONVERGENCE, ONED_MIDPOINT, PATH_FLOW, ATTRIBUTION,
+    AORTIC_PRESSURE, CEREBRAL_INFLOW, OUTLET_STATE, OUTLET_PRESSURE, OUTLET_BED, OUTLET_COMPLIANCE,
+    CAM_SETPOINT,
+    SEGMENT_FLOW, NODE_PRESSURE, SEGMENT_RESISTANCE, CONVERGENCE, ONED_WAVEFORMS, PATH_FLOW, ATTRIBUTION,
     ENSEMBLE)}
 #: the fixed JSON topics; every node's status topic is one more (:func:`node_status`)
 JSON_TOPICS = {t.name: t for t in (TOPOLOGY, COMMAND, STATUS, PATHS, HEART_METRICS)}

@@ -3,13 +3,17 @@ solve_1d (pure; the ROS 2 shell and the in-process transport call it — cow_int
 
 * ``configure`` (params: network document or path, variant, stenosis, samples, oned options,
   condition) → /cow/network/topology;
-* ``solve_mean`` (inputs: aortic pressure [mmHg], the CAM's outlet pressure [mmHg] and bed law)
+* ``solve_mean`` (inputs: aortic pressure [mmHg], the CAM's outlet pressure [mmHg] and bed law,
+  and its compliances [mL/mmHg] for ``oned.mode: network`` with ``bed_compliance: cam``)
   → /cow/network/outlet_state: the cycle-mean outlet flow [mL/s] and pressure [mmHg];
 * ``solve_cycle`` (same inputs) → segment flows [mL/s], node pressures [mmHg], cerebral inflow
   [mL/s] over one cycle and the segment resistances [mmHg·s/mL] (Eq 1, 2, 7, 11);
-* ``solve_1d`` → one 1D cycle driven by the last cycle's node pressures, the Eq 9 update,
+* ``solve_1d`` → the 1D solve (``oned.mode: segments``: one cycle of each 1D segment driven
+  by the last cycle's node pressures; ``network``: the coupled 1D network's periodic state
+  under the heart's P_ao(t) and the Windkessel beds), the Eq 9 update,
   /cow/network/convergence (n, J_n of Eq 10, CAM iterations and residual) and
-  /cow/network/oned_midpoint (Q [mL/s] and A [mm²] at each 1D segment's middle node)."""
+  /cow/network/oned_waveforms (P [mmHg], Q [mL/s], A [mm²], U [cm/s] at each 1D segment's
+  inlet, middle and outlet node)."""
 from __future__ import annotations
 
 import numpy as np
@@ -17,7 +21,6 @@ import numpy as np
 from cow_interfaces import topics as T
 from cow_interfaces.adapter import Adapter, Reply, param
 from cow_interfaces.errors import ContractError
-from cow_interfaces.units import ML_M3
 from cow_network.build import model_for
 from cow_network.conversions import bed_law, topology_payload
 
@@ -56,7 +59,7 @@ class NetworkAdapter(Adapter):
             raise ContractError(f"topic {topic}: {msg.shape[0]} samples, run uses {self.samples}")
         if topic == T.OUTLET_PRESSURE.name and msg.shape != (n_out,):
             raise ContractError(f"topic {topic}: {msg.shape[0]} outlets, network has {n_out}")
-        if topic == T.OUTLET_BED.name and msg.shape[0] != n_out:
+        if topic in (T.OUTLET_BED.name, T.OUTLET_COMPLIANCE.name) and msg.shape[0] != n_out:
             raise ContractError(f"topic {topic}: {msg.shape[0]} outlets, network has {n_out}")
 
     def _require_model(self):
@@ -70,13 +73,18 @@ class NetworkAdapter(Adapter):
         if p_ao is None or p_out is None or bed is None:
             raise ContractError("network: command does not name its aortic pressure and CAM "
                                 "inputs")
-        return p_ao, bed_law(p_out, bed, self.model.n_outlets)
+        c_a = inputs.get(T.OUTLET_COMPLIANCE.name)
+        if c_a is None and self.oned is not None and self.oned.opts.needs_cam_compliance:
+            raise ContractError(f"network: oned.bed_compliance cam needs topic "
+                                f"{T.OUTLET_COMPLIANCE.name}; the command does not name it")
+        return p_ao, bed_law(p_out, bed, self.model.n_outlets, c_a)
 
     def on_configure(self, p, inputs):
         self.samples = int(param(p, "samples", self.name, "configure"))
         self.model, self.oned = model_for(p)
         self.cycle, self.mean = None, None
-        topo = topology_payload(self.model, param(p, "condition", self.name, "configure"))
+        topo = topology_payload(self.model, param(p, "condition", self.name, "configure"),
+                                self.oned)
         return (Reply({"segments": len(self.model.net.segments),
                        "outlets": self.model.n_outlets}).add(T.TOPOLOGY.name, topo))
 
@@ -93,7 +101,11 @@ class NetworkAdapter(Adapter):
         self._require_model()
         p_ao, bed = self._bc(inputs)
         mean = self.model.solve_mean(float(p_ao.values.mean()), bed, nt=len(p_ao.values))
-        cyc = self.model.solve_cycle(p_ao.values, bed, mean, p_ao.period)
+        self.mean = mean
+        if self.oned is not None and self.oned.mode == "network":
+            cyc = self.oned.cycle(self.model, p_ao.values, bed, mean, p_ao.period)
+        else:
+            cyc = self.model.solve_cycle(p_ao.values, bed, mean, p_ao.period)
         self.cycle, self.period = cyc, p_ao.period
         return (Reply({"inflow_ml_s": float(cyc.inflow.mean()), "residual": cyc.residual,
                        "stenosis_iterations": mean.stenosis_iterations})
@@ -108,14 +120,21 @@ class NetworkAdapter(Adapter):
             raise ContractError("network: the 1D model is disabled in this run")
         if self.cycle is None:
             raise ContractError("network: solve_1d before any solve_cycle")
-        result = self.oned.run_cycle(self.model, self.cycle.pressure, self.period,
-                                     self.cycle.flow)
-        conv = np.array([float(p.get("n", result.cycle)), result.J,
-                         float(p.get("cam_iterations", 0)), float(p.get("cam_residual", 0.0)),
-                         float(self.mean.stenosis_iterations if self.mean else 0)])
-        cyc = result.cycle_data
-        mid = np.stack([cyc.q_mid / ML_M3, cyc.a_mid * 1e6], axis=1)   # m³/s → mL/s, m² → mm²
+        if self.oned.mode == "network":
+            result = self.oned.couple(self.model, self.period)
+            info = {"cycles": result.cycles, "periodic_change": result.periodic_change,
+                    "junction_balance": result.junction_balance}
+        else:
+            result = self.oned.run_cycle(self.model, self.cycle.pressure, self.period,
+                                         self.cycle.flow)
+            info = {}
+        conv = np.array([float(param(p, "n", self.name, "solve_1d")), result.J,
+                         float(param(p, "cam_iterations", self.name, "solve_1d")),
+                         float(param(p, "cam_residual", self.name, "solve_1d")),
+                         float(self.mean.stenosis_iterations)])
         return (Reply({"J": result.J, "cycle": result.cycle, "steps": result.steps,
-                       "cell_steps": result.cell_steps, "mass_error": result.mass_error})
+                       "cell_steps": result.cell_steps, "mass_error": result.mass_error,
+                       **info})
                 .add(T.CONVERGENCE.name, conv)
-                .add(T.ONED_MIDPOINT.name, mid, self.period))
+                .add(T.ONED_WAVEFORMS.name, self.oned.waveforms(result.cycle_data),
+                     self.period))

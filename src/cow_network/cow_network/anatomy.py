@@ -48,7 +48,10 @@ DEFAULT_VA_RADIUS_MM = 1.65
 ECA_BED_R = 5.43e9 / RES_MMHG_S_ML
 _SHARE = ("carries only the flow of the vessels modelled beyond it; the rest of its flow (the "
           "arms, the thoracic aorta, the body) is in the heart model's systemic loop")
-# (id, label, from, to, L mm, r mm, h mm, E MPa, model, what it represents)
+# (id, label, from, to, L mm, r mm, h mm, E MPa, model, what it represents); the carotids are
+# 1D vessels of the coupled network (oned.mode network: network_model 1d), the arch, the
+# brachiocephalic trunk and the subclavians stay 0D at the root (cow_network.oned_network)
+_NETWORK_1D = ("RCCA", "LCCA", "RECA", "LECA")
 _COUPLING = [
     ("AoArch", "AoArch", "AO", "ARCH", 99.0, 11.2, 1.3, 0.4, "0d",
      "ascending aorta and aortic arch I+II (cerebral share): " + _SHARE),
@@ -116,7 +119,8 @@ def _build(tree, seed, leaves=None, va_radius=DEFAULT_VA_RADIUS_MM, min_length=0
              "RICA0": (-25.0, 15.0, -120.0), "LICA0": (25.0, 15.0, -120.0),
              "RVA0": (-30.0, -20.0, -150.0), "LVA0": (30.0, -20.0, -150.0),
              "RECAo": (-45.0, 35.0, -70.0), "LECAo": (45.0, 35.0, -70.0)}
-    segments = [Segment(i, a, b, L * MM, r * MM, model, lab, E * MPA, h * MM, represents=what)
+    segments = [Segment(i, a, b, L * MM, r * MM, model, lab, E * MPA, h * MM, represents=what,
+                        network_model="1d" if i in _NETWORK_1D else None)
                 for i, lab, a, b, L, r, h, E, model, what in _COUPLING]
     sinks = []
     segments.append(Segment("BA", "VB", "BAT", 29.0 * MM, 1.62 * MM, "1d", "BA", 1.6 * MPA,

@@ -75,7 +75,10 @@ def model_for(p: dict, where="network"):
     model = NetworkModel(net, parse_stenoses(anatomy.stenosis, f"{where}: stenosis"))
     oned = oned_options(p.get("oned"), where)
     coupling = None
-    if oned.enabled:
+    if oned.enabled and oned.mode == "network":
+        from cow_network.network_coupling import NetworkCoupling
+        coupling = NetworkCoupling(model, oned)
+    elif oned.enabled:
         from cow_network.coupling import OneDCoupling
         coupling = OneDCoupling(model, oned)
     return model, coupling

@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from cow_interfaces.errors import ContractError
+from cow_interfaces.units import ML_M3, MMHG_PA
 from cow_network.model import BedLaw
 from cow_network.orientation import canonical_signs
 
@@ -11,15 +12,22 @@ TOPOLOGY_UNITS = {"length": "mm", "radius": "mm", "coordinates": "mm",
                   "resistance": "mmHg*s/mL", "pressure": "mmHg", "flow": "mL/s"}
 
 
-def topology_payload(model, condition: str = "") -> dict:
-    """/cow/network/topology: everything a consumer needs to read the arrays of a run."""
+def topology_payload(model, condition: str = "", oned=None) -> dict:
+    """/cow/network/topology: everything a consumer needs to read the arrays of a run;
+    ``oned``: the 1D coupling of the run (its ``mode`` and the indices ``idx`` of the segments
+    it resolves in 1D — the rows of /cow/network/oned_waveforms), or None."""
     net = model.net
     signs = canonical_signs(net)
+    in_1d = set() if oned is None else {int(i) for i in oned.idx}
+    speed = {} if oned is None else dict(zip((int(i) for i in oned.idx), oned.wave_speeds()))
     segs = []
     for i, s in enumerate(net.segments):
         d = {"id": s.id, "label": s.label, "from": s.a, "to": s.b,
              "length_mm": s.length * 1e3, "radius_mm": s.radius * 1e3,
-             "model": s.model, "resistance": float(model.base_resistance[i])}
+             "model": s.model, "resistance": float(model.base_resistance[i]),
+             "oned": i in in_1d}
+        if i in speed:
+            d["wave_speed_m_s"] = float(speed[i])
         if s.id in signs:
             # +1: from → to is the label's canonical direction; −1: the file runs the other
             # way, and the flow reported under the label is −Q (cow_network.orientation)
@@ -30,6 +38,7 @@ def topology_payload(model, condition: str = "") -> dict:
     by_id = {s.id: s for s in net.segments}
     return {
         "network": net.name, "condition": condition, "units": TOPOLOGY_UNITS,
+        "oned_mode": None if oned is None else oned.mode,
         "aortic_node": net.aortic_node,
         "nodes": [{"id": n, "xyz": list(xyz)} for n, xyz in net.nodes.items()],
         "segments": segs,
@@ -41,6 +50,16 @@ def topology_payload(model, condition: str = "") -> dict:
         "stenoses": [{"segment": net.segments[i].id, "a": a, "b": b}
                      for i, a, b in model.stenoses],
     }
+
+
+def waveform_array(pressure_pa, area_m2, flow_m3s) -> np.ndarray:
+    """/cow/network/oned_waveforms of a 1D cycle: (1D segments, place, {P mmHg, Q mL/s,
+    A mm², U cm/s}, nt) from the pressures, areas and flows (segments, 3, nt; SI) at each
+    segment's inlet, middle and outlet node."""
+    p = np.asarray(pressure_pa) / MMHG_PA
+    q = np.asarray(flow_m3s) / ML_M3
+    a = np.asarray(area_m2) * 1e6
+    return np.stack([p, q, a, q / (a * 1e-2)], axis=2)
 
 
 def inflow_payload(cond) -> dict:
@@ -77,8 +96,9 @@ def outlets(net) -> dict:
     return {"sinks": sinks_payload(net), "territories": net.territory_info()}
 
 
-def bed_law(p_out_msg, bed_msg, n_outlets: int) -> BedLaw:
-    """BedLaw from /cow/cam/outlet_pressure and /cow/cam/outlet_bed (same request id)."""
+def bed_law(p_out_msg, bed_msg, n_outlets: int, compliance_msg=None) -> BedLaw:
+    """BedLaw from /cow/cam/outlet_pressure, /cow/cam/outlet_bed and, when the command names
+    it, /cow/cam/outlet_compliance (same request id)."""
     p = p_out_msg.values
     b = bed_msg.values
     if p.shape != (n_outlets,) or b.shape != (n_outlets, 3):
@@ -87,4 +107,11 @@ def bed_law(p_out_msg, bed_msg, n_outlets: int) -> BedLaw:
     if np.any(b[:, 0] <= 0) or np.any(b[:, 1] <= 0) or np.any(b[:, 2] < 0):
         raise ContractError("topic /cow/cam/outlet_bed: slopes and resistances must be > 0, "
                             "linearisation flows >= 0")
-    return BedLaw(p.copy(), b[:, 0].copy(), b[:, 1].copy(), b[:, 2].copy())
+    c = None
+    if compliance_msg is not None:
+        c = compliance_msg.values
+        if c.shape != (n_outlets,):
+            raise ContractError(f"topic /cow/cam/outlet_compliance: {c.shape[0]} outlets, "
+                                f"network has {n_outlets}")
+        c = c.copy()
+    return BedLaw(p.copy(), b[:, 0].copy(), b[:, 1].copy(), b[:, 2].copy(), c)

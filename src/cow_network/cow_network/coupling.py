@@ -23,6 +23,7 @@ import numpy as np
 
 from cow_interfaces.units import MMHG_PA, ML_M3, RES_MMHG_S_ML
 from cow_network import oned_kernel as K
+from cow_network.conversions import waveform_array
 from cow_network.oned import OneDSolver
 from cow_network.options import OneDOptions, oned_options
 
@@ -43,13 +44,16 @@ class CouplingResult:
 
 class OneDCoupling:
     """The Eq 9–10 coupling of a network model's 1D segments (typed options:
-    cow_network.options.OneDOptions)."""
+    cow_network.options.OneDOptions): ``oned.mode: segments``."""
+
+    mode = "segments"
 
     def __init__(self, model, opts):
         """``opts``: the typed 1D options, or their mapping (a configure command's)."""
         if not isinstance(opts, OneDOptions):
             opts = oned_options(opts)
         net = model.net
+        self.opts = opts
         self.gamma = opts.gamma
         self.reference = opts.reference
         self.mask = np.array([s.model == "1d" for s in net.segments])
@@ -75,7 +79,7 @@ class OneDCoupling:
 
     #: the 1D solver's state that carries from one coupled cycle to the next
     SOLVER_STATE = ("A", "Q", "p_ref", "wk", "wk_state", "sa", "sb", "cycles")
-    PREVIOUS = ("q_in", "q_out", "q_mid", "a_mid", "r_eff", "v_in", "v_mid", "v_out", "steps")
+    PREVIOUS = ("samples", "r_eff", "v_in", "v_mid", "v_out", "steps")
 
     def state(self) -> dict:
         prev = self.previous
@@ -139,6 +143,14 @@ class OneDCoupling:
         self.history.append(J)
         return res
 
+    def wave_speeds(self):
+        return self.solver.wave_speeds()
+
+    def waveforms(self, cyc) -> np.ndarray:
+        """/cow/network/oned_waveforms of a cycle (cow_network.conversions.waveform_array)."""
+        areas = cyc.samples[:, 0::2]
+        return waveform_array(self.solver.pressures(areas), areas, cyc.samples[:, 1::2])
+
     def _j(self, cyc) -> float:
         """Eq 10 against the previous cycle (the first cycle against the initial state)."""
         if self.previous is None:
@@ -146,8 +158,15 @@ class OneDCoupling:
             a_prev = np.repeat(self.solver.a0[:, None], cyc.a_mid.shape[1], axis=1)
         else:
             q_prev, a_prev = self.previous.q_mid, self.previous.a_mid
-        q_floor = Q_FLOOR * max(np.max(np.abs(cyc.q_mid)), np.max(np.abs(q_prev)), 1e-300)
-        dq = np.max(np.abs(cyc.q_mid - q_prev), axis=1) / np.maximum(
-            np.max(np.abs(q_prev), axis=1), q_floor)
-        da = np.max(np.abs(cyc.a_mid - a_prev), axis=1) / np.max(np.abs(a_prev), axis=1)
-        return float(np.mean(dq + da))
+        return eq10(cyc.q_mid, cyc.a_mid, q_prev, a_prev)
+
+
+def eq10(q_mid, a_mid, q_prev, a_prev) -> float:
+    """Eq 10: J_n = mean over the 1D segments of max_t|Q^n − Q^{n−1}|/max_t|Q^{n−1}| +
+    max_t|A^n − A^{n−1}|/max_t|A^{n−1}| at their middle nodes (segments × samples, any
+    consistent units), the flow's denominator floored at Q_FLOOR of the largest flow."""
+    q_floor = Q_FLOOR * max(np.max(np.abs(q_mid)), np.max(np.abs(q_prev)), 1e-300)
+    dq = np.max(np.abs(q_mid - q_prev), axis=1) / np.maximum(
+        np.max(np.abs(q_prev), axis=1), q_floor)
+    da = np.max(np.abs(a_mid - a_prev), axis=1) / np.max(np.abs(a_prev), axis=1)
+    return float(np.mean(dq + da))

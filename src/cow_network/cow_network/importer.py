@@ -51,7 +51,8 @@ TERRITORY_OF_LABEL = {
     "LPICA": "LCER", "ROA": "ROPH", "LOA": "LOPH",
 }
 #: the supra-aortic 0D coupling elements (Alastruey et al. 2007, Table 1; as in the default
-#: network): id → (from, to, length mm, radius mm); each source hangs off its element's end
+#: network): id → (from, to, length mm, radius mm); each source hangs off its element's end;
+#: the common carotids are 1D vessels of the coupled network (network_model 1d)
 COUPLING = {
     "AoArch": ("AO", "ARCH", 99.0, 11.2), "RArm": ("ARCH", "BCT", 34.0, 6.2),
     "RCCA": ("BCT", "RCCA_E", 177.0, 2.5), "LCCA": ("ARCH", "LCCA_E", 208.0, 2.5),
@@ -398,9 +399,12 @@ def aortic_coupling(sources, inlets=None):
         a, b, length, r = COUPLING[el]
         for n in (a, b):
             nodes.setdefault(n, tuple(float(v) for v in place.get(n, c + (0, 0, -0.3 * spread))))
-        segs.append({"id": el, "label": el, "from": a, "to": b, "length": length,
-                     "radius": r, "model": "0d", "youngs_modulus": 0.4,
-                     "note": "generated aortic coupling (Alastruey et al. 2007, Table 1)"})
+        seg = {"id": el, "label": el, "from": a, "to": b, "length": length,
+               "radius": r, "model": "0d", "youngs_modulus": 0.4,
+               "note": "generated aortic coupling (Alastruey et al. 2007, Table 1)"}
+        if el in ("RCCA", "LCCA"):      # a vessel of the coupled 1D network (oned.mode network)
+            seg["network_model"] = "1d"
+        segs.append(seg)
     return nodes, segs, starts
 
 

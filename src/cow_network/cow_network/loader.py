@@ -47,7 +47,7 @@ SEGMENT_KEYS = {"id", "from", "to", "length", "radius", "label", "model", "young
                 "wall_thickness", "resistance", "note", "represents"}
 NODE_KEYS = {"id", "xyz", "note"}
 SINK_KEYS = {"node", "territory", "label"}
-V2_SEGMENT_KEYS = {"radius_to", "radii"}
+V2_SEGMENT_KEYS = {"radius_to", "radii", "network_model"}
 V2_SINK_KEYS = {"weight", "model"}
 V2_TOP_KEYS = {"territories"}
 OUTLET_MODELS = {"cam": (), "resistance": ("R",), "windkessel": ("R1", "C", "R2")}
@@ -346,7 +346,11 @@ def _segment(ctx, el, sid, sd, nodes, scale, defaults, v2) -> Segment:
     represents = None
     if sd.get("represents") is not None:
         represents = _string(ctx, el, "represents", sd["represents"])
-    return Segment(sid, a, b, length, radius, model, label, e_mod, h, res, knots, represents)
+    net_model = sd.get("network_model")
+    if net_model is not None and net_model not in ("1d", "0d"):
+        ctx.fail(el, f"field 'network_model' must be '1d' or '0d' (got {net_model!r})")
+    return Segment(sid, a, b, length, radius, model, label, e_mod, h, res, knots, represents,
+                   net_model)
 
 
 def _sources(ctx, given, segments, scale, v2):
@@ -604,7 +608,8 @@ def self_contained(doc: dict, net: Network) -> dict:
 def to_document(net: Network) -> dict:
     """The network as a file document (mm, MPa, mmHg), the inverse of :func:`parse_network`."""
     segs = []
-    v2 = bool(net.territories) or bool(net.inflow) or any(s.radii for s in net.segments) or any(
+    v2 = bool(net.territories) or bool(net.inflow) or any(
+        s.radii or s.network_model for s in net.segments) or any(
         k.weight is not None or k.model is not None for k in net.sinks)
     for s in net.segments:
         d = {"id": s.id, "from": s.a, "to": s.b, "length": round(s.length * 1e3, 6)}
@@ -622,6 +627,8 @@ def to_document(net: Network) -> dict:
             d["resistance"] = s.resistance
         if s.represents:
             d["represents"] = s.represents
+        if s.network_model:
+            d["network_model"] = s.network_model
         segs.append(d)
     sinks = []
     for k in net.sinks:

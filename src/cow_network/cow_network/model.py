@@ -37,12 +37,14 @@ class BedLaw:
     slope: np.ndarray        # dP_out/dQ at q_lin, mmHg·s/mL
     resistance: np.ndarray   # instantaneous bed resistance, mmHg·s/mL
     q_lin: np.ndarray        # linearisation flow, mL/s
+    compliance: np.ndarray | None = None   # the bed's arteriolar compliance C_a, mL/mmHg
 
     @classmethod
-    def fixed(cls, p_v, resistance, q_lin=None):
+    def fixed(cls, p_v, resistance, q_lin=None, compliance=None):
         r = np.asarray(resistance, float)
         q = np.ones_like(r) if q_lin is None else np.asarray(q_lin, float)
-        return cls(np.asarray(p_v, float) + r * q, r.copy(), r.copy(), q)
+        c = None if compliance is None else np.asarray(compliance, float)
+        return cls(np.asarray(p_v, float) + r * q, r.copy(), r.copy(), q, c)
 
 
 @dataclass

@@ -16,6 +16,14 @@ from cow_interfaces.labels import SEGMENTS
 from cow_interfaces.units import MMHG_PA
 
 
+def split_weights(radii) -> np.ndarray:
+    """w_j ∝ r_j³, Σ w_j = 1: a territory's share per outlet by Murray's law (flow ∝ r³)."""
+    r3 = np.asarray(radii, dtype=float) ** 3
+    if np.any(r3 <= 0):
+        raise ConfigError("outlet split: outlet radii must be > 0")
+    return r3 / r3.sum()
+
+
 @dataclass
 class Segment:
     id: str
@@ -33,6 +41,10 @@ class Segment:
     radii: list | None = None   # a taper: [(s m, r m)] along the segment (cow_network.taper);
     #                             ``radius`` is then its equivalent radius (the same Eq 1 R)
     represents: str | None = None   # what a coupling element stands for (flows.csv, topology)
+    #: its model in the coupled 1D network (oned.mode network) when it differs from ``model``:
+    #: "1d" for a 0D coupling element that is a real vessel (the carotids of the default
+    #: network), None: ``model``
+    network_model: str | None = None
 
     @property
     def name(self) -> str:

@@ -105,10 +105,7 @@ def flux_coefficient(law, a0, b, rho):
 
 @dataclass
 class OneDCycle:
-    q_in: np.ndarray        # (segments, nt) m³/s at x = 0
-    q_out: np.ndarray       # (segments, nt) at x = L
-    q_mid: np.ndarray       # (segments, nt) at the middle node
-    a_mid: np.ndarray       # (segments, nt) m²
+    samples: np.ndarray     # (segments, 6, nt): A m², Q m³/s at x = 0, the middle node, x = L
     r_eff: np.ndarray       # (segments,) cycle mean of ∫ 8πμ/A² dx, Pa·s/m³
     v_in: np.ndarray        # (segments,) ∫ Q_in dt over the cycle (every step), m³
     v_mid: np.ndarray       # (segments,) ∫ Q dt at the middle node
@@ -117,6 +114,22 @@ class OneDCycle:
     cell_steps: int
     wall_s: float
 
+    @property
+    def q_in(self):
+        return self.samples[:, 1]
+
+    @property
+    def q_mid(self):
+        return self.samples[:, 3]
+
+    @property
+    def q_out(self):
+        return self.samples[:, 5]
+
+    @property
+    def a_mid(self):
+        return self.samples[:, 2]
+
 
 class OneDSolver:
     """Segments of lengths (m), radii (m; a tapered one's equivalent radius), Young's moduli
@@ -124,7 +137,11 @@ class OneDSolver:
     per segment None or its radius profile [(s m, r m)] (the reference area follows it)."""
 
     def __init__(self, lengths, radii, youngs_modulus, wall_thickness, density, viscosity,
-                 law="paper", dx_max=1e-3, min_cells=10, cfl=0.9, names=None, tapers=None):
+                 law="paper", dx_max=1e-3, min_cells=10, cfl=0.9, names=None, tapers=None,
+                 one_step=False):
+        """``one_step``: every segment marches on one global step (a network coupled at its
+        junctions): the node arrays hold two groups only, the uniform segments and the
+        tapered ones, each swept in one loop."""
         if law not in LAWS:
             raise ConfigError(f"oned.tube_law must be one of {', '.join(LAWS)} (got {law!r})")
         self.names = list(names) if names is not None else [str(i) for i in range(len(lengths))]
@@ -158,8 +175,8 @@ class OneDSolver:
         c0 = np.array([max(wave_speed(self.law, a, a, b, self.rho) for a, b in
                            zip(np.atleast_1d(a0s), np.atleast_1d(bs)))
                        for a0s, bs in zip(seg_a0, seg_b)])
-        self.order, self.group_ptr, self.group_cost = cfl_groups(self.dx / c0, cells,
-                                                                  kind=self.tap)
+        self.order, self.group_ptr, self.group_cost = cfl_groups(
+            self.dx / c0, cells, *((2 ** 62, math.inf) if one_step else ()), kind=self.tap)
         self.lo = np.empty(self.n_seg, np.int64)
         total = 0
         for g in range(len(self.group_ptr) - 1):
@@ -233,7 +250,7 @@ class OneDSolver:
         rtype = np.zeros(ns, np.int64) if rtype is None else np.asarray(rtype, np.int64)
         ptab = np.ascontiguousarray(ptab, dtype=float)
         qtab = np.zeros((1, nt)) if qtab is None else np.ascontiguousarray(qtab, dtype=float)
-        out = {k: np.zeros((ns, nt)) for k in ("qin", "qout", "qmid", "amid")}
+        samples = np.zeros((ns, 6, nt))
         rint, vin, vmid, vout = np.zeros(ns), np.zeros(ns), np.zeros(ns), np.zeros(ns)
         steps = np.zeros(ns, np.int64)
         status = np.zeros(ns, np.int64)
@@ -243,8 +260,7 @@ class OneDSolver:
                   self.law, self.rho, self.kr, self.cfl, float(period), int(nt), ltype,
                   np.asarray(lrow, np.int64), rtype, np.asarray(rrow, np.int64), ptab, qtab,
                   self.wk, self.wk_state, self.sa, self.sb)
-        results = (out["qin"], out["qout"], out["qmid"], out["amid"], rint, vin, vmid, vout, steps,
-                   status)
+        results = (samples, rint, vin, vmid, vout, steps, status)
         if junctions:
             ends = [e for j in junctions for e in j]
             jptr = np.cumsum([0] + [len(j) for j in junctions]).astype(np.int64)
@@ -261,8 +277,30 @@ class OneDSolver:
             raise NumericalError(f"1D solver: segment '{self.names[s]}': {what} in cycle "
                                  f"{self.cycles + 1}")
         self.cycles += 1
-        return OneDCycle(out["qin"], out["qout"], out["qmid"], out["amid"], rint / period,
-                         vin, vmid, vout, steps, int(np.sum(steps * (self.n - 1))), wall)
+        return OneDCycle(samples, rint / period, vin, vmid, vout, steps,
+                         int(np.sum(steps * (self.n - 1))), wall)
+
+    def wave_speeds(self) -> np.ndarray:
+        """c₀ (m/s) of every segment: the tube law's wave speed at the reference area of its
+        middle node."""
+        mid = self.lo + (self.n - 1) // 2
+        a0, b = self.node_a0[mid], self.node_b[mid]
+        return np.array([wave_speed(self.law, x, x, y, self.rho) for x, y in zip(a0, b)])
+
+    def place_nodes(self) -> np.ndarray:
+        """(segments, 3) node indices of every segment's inlet, middle and outlet node (the
+        places of OneDCycle.samples)."""
+        return np.column_stack([self.lo, self.lo + (self.n - 1) // 2, self.lo + self.n - 1])
+
+    def pressures(self, areas) -> np.ndarray:
+        """The tube law's pressure (Pa) of areas (segments, 3, nt; m²) at the inlet, middle and
+        outlet node of every segment (a tapered segment's own A₀, β there)."""
+        nodes = self.place_nodes()
+        a0, b = self.node_a0[nodes][:, :, None], self.node_b[nodes][:, :, None]
+        p_ref = self.p_ref[:, None, None]
+        if self.law == PAPER:
+            return p_ref + b * (areas - a0)
+        return p_ref + b * (np.sqrt(areas) - np.sqrt(a0)) / a0
 
 
 def warm_up():

@@ -319,7 +319,7 @@ def _pressure_ends(m, e, bnd, w, dt, g_idx, sq, par, p_ref, law, rho, kr, ends):
 @njit(cache=True, error_model="numpy")
 def _march(segs, A, Q, inv, idx, cbn, a0, b, lo, n, dx, tap, p_ref, law, rho, kr, cfl,
            t_period, nt, ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa, sb, jptr, jends,
-           qin, qout, qmid, amid, rint, vin, vmid, vout, steps, status):
+           samples, rint, vin, vmid, vout, steps, status):
     """Advance the segments ``segs`` — consecutive in the node arrays — over one period on one
     CFL step (the smallest of theirs, rescanned every CHECK_EVERY steps with a 5 % margin),
     recording the samples t_k = k·T/nt and the cycle integrals (R_eff averaged over the
@@ -359,7 +359,7 @@ def _march(segs, A, Q, inv, idx, cbn, a0, b, lo, n, dx, tap, p_ref, law, rho, kr
     # the group's boundary waveforms and its samples, in the group's order: the network-wide
     # tables are far larger than the caches, the group touches them once per cycle
     tab = np.empty((m, 2, nt))      # inlet, outlet boundary values at the samples
-    smp = np.empty((m, 4, nt))      # Q inlet, Q outlet, Q and A middle at the samples
+    smp = np.empty((m, 6, nt))      # A, Q at the inlet, the middle and the outlet
     g_rint = np.zeros(m)            # Σ R_eff dt over the samples
     nj = jptr.shape[0] - 1
     place = np.full(lo.shape[0] if nj > 0 else 0, -1, np.int64)     # segment → j
@@ -399,8 +399,9 @@ def _march(segs, A, Q, inv, idx, cbn, a0, b, lo, n, dx, tap, p_ref, law, rho, kr
             k1 = (k + 1) % nt
             for j in range(m):
                 s = segs[j]
-                smp[j, 0, k], smp[j, 1, k] = nq[ix[j, 0]], nq[ix[j, 2]]
-                smp[j, 2, k], smp[j, 3, k] = nq[ix[j, 4]], na[ix[j, 4]]
+                smp[j, 0, k], smp[j, 1, k] = na[ix[j, 0]], nq[ix[j, 0]]
+                smp[j, 2, k], smp[j, 3, k] = na[ix[j, 4]], nq[ix[j, 4]]
+                smp[j, 4, k], smp[j, 5, k] = na[ix[j, 2]], nq[ix[j, 2]]
                 g_rint[j] += _r_eff(A, lo[s], n[s], dx[s], kr, rho) * dts
                 # boundary values are linear in t over the next sample interval [t_k, t_k+1]
                 bnd[0, j], bnd[1, j] = tab[j, 0, k], tab[j, 0, k1]
@@ -477,8 +478,8 @@ def _march(segs, A, Q, inv, idx, cbn, a0, b, lo, n, dx, tap, p_ref, law, rho, kr
         wk_state[s] = pc[j]
         steps[s] = nstep
         for c in range(nt):
-            qin[s, c], qout[s, c], qmid[s, c], amid[s, c] = (smp[j, 0, c], smp[j, 1, c],
-                                                             smp[j, 2, c], smp[j, 3, c])
+            for f in range(6):
+                samples[s, f, c] = smp[j, f, c]
         if _bad_nodes(A, Q, lo[s], n[s]):
             status[s] = BAD_AREA
 
@@ -506,8 +507,7 @@ def _r_eff(A, lo, n, dx, kr, rho):
 @njit(cache=True, parallel=True, nogil=True, error_model="numpy")
 def run_independent(A, Q, inv, idx, cbn, a0, b, order, cptr, mine, wptr, lo, n, dx, tap,
                     p_ref, law, rho, kr, cfl, t_period, nt, ltype, lrow, rtype, rrow, ptab, qtab,
-                    wk, wk_state, sa, sb, qin, qout, qmid, amid, rint, vin, vmid, vout, steps,
-                    status):
+                    wk, wk_state, sa, sb, samples, rint, vin, vmid, vout, steps, status):
     """One period of every segment (independent ends) in groups order[cptr[g]:cptr[g+1]]
     (segments consecutive in the node arrays, of similar CFL step), each on its own step (local
     time stepping by group). Worker k (one per thread) marches the groups
@@ -519,8 +519,8 @@ def run_independent(A, Q, inv, idx, cbn, a0, b, order, cptr, mine, wptr, lo, n, 
             g = mine[q]
             _march(order[cptr[g]:cptr[g + 1]], A, Q, inv, idx, cbn, a0, b, lo, n, dx, tap,
                    p_ref, law, rho, kr, cfl, t_period, nt, ltype, lrow, rtype, rrow, ptab, qtab,
-                   wk, wk_state, sa, sb, none, no_ends, qin, qout, qmid, amid, rint, vin, vmid, vout,
-                   steps, status)
+                   wk, wk_state, sa, sb, none, no_ends, samples, rint, vin, vmid, vout, steps,
+                   status)
 
 
 @njit(cache=True, error_model="numpy")
@@ -581,9 +581,9 @@ def _junction(A, Q, ends, m, traces, place, lo, n, a0, b, p_ref, law, rho):
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_coupled(A, Q, inv, idx, cbn, a0, b, order, lo, n, dx, tap, p_ref, law, rho, kr, cfl,
                 t_period, nt, ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa, sb, jptr,
-                jends, qin, qout, qmid, amid, rint, vin, vmid, vout, steps, status):
+                jends, samples, rint, vin, vmid, vout, steps, status):
     """One period of a 1D network with junctions, all segments (``order``: the node-array
     order) on one global CFL step."""
     _march(order, A, Q, inv, idx, cbn, a0, b, lo, n, dx, tap, p_ref, law, rho, kr, cfl,
            t_period, nt, ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa, sb, jptr, jends,
-           qin, qout, qmid, amid, rint, vin, vmid, vout, steps, status)
+           samples, rint, vin, vmid, vout, steps, status)

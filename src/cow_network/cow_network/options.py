@@ -94,8 +94,9 @@ class AnatomyOptions:
         "docs/model.md, Collaterals)", nullable=True)
 
 
-#: one-dimensional models of the run, by ``oned.mode``
-ONED_MODES = ("segments",)
+#: the two couplings of the 1D segments (docs/model.md): each driven by its 0D nodes, or all
+#: one network coupled at its junctions
+ONED_MODES = ("segments", "network")
 
 
 @dataclass(frozen=True)
@@ -119,6 +120,30 @@ class OneDOptions:
     reference: str = option("initial", "tube-law P_0: initial (the 0D pressure at the start) | "
                             "network (the file's reference_pressure)",
                             choices=("initial", "network"))
+    mode: str = option("segments", "segments (each 1D segment driven by its two 0D nodes, "
+                       "Eq 9 to the 0D network) | network (the 1D segments one network coupled "
+                       "at its junctions, Windkessel beds; docs/model.md)", choices=ONED_MODES)
+    lumped_below_mm: float = option(2.0, "network: a 1D segment shorter than this is a lumped "
+                                    "element (R + L) of the network", lo=0.0, hi=100.0,
+                                    kind=float, unit="mm")
+    bed_compliance: str = option(
+        "cam", "network: each outlet Windkessel's C — cam (the CAM's arteriolar compliance C_a, "
+        "Table A2 split by r³, Eq 5b) | alastruey2007 (the territory's peripheral compliance "
+        "of Alastruey et al. 2007, split by r³)", choices=("cam", "alastruey2007"))
+    r1_max_fraction: float = option(0.9, "network: an outlet's R₁ (the terminal segment's "
+                                    "characteristic impedance) at most this share of its bed",
+                                    lo=0.0, hi=0.999, kind=float)
+    cycles_max: int = option(8, "network: cycles per outer iteration at most, until periodic",
+                             lo=1, hi=1000, kind=int)
+    periodic_tolerance: float = option(1e-3, "network: cycle-to-cycle change of the node "
+                                       "pressures and flows below which a cycle is periodic",
+                                       lo=1e-12, hi=1.0, kind=float)
+
+    @property
+    def needs_cam_compliance(self) -> bool:
+        """The network node reads /cow/cam/outlet_compliance (the coupled network's outlet
+        Windkessels take the CAM's C_a)."""
+        return self.enabled and self.mode == "network" and self.bed_compliance == "cam"
 
 
 def oned_options(params, where="oned") -> OneDOptions:

@@ -183,7 +183,7 @@ FLOW = {"kind": "flow", "value": 2.0, "unit": "mL/s"}
     (lambda d: d["sources"][0].update(inflow={"kind": "heart"}), "aortic_node"),
     (lambda d: d.update(aortic_node="M"), "no source uses the heart"),
     (lambda d: d.update(format="cowsim.network/1"), "needs format cowsim.network/2"),
-    (lambda d: d["sources"][0].update(extra=1), "fields 'segment' and 'inflow'"),
+    (lambda d: d["sources"][0].update(extra=1), "unknown field 'extra' (valid: inflow, segment)"),
 ])
 def test_bad_conditions_are_one_line_errors(edit, problem):
     doc = chain(dict(FLOW))

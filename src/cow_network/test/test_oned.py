@@ -116,16 +116,17 @@ def test_boileau_common_carotid_periodic():
 
 
 def test_boileau_aortic_bifurcation_periodic_and_mass_conserving():
-    """Periodic to 10⁻⁶; the junction conserves the end-node flows to round-off; the cycle-mean
-    volume fluxes of the daughters add up to the parent's within 10⁻⁶ (what is left is each
-    segment's own ∫Q_in − ∫Q_out: the characteristic treatment of its ends, ~5·10⁻⁶ at 1 mm)."""
+    """Through the coupled network's kernel: periodic to 10⁻⁶; at every step the junction
+    conserves the end-node flows to 10⁻⁹ of the largest (its Newton solve stops at 10⁻³ Pa);
+    the cycle-mean volume fluxes of the daughters add up to the parent's within 10⁻⁶ (what is
+    left is each segment's own ∫Q_in − ∫Q_out: the characteristic treatment of its ends)."""
     from cow_network.openbf import case_path, run_case
     res = run_case(case_path("ibif"))
     rows = {r["segment"]: r for r in res.table()}
     assert res.periodic_error < 1e-6
     for r in rows.values():
         assert 50 < r["P_min_mmHg"] < r["P_mean_mmHg"] < r["P_max_mmHg"] < 180
-    assert res.junction_balance < 1e-12
+    assert res.junction_balance < 1e-9
     assert res.mass_error < 1e-5
     # symmetric daughters share the parent's mean flow
     assert rows["d1"]["Q_mean_ml_s"] == pytest.approx(rows["d2"]["Q_mean_ml_s"], rel=1e-9)

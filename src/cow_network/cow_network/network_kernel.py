@@ -1,0 +1,496 @@
+"""Compiled time loop of the coupled 1D network (numba; cow_network.oned_network). SI units.
+
+One global CFL step for every 1D segment. A step:
+
+1. the interior of every segment by the two-step Lax–Wendroff sweep of
+   :func:`cow_network.oned_kernel._lw_sweep` (each marching group of the solver's node layout
+   with its own taper flag);
+2. at every segment end, the outgoing Riemann invariant traced back along its characteristic
+   (:func:`cow_network.oned_kernel._trace`, friction included): W₂ = u − Φ at an inlet, W₁ = u + Φ
+   at an outlet;
+3. the node pressures, solved for each connected group of nodes (a junction alone, or nodes
+   joined by lumped elements) by Newton on the nodal mass balances
+
+       Σ_ends σ_k Q_k(P_i) + Σ_elements q_e + Q_in,i(t) − Q_out,i(P_i) = 0,
+
+   where an end's flow follows from its invariant and the node's pressure (static pressure
+   continuity: A_k = A_k(P_i) by its tube law, Q_k = A_k (W_k ∓ Φ(A_k)); σ = +1 at a
+   segment's outlet, −1 at its inlet), a lumped element's from the implicit Euler step of
+   L dq/dt + R q + B|q|q = P_a − P_b (a resistance, an inertance, a Young–Tsai stenosis), and an
+   outlet's from its three-element Windkessel R₁–C–R₂ (implicit: q = (P − P*)/R_eff); the root
+   (the heart's P_ao) and pressure inlets are known pressures, a flow inlet a known Q_in;
+4. the end nodes' states from the node pressures, the elements' and Windkessels' states.
+
+Mass is conserved at every node to the Newton tolerance at every step (the junction balance);
+the pressure condition holds exactly (each end's area is its tube law at the node pressure).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from cow_network.oned_kernel import (BAD_AREA, BAD_BC, CHECK_EVERY, END, OK, _bad_nodes,
+                                     _lw_sweep, _max_speed, _r_eff, _trace)
+from cow_network.tube_law import area, dpda, phi, wave_speed
+
+E_A0, E_B, E_CMP, E_KC, E_SQ0 = END[0], END[1], END[2], END[3], END[4]
+#: Pa: a Newton correction below this is the last: Newton converges quadratically here (the
+#: junction balance is smooth in P, the first guess extrapolated from the last two steps), so
+#: the error it leaves is ~ (10⁻³ Pa)² over the pressure scale, 10⁻¹⁰ Pa, and the mass balance
+#: error dQ/dP times that, 10⁻¹³ of the flows
+NEWTON_TOL = 1e-3
+NEWTON_MAX = 40
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _end_law(e, p, w, a0, b, cmp, kc, sq0, law, rho, p_ref):
+    """(flow into the node, d/dP of it, area) of a segment end (e = 1 its outlet, 0 its inlet)
+    at node pressure p with its traced invariant w: A = A(P) by the tube law at the end (its
+    A₀, β, 1/β or A₀/β = cmp, √(β/ρ) = kc, √A₀ = sq0; the paper's law with one square root),
+    u = W₁ − Φ(A) at an outlet (the flow enters the node), W₂ + Φ(A) at an inlet (it leaves).
+    Scalars only: a call with arrays would count their references on every call."""
+    if law == 0:
+        a = a0 + (p - p_ref) * cmp
+        if a < 1e-6 * a0:
+            a = 1e-6 * a0
+        sa = math.sqrt(a)
+        f = 2.0 * kc * (sa - sq0)
+        c = kc * sa
+        pa = b
+    else:
+        a = area(law, p, a0, b, p_ref)
+        f = phi(law, a, a0, b, rho)
+        c = wave_speed(law, a, a0, b, rho)
+        pa = dpda(law, a, a0, b)
+    if e == 1:
+        u = w - f
+        return a * u, (u - c) / pa, a
+    u = w + f
+    return -a * u, -(u + c) / pa, a
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _element_flow(dp, r, lh, bq, q_old):
+    """(q, dq/dΔP) of a lumped element after an implicit step: L (q − q_old)/Δt + R q + B|q|q
+    = ΔP, with lh = L/Δt."""
+    rr = r + lh
+    d = dp + lh * q_old
+    if bq == 0.0:
+        return d / rr, 1.0 / rr
+    q = math.copysign((-rr + math.sqrt(rr * rr + 4.0 * bq * abs(d))) / (2.0 * bq), d)
+    return q, 1.0 / (rr + 2.0 * bq * abs(q))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _balance(i, pn, traces, par, law, rho, end_ptr, end_ids, out_of, out_reff, out_pstar, qin):
+    """(the net inflow into node i from its segment ends, outlet and inflow; its derivative
+    in P_i) at the node pressures pn (the lumped elements' part: :func:`_solve_nodes`)."""
+    f, d = 0.0, 0.0
+    if out_of[i] >= 0:
+        j = out_of[i]
+        f -= (pn[i] - out_pstar[j]) / out_reff[j]
+        d -= 1.0 / out_reff[j]
+    f += qin[i]
+    for m in range(end_ptr[i], end_ptr[i + 1]):
+        k = end_ids[m]
+        q, dq, _ = _end_law(k % 2, pn[i], traces[k], par[k, 0], par[k, 1], par[k, 2],
+                            par[k, 3], par[k, 4], law, rho, par[k, 5])
+        f += q
+        d += dq
+    return f, d
+
+
+@njit(cache=True, error_model="numpy")
+def _simple_laws(law, rho, nj, w, p, sgn, a0, b, cmp, kc, sq0, pref, q, d, area_out, flow_out):
+    """The ends of the junctions alone (a flat list, one row per end): at node pressures p
+    (gathered per end) and traced invariants w, the flow into the node q = σ A u, its
+    derivative d in P, the end's area and its flow in the segment's direction (σ = +1 an
+    outlet, −1 an inlet). One loop without branches on the end, per tube law: SIMD."""
+    if law == 0:
+        for j in range(nj):
+            a = a0[j] + (p[j] - pref[j]) * cmp[j]
+            a = max(a, 1e-6 * a0[j])
+            sa = math.sqrt(a)
+            u = w[j] - sgn[j] * 2.0 * kc[j] * (sa - sq0[j])
+            q[j] = sgn[j] * a * u
+            d[j] = sgn[j] * (u - sgn[j] * kc[j] * sa) / b[j]
+            area_out[j] = a
+            flow_out[j] = a * u
+    else:
+        for j in range(nj):
+            s_ = max(sq0[j] + (p[j] - pref[j]) * cmp[j], 1e-3 * sq0[j])
+            a = s_ * s_
+            c = math.sqrt(b[j] * s_ / (2.0 * rho * a0[j]))
+            u = w[j] - sgn[j] * 4.0 * (c - kc[j])
+            q[j] = sgn[j] * a * u
+            d[j] = sgn[j] * (u - sgn[j] * c) * 2.0 * a0[j] * s_ / b[j]
+            area_out[j] = a
+            flow_out[j] = a * u
+
+
+@njit(cache=True, error_model="numpy")
+def _solve_simple(law, rho, pn, traces, s_nodes, s_ptr, s_end, sgn, a0, b, cmp, kc, sq0, pref,
+                  out_of, out_reff, out_pstar, qin, w, p, q, d, area_out, flow_out):
+    """Newton on the pressure of every junction of segment ends alone, all of them at once:
+    each iteration one flat pass over their ends (:func:`_simple_laws`), then per node its
+    balance and step. Leaves the ends' areas and flows at the final pressures in area_out,
+    flow_out. Returns −1, or the node whose Newton did not converge."""
+    nj = s_end.shape[0]
+    for j in range(nj):
+        w[j] = traces[s_end[j]]
+    for it in range(NEWTON_MAX):
+        for g in range(s_nodes.shape[0]):
+            pg = pn[s_nodes[g]]
+            for j in range(s_ptr[g], s_ptr[g + 1]):
+                p[j] = pg
+        _simple_laws(law, rho, nj, w, p, sgn, a0, b, cmp, kc, sq0, pref, q, d, area_out,
+                     flow_out)
+        worst, worst_node = 0.0, -1
+        for g in range(s_nodes.shape[0]):
+            i = s_nodes[g]
+            f, dd = qin[i], 0.0
+            if out_of[i] >= 0:
+                o = out_of[i]
+                f -= (pn[i] - out_pstar[o]) / out_reff[o]
+                dd -= 1.0 / out_reff[o]
+            for j in range(s_ptr[g], s_ptr[g + 1]):
+                f += q[j]
+                dd += d[j]
+            step = -f / dd
+            pn[i] += step
+            if not abs(step) <= worst:
+                worst, worst_node = abs(step), i
+        if worst < NEWTON_TOL:
+            for g in range(s_nodes.shape[0]):   # the ends at the final pressures
+                pg = pn[s_nodes[g]]
+                for j in range(s_ptr[g], s_ptr[g + 1]):
+                    p[j] = pg
+            _simple_laws(law, rho, nj, w, p, sgn, a0, b, cmp, kc, sq0, pref, q, d, area_out,
+                         flow_out)
+            return -1
+    return max(worst_node, 0)
+
+
+@njit(cache=True, error_model="numpy")
+def _solve_nodes(comp_ptr, comp_nodes, pos, pn, known, traces, ends_c, law, rho,
+                 end_ptr, end_ids, el_ptr, el_ids, el_a, el_b, el_r, el_lh, el_bq, el_q,
+                 out_of, out_reff, out_pstar, qin, jac, res):
+    """Newton on the node pressures of every component (``known[i]``: a node of given
+    pressure; ``jac``, ``res``: work arrays of the largest component's size). Returns −1, or a
+    node of the component whose Newton did not converge."""
+    for c in range(comp_ptr.shape[0] - 1):
+        lo, hi = comp_ptr[c], comp_ptr[c + 1]
+        m = hi - lo
+        if m == 1 and el_ptr[comp_nodes[lo] + 1] == el_ptr[comp_nodes[lo]]:
+            i = comp_nodes[lo]                  # a junction of segment ends alone
+            done = False
+            for it in range(NEWTON_MAX):
+                f, d = _balance(i, pn, traces, ends_c, law, rho, end_ptr, end_ids, out_of,
+                                out_reff, out_pstar, qin)
+                step = -f / d
+                pn[i] += step
+                if abs(step) < NEWTON_TOL:
+                    done = True
+                    break
+            if not done:
+                return i
+            continue
+        done = False
+        for it in range(NEWTON_MAX):
+            for r_ in range(m):
+                for c_ in range(m):
+                    jac[r_, c_] = 0.0
+            for r_ in range(m):
+                i = comp_nodes[lo + r_]
+                f, d = _balance(i, pn, traces, ends_c, law, rho, end_ptr, end_ids, out_of,
+                                out_reff, out_pstar, qin)
+                res[r_] = f
+                jac[r_, r_] += d
+                for t in range(el_ptr[i], el_ptr[i + 1]):
+                    e = el_ids[t]
+                    a, b = el_a[e], el_b[e]
+                    other = b if a == i else a
+                    dp = pn[a] - pn[b]
+                    q, dq = _element_flow(dp, el_r[e], el_lh[e], el_bq[e], el_q[e])
+                    sgn = -1.0 if a == i else 1.0           # q runs from a to b
+                    res[r_] += sgn * q
+                    jac[r_, r_] -= dq
+                    if not known[other]:
+                        jac[r_, pos[other]] += dq
+            _gauss(jac, res, m)                 # res ← J⁻¹ res
+            big = 0.0
+            for r_ in range(m):
+                pn[comp_nodes[lo + r_]] -= res[r_]
+                big = max(big, abs(res[r_]))
+            if big < NEWTON_TOL:
+                done = True
+                break
+        if not done:
+            return comp_nodes[lo]
+    return -1
+
+
+@njit(cache=True, error_model="numpy")
+def _gauss(a, x, m):
+    """x ← a⁻¹ x for the leading m × m block (Gaussian elimination, partial pivoting; a is
+    overwritten): the components are a few nodes, and numpy's solve would allocate."""
+    for col in range(m):
+        piv = col
+        for r in range(col + 1, m):
+            if abs(a[r, col]) > abs(a[piv, col]):
+                piv = r
+        if piv != col:
+            for c in range(m):
+                a[col, c], a[piv, c] = a[piv, c], a[col, c]
+            x[col], x[piv] = x[piv], x[col]
+        d = a[col, col]
+        for r in range(col + 1, m):
+            f = a[r, col] / d
+            if f != 0.0:
+                for c in range(col, m):
+                    a[r, c] -= f * a[col, c]
+                x[r] -= f * x[col]
+    for r in range(m - 1, -1, -1):
+        acc = x[r]
+        for c in range(r + 1, m):
+            acc -= a[r, c] * x[c]
+        x[r] = acc / a[r, r]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap, par,
+                end_node, law, rho, kr, cfl, t_period, nt,
+                pn, known, p_row, ptab, q_row, qtab,
+                s_nodes, s_ptr, s_end, s_par,
+                comp_ptr, comp_nodes, pos, end_ptr, end_ids, el_ptr, el_ids, el_a, el_b, el_r,
+                el_l, el_bq, el_q, out_node, out_r1, out_c, out_r2, out_pv, out_pc, out_q,
+                seg_s, node_s, el_s, out_s, v_seg, v_el, v_out, p_int, rint, balance, steps,
+                status):
+    """One period of the coupled network (see the module docstring). State in/out: A, Q (node
+    arrays), pn (node pressures: the Newton's first guess), el_q (element flows), out_pc
+    (Windkessel compliance pressures), out_q (outlet flows). Samples at t_k = kT/nt: seg_s (segments × 6 × nt: A, Q
+    at the inlet, middle and outlet), node_s (nodes × nt), el_s (elements × nt), out_s
+    (outlets × nt); integrals over every step: v_seg (segments × 3: ∫Q dt at the inlet,
+    middle, outlet), v_el, v_out, p_int (∫P dt per node), rint (Σ R_eff Δt_k); balance: the
+    largest |Σ flows into a node| / Σ|flows| of any step. The junctions of segment ends alone
+    (s_nodes; their ends s_end in s_ptr order, their tube-law constants s_par: σ, A₀, β,
+    cmp, √(β/ρ) or c₀, √A₀, P_ref per row) are solved together (:func:`_solve_simple`), the
+    other components (comp_ptr, comp_nodes) one by one (:func:`_solve_nodes`)."""
+    ns = lo.shape[0]
+    nn = pn.shape[0]
+    ne = el_a.shape[0]
+    no = out_node.shape[0]
+    ends = 2 * ns
+    e_old = np.empty((ends, 4))                 # t_n: A, Q of the end node and its neighbour
+    traces = np.zeros(ends)
+    out_of = np.full(nn, -1, np.int64)
+    for j in range(no):
+        out_of[out_node[j]] = j
+    out_reff = np.empty(no)
+    out_pstar = np.empty(no)
+    qin = np.zeros(nn)
+    el_lh = np.empty(ne)
+    end_at = np.empty(ends, np.int64)           # end → its node index in the segment arrays
+    nb_at = np.empty(ends, np.int64)            # end → its neighbour's index
+    q_mid0 = np.empty(ns)
+    ends_c = np.empty((ends, 6))                # per end: A₀, β, cmp, √(β/ρ), √A₀, P_ref
+    for kk_ in range(ends):
+        s, e = kk_ // 2, kk_ % 2
+        ends_c[kk_, 0], ends_c[kk_, 1] = par[E_A0, e, s], par[E_B, e, s]
+        ends_c[kk_, 2], ends_c[kk_, 3] = par[E_CMP, e, s], par[E_KC, e, s]
+        ends_c[kk_, 4], ends_c[kk_, 5] = par[E_SQ0, e, s], p_ref[s]
+    p_old = pn.copy()                           # node pressures one and two steps back: the
+    p_old2 = pn.copy()                          # Newton's first guess extrapolates them
+    dt_old, dt_old2 = 0.0, 0.0
+    msize = 1
+    for c_ in range(comp_ptr.shape[0] - 1):
+        msize = max(msize, comp_ptr[c_ + 1] - comp_ptr[c_])
+    jac = np.zeros((msize, msize))
+    res = np.zeros(msize)
+    nj = s_end.shape[0]
+    w_s, p_s, q_s, d_s = np.empty(nj), np.empty(nj), np.empty(nj), np.empty(nj)
+    a_s, f_s = np.empty(nj), np.empty(nj)
+    simple_end = np.zeros(ends, np.bool_)
+    for j in range(nj):
+        simple_end[s_end[j]] = True
+    all_nodes = np.concatenate((s_nodes, comp_nodes))
+    for s in range(ns):
+        end_at[2 * s], nb_at[2 * s] = lo[s], lo[s] + 1
+        end_at[2 * s + 1], nb_at[2 * s + 1] = lo[s] + n[s] - 1, lo[s] + n[s] - 2
+    dts = t_period / nt
+    i_dts = nt / t_period
+    eps = 1e-12 * t_period
+    t, k, nstep = 0.0, 0, 0
+    dt_cfl = 0.0
+    w = 0.0
+    while True:
+        if k < nt and t >= k * dts - eps:
+            for s in range(ns):
+                mid = lo[s] + (n[s] - 1) // 2
+                seg_s[s, 0, k], seg_s[s, 1, k] = A[lo[s]], Q[lo[s]]
+                seg_s[s, 2, k], seg_s[s, 3, k] = A[mid], Q[mid]
+                h = lo[s] + n[s] - 1
+                seg_s[s, 4, k], seg_s[s, 5, k] = A[h], Q[h]
+                rint[s] += _r_eff(A, lo[s], n[s], dx[s], kr, rho) * dts
+            for i in range(nn):
+                node_s[i, k] = pn[i]
+            for e in range(ne):
+                el_s[e, k] = el_q[e]
+            for j in range(no):
+                out_s[j, k] = out_q[j]
+            k += 1
+            continue
+        if t >= t_period - eps:
+            break
+        if nstep % CHECK_EVERY == 0:
+            dt_cfl = 1e300
+            for s in range(ns):
+                lam = _max_speed(A, Q, lo[s], lo[s] + n[s] - 1, law, a0, b, rho)
+                dt_cfl = min(dt_cfl, 0.95 * cfl * dx[s] / lam)
+        t_next = k * dts if k < nt else t_period
+        dt = min(dt_cfl, t_next - t)
+        w = (t + dt) * i_dts - (k - 1)          # position in the current sample interval
+        k0 = (k - 1) % nt
+        k1 = k % nt
+        for i in range(nn):                     # the known pressures and inflows at t + Δt
+            if known[i]:
+                r_ = p_row[i]
+                pn[i] = ptab[r_, k0] + w * (ptab[r_, k1] - ptab[r_, k0])
+            if q_row[i] >= 0:
+                r_ = q_row[i]
+                qin[i] = qtab[r_, k0] + w * (qtab[r_, k1] - qtab[r_, k0])
+        for e in range(ne):
+            el_lh[e] = el_l[e] / dt
+        for j in range(no):                     # implicit Windkessel: q = (P − P*)/R_eff
+            if out_c[j] > 0.0:
+                kk = dt / out_c[j]
+                mm = 1.0 + kk / out_r2[j]
+                out_reff[j] = out_r1[j] + kk / mm
+                out_pstar[j] = (out_pc[j] + kk * out_pv[j] / out_r2[j]) / mm
+            else:
+                out_reff[j] = out_r1[j] + out_r2[j]
+                out_pstar[j] = out_pv[j]
+        for kk_ in range(ends):
+            e_old[kk_, 0], e_old[kk_, 1] = A[end_at[kk_]], Q[end_at[kk_]]
+            e_old[kk_, 2], e_old[kk_, 3] = A[nb_at[kk_]], Q[nb_at[kk_]]
+        for s in range(ns):
+            q_mid0[s] = Q[lo[s] + (n[s] - 1) // 2]
+        for g in range(g_lo.shape[0]):
+            _lw_sweep(A[g_lo[g]:g_hi[g] + 1], Q[g_lo[g]:g_hi[g] + 1],
+                      inv[g_lo[g]:g_hi[g] + 1], idx[g_lo[g]:g_hi[g] + 1],
+                      cbn[g_lo[g]:g_hi[g] + 1], a0[g_lo[g]:g_hi[g] + 1],
+                      b[g_lo[g]:g_hi[g] + 1], g_tap[g] != 0, dt, kr, rho, law)
+        for kk_ in range(ends):
+            s = kk_ // 2
+            sign = 1.0 if kk_ % 2 == 1 else -1.0
+            ae, qe, an, qn = e_old[kk_, 0], e_old[kk_, 1], e_old[kk_, 2], e_old[kk_, 3]
+            traces[kk_] = _trace(ae, qe, 1.0 / ae, math.sqrt(ae), an, qn, 1.0 / an, sign, dt,
+                                 dt / dx[s], law, par, kk_ % 2, s, rho, kr)
+        # first guess: the node pressures of the last three steps extrapolated (quadratic,
+        # Lagrange in time; linear, then constant, at the start)
+        l0, l1, l2 = 1.0, 0.0, 0.0
+        if dt_old2 > 0.0:
+            h, h1, h2 = dt, dt_old, dt_old2
+            l0 = (h + h1) * (h + h1 + h2) / (h1 * (h1 + h2))
+            l1 = -h * (h + h1 + h2) / (h1 * h2)
+            l2 = h * (h + h1) / ((h1 + h2) * h2)
+        elif dt_old > 0.0:
+            l0, l1 = 1.0 + dt / dt_old, -dt / dt_old
+        for c_ in range(all_nodes.shape[0]):
+            i = all_nodes[c_]
+            guess = l0 * pn[i] + l1 * p_old[i] + l2 * p_old2[i]
+            p_old2[i] = p_old[i]
+            p_old[i] = pn[i]
+            pn[i] = guess
+        dt_old2, dt_old = dt_old, dt
+        bad = _solve_simple(law, rho, pn, traces, s_nodes, s_ptr, s_end, s_par[0], s_par[1],
+                            s_par[2], s_par[3], s_par[4], s_par[5], s_par[6], out_of, out_reff,
+                            out_pstar, qin, w_s, p_s, q_s, d_s, a_s, f_s)
+        if bad >= 0:
+            status[0], status[1] = BAD_BC, bad
+            return
+        for j in range(nj):                     # their ends at t + Δt
+            A[end_at[s_end[j]]] = a_s[j]
+            Q[end_at[s_end[j]]] = f_s[j]
+        bad = _solve_nodes(comp_ptr, comp_nodes, pos, pn, known, traces, ends_c, law, rho,
+                        end_ptr, end_ids, el_ptr, el_ids, el_a, el_b, el_r, el_lh, el_bq, el_q,
+                        out_of, out_reff, out_pstar, qin, jac, res)
+        if bad >= 0:
+            status[0], status[1] = BAD_BC, bad
+            return
+        for kk_ in range(ends):                 # the other end nodes at t + Δt
+            if simple_end[kk_]:
+                continue
+            q, _, a = _end_law(kk_ % 2, pn[end_node[kk_]], traces[kk_], ends_c[kk_, 0],
+                               ends_c[kk_, 1], ends_c[kk_, 2], ends_c[kk_, 3], ends_c[kk_, 4],
+                               law, rho, ends_c[kk_, 5])
+            A[end_at[kk_]] = a
+            Q[end_at[kk_]] = q if kk_ % 2 == 1 else -q
+        for e in range(ne):
+            q_new, _ = _element_flow(pn[el_a[e]] - pn[el_b[e]], el_r[e], el_lh[e], el_bq[e],
+                                     el_q[e])
+            v_el[e] += 0.5 * (el_q[e] + q_new) * dt
+            el_q[e] = q_new
+        for j in range(no):
+            q = (pn[out_node[j]] - out_pstar[j]) / out_reff[j]
+            v_out[j] += 0.5 * (out_q[j] + q) * dt
+            out_q[j] = q
+            if out_c[j] > 0.0:                  # P_c at t + Δt: P* + q Δt/(C (1 + Δt/(R₂C)))
+                out_pc[j] = out_pstar[j] + q * (out_reff[j] - out_r1[j])
+        for s in range(ns):
+            h = lo[s] + n[s] - 1
+            mid = lo[s] + (n[s] - 1) // 2
+            v_seg[s, 0] += 0.5 * (e_old[2 * s, 1] + Q[lo[s]]) * dt
+            v_seg[s, 1] += 0.5 * (q_mid0[s] + Q[mid]) * dt
+            v_seg[s, 2] += 0.5 * (e_old[2 * s + 1, 1] + Q[h]) * dt
+        for i in range(nn):
+            p_int[i] += pn[i] * dt
+        if nstep % CHECK_EVERY == 0:
+            worst = _node_imbalance(pn, known, end_ptr, end_ids, el_ptr, el_ids, el_a, el_q,
+                                    out_of, out_reff, out_pstar, qin, Q, end_at)
+            if worst > balance[0]:
+                balance[0] = worst
+            for s in range(ns):
+                if _bad_nodes(A, Q, lo[s], n[s]):
+                    status[0] = BAD_AREA
+                    status[1] = s
+                    return
+        t += dt
+        nstep += 1
+    steps[0] = nstep
+    for s in range(ns):
+        if _bad_nodes(A, Q, lo[s], n[s]):
+            status[0] = BAD_AREA
+            status[1] = s
+
+
+@njit(cache=True, error_model="numpy")
+def _node_imbalance(pn, known, end_ptr, end_ids, el_ptr, el_ids, el_a, el_q, out_of, out_reff,
+                    out_pstar, qin, Q, end_at):
+    """The largest |Σ flows into a node| / Σ |flows| over the nodes of unknown pressure, with
+    the end nodes', elements' and outlets' flows just set."""
+    worst = 0.0
+    for i in range(pn.shape[0]):
+        if known[i]:
+            continue
+        tot, mag = qin[i], abs(qin[i])
+        for m in range(end_ptr[i], end_ptr[i + 1]):
+            kk = end_ids[m]
+            q = Q[end_at[kk]] if kk % 2 == 1 else -Q[end_at[kk]]
+            tot += q
+            mag += abs(q)
+        for t in range(el_ptr[i], el_ptr[i + 1]):
+            e = el_ids[t]
+            q = -el_q[e] if el_a[e] == i else el_q[e]
+            tot += q
+            mag += abs(q)
+        if out_of[i] >= 0:
+            j = out_of[i]
+            q = (pn[i] - out_pstar[j]) / out_reff[j]
+            tot -= q
+            mag += abs(q)
+        if mag > 0.0 and abs(tot) / mag > worst:
+            worst = abs(tot) / mag
+    return worst

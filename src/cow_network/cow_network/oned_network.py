@@ -1,0 +1,409 @@
+"""The coupled 1D network (``oned.mode: network``): the paper's Fig. 1 — every 1D segment of the
+network coupled to its neighbours at each branch point through their characteristics, the
+heart's P_ao(t) at the root, a three-element Windkessel at every outlet — one model marched on
+one time step (cow_network.network_kernel). SI units inside; mmHg, mL/s, mm² at the edges.
+
+What is what in the network:
+
+* **1D segments**: the segments of model ``1d`` (or ``network_model: 1d`` in the file — the
+  common and external carotids of the default network, 0D in the per-segment mode) at least
+  ``oned.lumped_below_mm`` long, each resolved by cells of at most ``oned.dx_max_mm`` (two at
+  least): a wave crosses from one to the next at the junctions, so the resolution along the
+  network is what matters, not ten cells in a 3 mm communicating artery.
+* **Lumped elements**, coupled at the same time step (cow_network.network_kernel): the 0D
+  segments — the aortic coupling at the root, collaterals, an inlet's proximal resistance —
+  and the 1D segments shorter than ``lumped_below_mm`` (a segment shorter than one cell cannot
+  be resolved), each its resistance (Eq 1, or the file's) and inertance ρl/A; a stenosis
+  (Eq 11, the excess over the healthy vessel) at the distal end of its segment as its own
+  element between the segment's end and the node. The arch, brachiocephalic trunk and
+  subclavians stay 0D at the root: they carry only the cerebral share of their flow here (the
+  rest of the body is in the heart model's systemic loop), so as 1D vessels their waves would
+  be those of vessels carrying a tenth of their flow.
+* **Outlets**: R₁ the characteristic impedance ρc₀/A₀ of the terminal segment at the outlet
+  (at most ``r1_max_fraction`` of the bed), C the bed's compliance, R₂ the rest of the bed's
+  resistance, to the pressure P* that makes the cycle-mean law the CAM's (Eq 5–6): Q̄ =
+  (P̄ − P*)/(R₁ + R₂). Fixed outlet models (resistance, Windkessel) are taken as given.
+* **Nodes**: static pressure is continuous at a junction (every end's area is its tube law at
+  the node's pressure) and the node's mass balance holds at every step; the aortic node's
+  pressure is the heart's P_ao(t) (linear between the exchange's samples), a flow inlet adds
+  its Q_in(t), a pressure inlet is a known pressure behind its proximal resistance.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from cow_interfaces.errors import ConfigError, NumericalError
+from cow_interfaces.units import ML_M3, MMHG_PA, RES_MMHG_S_ML
+from cow_network import network_kernel as NK
+from cow_network import oned_kernel as K
+from cow_network.oned import OneDSolver
+from cow_network.tube_law import PAPER, compliance, wave_speed
+
+#: m³/Pa per mL/mmHg
+COMPLIANCE_SI = ML_M3 / MMHG_PA
+
+
+def network_model(seg) -> str:
+    """A segment's model in the coupled network: the file's ``network_model``, else its
+    ``model``."""
+    return seg.network_model or seg.model
+
+
+@dataclass
+class NetworkCycle:
+    """One period of the coupled network: samples (model units) and cycle integrals."""
+
+    seg: np.ndarray          # (1D segments, 6, nt): A mm², Q mL/s at inlet, middle, outlet
+    pressure: np.ndarray     # (nodes, nt) mmHg at every network node (file order)
+    element: np.ndarray      # (elements, nt) mL/s
+    outlet: np.ndarray       # (outlets, nt) mL/s
+    v_seg: np.ndarray        # (1D segments, 3) ∫Q dt at inlet, middle, outlet, mL
+    v_el: np.ndarray         # (elements,) ∫q dt, mL
+    v_out: np.ndarray        # (outlets,) ∫q dt, mL
+    p_mean: np.ndarray       # (nodes,) cycle-mean pressure, mmHg
+    p_mean_all: np.ndarray   # the same of every node of the kernel (virtual ones too)
+    pressure_all: np.ndarray  # (every node of the kernel, nt) mmHg
+    r_eff: np.ndarray        # (1D segments,) cycle mean of ∫8πμ/A² dx, mmHg·s/mL
+    balance: float           # largest relative nodal mass imbalance of any step
+    steps: int
+    cell_steps: int
+    wall_s: float
+
+
+class OneDNetwork:
+    """The coupled network of a network model (cow_network.model.NetworkModel) under typed 1D
+    options (cow_network.options.OneDOptions)."""
+
+    def __init__(self, model, opts):
+        net = model.net
+        self.net, self.opts = net, opts
+        rho, mu = net.density, net.viscosity
+        lumped_below = opts.lumped_below_mm * 1e-3
+        stenosis = {i: (a, b) for i, a, b in model.stenoses}
+        self.seg_1d, self.elements = [], []      # indices into net.segments
+        for i, s in enumerate(net.segments):
+            if s.model == "occluded":
+                continue
+            if network_model(s) == "1d" and s.length >= lumped_below:
+                self.seg_1d.append(i)
+            else:
+                self.elements.append(i)
+        segs = [net.segments[i] for i in self.seg_1d]
+        if not segs:
+            raise ConfigError(f"oned.mode network: network '{net.name}' has no segment of 1D "
+                              f"model at least {opts.lumped_below_mm:g} mm long")
+        self.solver = OneDSolver(
+            [s.length for s in segs], [s.radius for s in segs], [s.youngs_modulus for s in segs],
+            [net.wall_thickness(s) for s in segs], rho, mu, opts.tube_law,
+            opts.dx_max_mm * 1e-3, 2, opts.cfl, [s.name for s in segs],
+            tapers=[s.radii for s in segs], one_step=True)
+        sv = self.solver
+        # nodes: the network's, then one virtual node per stenosed 1D segment's distal end
+        self.node_ids = list(net.nodes)
+        index = {n: k for k, n in enumerate(self.node_ids)}
+        end_node = np.empty(2 * len(segs), np.int64)
+        el_a, el_b, el_r, el_l, el_bq, self.element_of = [], [], [], [], [], []
+        for j, (i, s) in enumerate(zip(self.seg_1d, segs)):
+            end_node[2 * j] = index[s.a]
+            if i in stenosis:
+                a, b = stenosis[i]
+                index[f"{s.id}#stenosis"] = len(self.node_ids)
+                self.node_ids.append(f"{s.id}#stenosis")
+                end_node[2 * j + 1] = index[f"{s.id}#stenosis"]
+                el_a.append(end_node[2 * j + 1])
+                el_b.append(index[s.b])
+                el_r.append(a * RES_MMHG_S_ML)
+                el_l.append(0.0)
+                el_bq.append(b * MMHG_PA / ML_M3 ** 2)
+                self.element_of.append(i)
+            else:
+                end_node[2 * j + 1] = index[s.b]
+        for i in self.elements:
+            s = net.segments[i]
+            a, b = stenosis.get(i, (0.0, 0.0))
+            el_a.append(index[s.a])
+            el_b.append(index[s.b])
+            el_r.append((model.base_resistance[i] + a) * RES_MMHG_S_ML)
+            el_l.append(rho * s.length / (math.pi * s.radius ** 2))
+            el_bq.append(b * MMHG_PA / ML_M3 ** 2)
+            self.element_of.append(i)
+        self.n_stenosis_elements = len(self.element_of) - len(self.elements)
+        # known pressures: the aortic node (row 0), the pressure inlets (a node of their own
+        # behind R_p); flow inlets
+        nn = len(self.node_ids)
+        known = np.zeros(nn, bool)
+        p_row = np.full(nn, -1, np.int64)
+        q_row = np.full(nn, -1, np.int64)
+        self.p_inlets, self.q_inlets = [], []
+        if net.aortic_node is not None:
+            known[index[net.aortic_node]] = True
+            p_row[index[net.aortic_node]] = 0
+        for sid, cond in net.inflow.items():
+            node = index[net.inlet_node(sid)]
+            if cond.kind == "flow":
+                q_row[node] = len(self.q_inlets)
+                self.q_inlets.append(cond)
+            else:
+                self.node_ids.append(f"{sid}#inlet")
+                known = np.append(known, True)
+                p_row = np.append(p_row, 1 + len(self.p_inlets))
+                q_row = np.append(q_row, -1)
+                el_a.append(len(self.node_ids) - 1)
+                el_b.append(node)
+                el_r.append(cond.r_proximal * RES_MMHG_S_ML)
+                el_l.append(0.0)
+                el_bq.append(0.0)
+                self.element_of.append(-1)
+                self.p_inlets.append(cond)
+        nn = len(self.node_ids)
+        self.known, self.p_row, self.q_row = known, p_row, q_row
+        self.end_node = end_node
+        self.el_a, self.el_b = np.array(el_a, np.int64), np.array(el_b, np.int64)
+        self.el_r, self.el_l = np.array(el_r, float), np.array(el_l, float)
+        self.el_bq = np.array(el_bq, float)
+        # outlets
+        self.out_node = np.array([index[k.node] for k in net.sinks], np.int64)
+        self.z_c = np.zeros(len(net.sinks))     # characteristic impedance, mmHg·s/mL
+        pos_1d = {i: j for j, i in enumerate(self.seg_1d)}
+        for o, k in enumerate(net.sinks):
+            seg = net.terminal_segment(k.node)
+            i = net.segment_index[seg.id]
+            if i in pos_1d:
+                j = pos_1d[i]
+                e = 1 if seg.b == k.node else 0
+                lo = sv.lo[j] + (sv.n[j] - 1 if e == 1 else 0)
+                a0, b = sv.node_a0[lo], sv.node_b[lo]
+                c0 = wave_speed(sv.law, a0, a0, b, rho)
+                self.z_c[o] = rho * c0 / a0 / RES_MMHG_S_ML
+        # adjacency (CSR) and the components of unknown-pressure nodes joined by elements
+        ends_at = [[] for _ in range(nn)]
+        for k, node in enumerate(end_node):
+            ends_at[node].append(k)
+        els_at = [[] for _ in range(nn)]
+        for e, (a, b) in enumerate(zip(self.el_a, self.el_b)):
+            els_at[a].append(e)
+            els_at[b].append(e)
+        self.end_ptr = np.cumsum([0] + [len(x) for x in ends_at]).astype(np.int64)
+        self.end_ids = np.array([k for x in ends_at for k in x], np.int64)
+        self.el_ptr = np.cumsum([0] + [len(x) for x in els_at]).astype(np.int64)
+        self.el_ids = np.array([e for x in els_at for e in x], np.int64)
+        active = np.zeros(nn, bool)
+        active[end_node] = True
+        active[self.el_a] = True
+        active[self.el_b] = True
+        active[self.out_node] = True
+        active[q_row >= 0] = True
+        parent = list(range(nn))
+
+        def root(x):
+            while parent[x] != x:
+                parent[x] = parent[parent[x]]
+                x = parent[x]
+            return x
+        for a, b in zip(self.el_a, self.el_b):
+            if not known[a] and not known[b]:
+                parent[root(a)] = root(b)
+        comps = {}
+        for i in range(nn):
+            if active[i] and not known[i]:
+                comps.setdefault(root(i), []).append(i)
+        groups = sorted(comps.values(), key=lambda g: g[0])
+        # the junctions of segment ends alone are solved together (network_kernel)
+        simple = [g[0] for g in groups if len(g) == 1 and not els_at[g[0]]]
+        groups = [g for g in groups if not (len(g) == 1 and not els_at[g[0]])]
+        self.s_nodes = np.array(simple, np.int64)
+        self.s_ptr = np.cumsum([0] + [len(ends_at[i]) for i in simple]).astype(np.int64)
+        self.s_end = np.array([k for i in simple for k in ends_at[i]], np.int64)
+        self.comp_ptr = np.cumsum([0] + [len(g) for g in groups]).astype(np.int64)
+        self.comp_nodes = np.array([i for g in groups for i in g], np.int64)
+        self.pos = np.zeros(nn, np.int64)
+        for g in groups:
+            for p, i in enumerate(g):
+                self.pos[i] = p
+        # tube-law parameters of every end (rows oned_kernel.END), the marching groups
+        self.par = _end_table(sv)
+        self.s_par = _simple_table(sv, self.par, self.s_end)
+        g_lo, g_hi, g_tap = [], [], []
+        for g in range(len(sv.group_ptr) - 1):
+            members = sv.order[sv.group_ptr[g]:sv.group_ptr[g + 1]]
+            g_lo.append(int(min(sv.lo[s] for s in members)))
+            g_hi.append(int(max(sv.lo[s] + sv.n[s] - 1 for s in members)))
+            g_tap.append(int(sv.tap[members[0]]))
+        self.g_lo, self.g_hi = np.array(g_lo, np.int64), np.array(g_hi, np.int64)
+        self.g_tap = np.array(g_tap, np.int64)
+        # state
+        self.pn = np.zeros(nn)
+        self.el_q = np.zeros(len(self.el_a))
+        self.out_pc = np.zeros(len(self.out_node))
+        self.out_q = np.zeros(len(self.out_node))
+        self.cycles = 0
+
+    # ---- state -----------------------------------------------------------------------------
+    def initialize(self, node_pressure_mmhg, segment_flow_ml_s, outlet_flow_ml_s, r1_mmhg):
+        """The state of the cycle-mean 0D solution: node pressures, each 1D segment at the
+        mean pressure of its ends with its mean flow (the tube law's P_0 there with
+        ``reference: initial``, so A = A₀), the elements' flows, each Windkessel's compliance
+        pressure at P̄ − R₁ Q̄."""
+        nn0 = len(self.net.nodes)
+        p = np.asarray(node_pressure_mmhg, float) * MMHG_PA
+        q = np.asarray(segment_flow_ml_s, float) * ML_M3
+        self.pn[:nn0] = p
+        for k, e in enumerate(self.element_of):
+            if k < self.n_stenosis_elements:     # a stenosis: its node at the segment's end
+                s = self.net.segments[e]
+                self.pn[self.el_a[k]] = p[self.net.node_index[s.b]]
+            if e >= 0:
+                self.el_q[k] = q[e]
+        sv = self.solver
+        idx = self.net.node_index
+        p_seg = np.array([0.5 * (p[idx[self.net.segments[i].a]] + p[idx[self.net.segments[i].b]])
+                          for i in self.seg_1d])
+        if self.opts.reference == "initial":
+            sv.set_reference_pressure(p_seg)
+        else:
+            sv.set_reference_pressure(self.net.reference_pressure)
+        sv.set_state_from_pressure(p_seg)
+        for j, i in enumerate(self.seg_1d):
+            sv.Q[sv.segment_slice(j)] = q[i]
+        q_out = np.asarray(outlet_flow_ml_s, float) * ML_M3
+        self.out_q[:] = q_out
+        self.out_pc[:] = self.pn[self.out_node] - np.asarray(r1_mmhg) * RES_MMHG_S_ML * q_out
+
+    STATE = ("pn", "el_q", "out_pc", "out_q", "cycles")
+    SOLVER_STATE = ("A", "Q", "p_ref")
+
+    def state(self) -> dict:
+        return {**{k: getattr(self, k) for k in self.STATE},
+                **{f"solver_{k}": getattr(self.solver, k) for k in self.SOLVER_STATE}}
+
+    def restore(self, state: dict):
+        for k in self.STATE:
+            cur = getattr(self, k)
+            setattr(self, k, np.array(state[k], dtype=cur.dtype) if isinstance(cur, np.ndarray)
+                    else type(cur)(state[k]))
+        for k in self.SOLVER_STATE:
+            getattr(self.solver, k)[...] = np.asarray(state[f"solver_{k}"])
+
+    # ---- one period ------------------------------------------------------------------------
+    def run_cycle(self, period, p_root_mmhg, r1, c, r2, p_v) -> NetworkCycle:
+        """One period with the root at P_ao(t) (mmHg, nt samples, linear between them; the
+        samples' count sets nt) and every outlet a Windkessel R₁–C–R₂ to P* (mmHg·s/mL,
+        mL/mmHg, mmHg; C = 0: a resistance R₁ + R₂)."""
+        sv = self.solver
+        p_root = np.asarray(p_root_mmhg, float) * MMHG_PA
+        nt = p_root.shape[0]
+        ptab = np.vstack([p_root] + [c_.samples(nt) * MMHG_PA for c_ in self.p_inlets])
+        qtab = (np.vstack([c_.samples(nt) * ML_M3 for c_ in self.q_inlets])
+                if self.q_inlets else np.zeros((1, nt)))
+        ns, nn, ne, no = sv.n_seg, len(self.node_ids), len(self.el_a), len(self.out_node)
+        seg_s = np.zeros((ns, 6, nt))
+        node_s = np.zeros((nn, nt))
+        el_s = np.zeros((ne, nt))
+        out_s = np.zeros((no, nt))
+        v_seg, v_el, v_out = np.zeros((ns, 3)), np.zeros(ne), np.zeros(no)
+        p_int, rint = np.zeros(nn), np.zeros(ns)
+        balance = np.zeros(1)
+        steps = np.zeros(1, np.int64)
+        status = np.zeros(2, np.int64)
+        self.s_par[6] = sv.p_ref[self.s_end // 2]      # the reference pressures now
+        t0 = time.perf_counter()
+        NK.run_network(sv.A, sv.Q, sv.inv, sv.node_idx, sv.node_cb, sv.node_a0, sv.node_b,
+                       sv.lo, sv.n, sv.dx, sv.p_ref, self.g_lo, self.g_hi, self.g_tap,
+                       self.par, self.end_node, sv.law, sv.rho, sv.kr, sv.cfl, float(period),
+                       nt, self.pn, self.known, self.p_row, ptab, self.q_row, qtab,
+                       self.s_nodes, self.s_ptr, self.s_end, self.s_par, self.comp_ptr, self.comp_nodes, self.pos, self.end_ptr, self.end_ids,
+                       self.el_ptr, self.el_ids, self.el_a, self.el_b, self.el_r, self.el_l,
+                       self.el_bq, self.el_q, self.out_node,
+                       np.asarray(r1, float) * RES_MMHG_S_ML,
+                       np.asarray(c, float) * COMPLIANCE_SI,
+                       np.asarray(r2, float) * RES_MMHG_S_ML,
+                       np.asarray(p_v, float) * MMHG_PA, self.out_pc, self.out_q, seg_s,
+                       node_s, el_s, out_s, v_seg, v_el, v_out, p_int, rint, balance, steps,
+                       status)
+        wall = time.perf_counter() - t0
+        if status[0] != K.OK:
+            self.cycles += 1
+            if status[0] == K.BAD_AREA:
+                raise NumericalError(f"1D network: segment '{sv.names[status[1]]}': "
+                                     f"non-positive area or non-finite flow in cycle "
+                                     f"{self.cycles}")
+            node = self.node_ids[status[1]]
+            raise NumericalError(f"1D network: node '{node}': no pressure satisfies its "
+                                 f"junction's mass balance (Newton, {self.describe(status[1])}) "
+                                 f"in cycle {self.cycles}")
+        self.cycles += 1
+        seg_s[:, 0::2] *= 1e6                  # m² → mm²
+        seg_s[:, 1::2] /= ML_M3                # m³/s → mL/s
+        nn0 = len(self.net.nodes)
+        return NetworkCycle(seg_s, node_s[:nn0] / MMHG_PA, el_s / ML_M3, out_s / ML_M3,
+                            v_seg / ML_M3, v_el / ML_M3, v_out / ML_M3,
+                            p_int[:nn0] / period / MMHG_PA, p_int / period / MMHG_PA,
+                            node_s / MMHG_PA,
+                            rint / period / RES_MMHG_S_ML,
+                            float(balance[0]), int(steps[0]),
+                            int(steps[0] * sv.total_cells), wall)
+
+    def describe(self, i) -> str:
+        """What meets at node i, with its pressure now: for an error message."""
+        ends = [f"{self.solver.names[k // 2]} ({'outlet' if k % 2 else 'inlet'})"
+                for k in self.end_ids[self.end_ptr[i]:self.end_ptr[i + 1]]]
+        return (f"P = {self.pn[i] / MMHG_PA:.4g} mmHg; ends: {', '.join(ends) or 'none'}"
+                + (", an outlet" if i in set(self.out_node.tolist()) else ""))
+
+    @property
+    def total_cells(self) -> int:
+        return self.solver.total_cells
+
+
+def _end_table(sv) -> np.ndarray:
+    """par[row, end, segment] (rows oned_kernel.END) of every end of a solver's segments: the
+    end node's A₀, β, compliance, √(β/ρ), √A₀ and its neighbour's A₀, β."""
+    par = np.empty((len(K.END), 2, sv.n_seg))
+    for s in range(sv.n_seg):
+        for end, ge, gn in ((0, sv.lo[s], sv.lo[s] + 1),
+                            (1, sv.lo[s] + sv.n[s] - 1, sv.lo[s] + sv.n[s] - 2)):
+            a0, b = sv.node_a0[ge], sv.node_b[ge]
+            par[K.E_A0, end, s], par[K.E_B, end, s] = a0, b
+            par[K.E_CMP, end, s] = compliance(sv.law, a0, b)
+            par[K.E_KC, end, s], par[K.E_SQ0, end, s] = math.sqrt(b / sv.rho), math.sqrt(a0)
+            par[K.N_A0, end, s], par[K.N_B, end, s] = sv.node_a0[gn], sv.node_b[gn]
+    return par
+
+
+def _simple_table(sv, par, ends) -> np.ndarray:
+    """(7, ends) constants of the ends of the junctions alone (network_kernel._simple_laws):
+    σ (+1 an outlet, −1 an inlet), A₀, β, the inverse law's constant (1/β, or A₀/β for the √A
+    law), √(β/ρ) (the √A law: c₀), √A₀, P_ref."""
+    out = np.empty((7, len(ends)))
+    for j, k in enumerate(ends):
+        s, e = int(k) // 2, int(k) % 2
+        a0, b = par[K.E_A0, e, s], par[K.E_B, e, s]
+        out[0, j] = 1.0 if e == 1 else -1.0
+        out[1, j], out[2, j], out[3, j] = a0, b, par[K.E_CMP, e, s]
+        out[4, j] = (par[K.E_KC, e, s] if sv.law == PAPER else
+                     wave_speed(sv.law, a0, a0, b, sv.rho))
+        out[5, j] = par[K.E_SQ0, e, s]
+        out[6, j] = sv.p_ref[s]
+    return out
+
+
+
+def warm_up():
+    """Load the compiled network kernel (numba cache) with a few steps of the default network
+    at rest (cow_coordinator.warm)."""
+    from cow_network.build import default_network_path
+    from cow_network.loader import load_network
+    from cow_network.model import NetworkModel
+    from cow_network.options import oned_options
+
+    model = NetworkModel(load_network(default_network_path()), [])
+    nw = OneDNetwork(model, oned_options({"mode": "network"}))
+    n_out = len(nw.out_node)
+    nw.initialize(np.full(len(model.net.nodes), 90.0), np.zeros(len(model.net.segments)),
+                  np.zeros(n_out), nw.z_c)
+    ones = np.ones(n_out)
+    nw.run_cycle(0.005, np.full(5, 90.0), nw.z_c, 0.01 * ones, 10.0 * ones, 10.0 * ones)

@@ -1,0 +1,288 @@
+"""Side by side with a peer 1D solver: the coupled 1D network of cowsim (cow_network.openbf, the
+kernel of ``oned.mode: network``) and SimVascular's svOneDSolver on the same inputs — an openBF
+case (the Alastruey 2007 Circle of Willis, ADAN56) written as svOneDSolver's input file.
+
+``python -m cow_studies.peer_1d --svonedsolver PATH [--case cow adan56] [--out DIR]`` runs both
+and writes ``peer_1d.json`` and ``peer_1d.md`` (docs/validation.md quotes them): per case and
+named vessel, the cycle-mean, maximum and minimum pressure and flow at the vessel's middle in
+both solvers, the largest pressure difference over the cycle (mmHg, and as a share of the
+pulse pressure) and the largest flow difference (mL/s, and as a share of the flow's range),
+and both solvers' wall times to the periodic state.
+
+What is matched (svOneDSolver's input, CGS units):
+
+* the tube law: svOneDSolver's LINEAR material P = P_ref + EHR (√(S/S₀) − 1) with EHR =
+  (4/3) E h/r₀ per segment is cowsim's √A law (cow_network.tube_law, β = 4√π E h/3) with h/r
+  constant along the segment, P_ref the case's P_ext;
+* friction: profile exponent γ = 2, svOneDSolver's N = −2πν(γ + 2) = −8πν, the paper's;
+* the convective term: svOneDSolver takes δ = 1/(γ + 1) = 1/3 (a momentum-flux coefficient
+  α = 4/3), cowsim α = 1. ``--match-alpha`` says the binary was built with δ = 0 (the one-line
+  change of cvOneDMaterial.h that :func:`patch_alpha` makes); without it the table also shows
+  the effect of α;
+* geometry: every vessel one segment, its elements ``dx`` long; svOneDSolver tapers the area
+  linearly along a segment, cowsim the radius (at the middle of ADAN56's strongest taper,
+  ratio 1.23, the two areas differ by 1 %);
+* the junctions: one static pressure and conservation of mass in both;
+* the inflow table at the root (periodic), the Windkessels (svOneDSolver's RCR: R_p, C, R_d to
+  0), the initial state A = A₀, Q = 0.
+
+svOneDSolver runs a fixed number of cycles (``--cycles``; its last cycle is compared, and its
+change from the one before is reported), cowsim until its estimated distance from the periodic
+state is below 10⁻⁶.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from cow_interfaces.errors import ConfigError
+from cow_interfaces.units import MMHG_PA
+from cow_network.openbf import (case_path, load_case, radii, root_and_outlets, run_case,
+                                thickness, windkessels, characteristic_impedance)
+
+#: SI → CGS: m → cm, m² → cm², m³/s → mL/s, Pa → dyn/cm², Pa·s/m³ → dyn·s/cm⁵, m³/Pa → cm⁵/dyn
+CM, CM2, ML, DYN = 1e2, 1e4, 1e6, 10.0
+RES_CGS, CMP_CGS = 1e-5, 1e5
+#: the vessels compared in each case (labels of the case files)
+SITES = {
+    "cow": ("1-Ascendingaorta", "6-R-commoncarotid", "12-R-int-carotidI", "14-R-vertebral",
+            "22-Basilar", "24-R-MCA", "26-R-ACAA1", "28-R-PCA-P1", "20-R-PCoA", "31-ACoA"),
+    "adan56": ("aortic_arch_I", "thoracic_aorta_III", "common_carotid_R",
+               "internal_carotid_R", "vertebral_R", "brachial_R", "renal_R",
+               "abdominal_aorta_V", "common_iliac_R", "femoral_R_II", "anterior_tibial_R"),
+}
+
+
+def patch_alpha(source_dir: str) -> bool:
+    """Make svOneDSolver's convective term that of a flat profile (δ = 0, α = 1) in its source
+    tree (cvOneDMaterial.h), leaving its friction N = −2πν(γ + 2). True if it changed it."""
+    path = os.path.join(source_dir, "Code", "Source", "cvOneDMaterial.h")
+    with open(path) as f:
+        text = f.read()
+    old = "delta = 1.0/(1.0+profile_exponent);"
+    if old not in text:
+        return False
+    with open(path, "w") as f:
+        f.write(text.replace(old, "delta = 0.0; /* cowsim peer_1d: alpha = 1 */"))
+    return True
+
+
+def _elements(length_m, dx):
+    """An even number of elements of at most dx (the middle is a node)."""
+    n = max(2, math.ceil(length_m / dx))
+    return n + (n % 2)
+
+
+def sv_input(case, dt, cycles, save_every, dx=1e-3, exponent=2.0) -> str:
+    """svOneDSolver's input file of an openBF case (module docstring)."""
+    root, outlets = root_and_outlets(case)
+    z_c = {i: characteristic_impedance(case, i) for i in outlets}
+    wk = windkessels(case, z_c)
+    order = [root] + [i for i in range(len(case.vessels)) if i != root]
+    seg_id = {i: k for k, i in enumerate(order)}
+    node_ids = {}
+    for i in order:
+        for key in ("sn", "tn"):
+            node_ids.setdefault(case.vessels[i][key], len(node_ids))
+    # node coordinates for svOneDSolver's geometry output only: each vessel along x
+    xyz = {node_ids[case.vessels[root]["sn"]]: (0.0, 0.0, 0.0)}
+    for k, i in enumerate(order):
+        v = case.vessels[i]
+        a, b = node_ids[v["sn"]], node_ids[v["tn"]]
+        x, y, z = xyz.setdefault(a, (0.0, float(k), 0.0))
+        xyz.setdefault(b, (x + float(v["L"]) * CM, y + 0.1 * k, z))
+    lines = [f"MODEL {case.name}_", ""]
+    lines += [f"NODE {n} {x:.6g} {y:.6g} {z:.6g}" for n, (x, y, z) in sorted(xyz.items())]
+    lines.append("")
+    # joints: every node with segments on both sides
+    into, out = {}, {}
+    for i in order:
+        v = case.vessels[i]
+        into.setdefault(node_ids[v["tn"]], []).append(seg_id[i])
+        out.setdefault(node_ids[v["sn"]], []).append(seg_id[i])
+    for n in sorted(set(into) & set(out)):
+        lines += [f"JOINT J{n} {n} IN{n} OUT{n}",
+                  f"JOINTINLET IN{n} {len(into[n])} {' '.join(map(str, into[n]))}",
+                  f"JOINTOUTLET OUT{n} {len(out[n])} {' '.join(map(str, out[n]))}"]
+    lines.append("")
+    for i in order:
+        v = case.vessels[i]
+        rp, rd = radii(v)
+        ehr = 4.0 / 3.0 * float(v["E"]) * thickness(v) / (0.5 * (rp + rd))
+        lines.append(f"MATERIAL MAT{seg_id[i]} LINEAR {case.rho * 1e-3:.6g} {case.mu * 10:.6g} "
+                     f"{case.p_ext * DYN:.8g} {exponent:g} {ehr * DYN:.10g}")
+    lines.append("")
+    for i in order:
+        v = case.vessels[i]
+        rp, rd = radii(v)
+        bc, table = ("RCR", f"RCR{seg_id[i]}") if i in wk else ("NOBOUND", "NONE")
+        lines.append(f"SEGMENT S{seg_id[i]} {seg_id[i]} {float(v['L']) * CM:.10g} "
+                     f"{_elements(float(v['L']), dx)} {node_ids[v['sn']]} {node_ids[v['tn']]} "
+                     f"{math.pi * rp ** 2 * CM2:.10g} {math.pi * rd ** 2 * CM2:.10g} 0.0 "
+                     f"MAT{seg_id[i]} NONE 0.0 0 0 {bc} {table}")
+    lines.append("")
+    for i, (r1, c, r2) in wk.items():
+        lines += [f"DATATABLE RCR{seg_id[i]} LIST", f"0.0 {r1 * RES_CGS:.10g}",
+                  f"0.0 {c * CMP_CGS:.10g}", f"0.0 {r2 * RES_CGS:.10g}", "ENDDATATABLE"]
+    lines += ["", "DATATABLE INFLOW LIST"]
+    t = np.append(case.t, case.period)
+    q = np.append(case.q, case.q[0])
+    lines += [f"{a:.10g} {b * ML:.10g}" for a, b in zip(t, q)]
+    lines += ["ENDDATATABLE", ""]
+    steps = int(round(cycles * case.period / dt))
+    lines += [f"SOLVEROPTIONS {dt:.10g} {save_every} {steps} 2 INFLOW FLOW 1.0e-8 1 1",
+              "OUTPUT TEXT", ""]
+    return "\n".join(lines), seg_id
+
+
+def run_sv(binary, case, out_dir, dt, cycles, save_every, dx=1e-3):
+    """Write the input, run svOneDSolver in ``out_dir``, return (its seg ids, wall s)."""
+    os.makedirs(out_dir, exist_ok=True)
+    text, seg_id = sv_input(case, dt, cycles, save_every, dx)
+    path = os.path.join(out_dir, f"{case.name}.in")
+    with open(path, "w") as f:
+        f.write(text)
+    t0 = time.perf_counter()
+    proc = subprocess.run([os.path.abspath(binary), os.path.basename(path)], cwd=out_dir,
+                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    wall = time.perf_counter() - t0
+    with open(os.path.join(out_dir, "svonedsolver.log"), "w") as f:
+        f.write(proc.stdout)
+    if proc.returncode != 0:
+        tail = proc.stdout.strip().splitlines()[-1:] or ["(no output)"]
+        raise ConfigError(f"svOneDSolver {binary}: exit {proc.returncode} on {path}: "
+                          f"{tail[0]}")
+    return seg_id, wall
+
+
+def read_sv_site(out_dir, case, seg, x_frac, per_cycle):
+    """(P mmHg, Q mL/s) over svOneDSolver's last cycle at the fraction x_frac of segment
+    ``seg``'s length (linear between its element nodes), and the relative change of P from the
+    cycle before."""
+    def load(kind):
+        a = np.loadtxt(os.path.join(out_dir, f"{case.name}_S{seg}_{kind}.dat"), ndmin=2)
+        pos = x_frac * (a.shape[0] - 1)
+        k = min(int(pos), a.shape[0] - 2)
+        w = pos - k
+        return (1.0 - w) * a[k] + w * a[k + 1]
+    p = load("pressure") / DYN / MMHG_PA
+    q = load("flow")
+    last, before = p[-per_cycle:], p[-2 * per_cycle:-per_cycle]
+    change = float(np.max(np.abs(last - before)) / np.max(np.abs(last)))
+    return last, q[-per_cycle:], change
+
+
+def resample(y, n):
+    """A periodic waveform of len(y) samples at n phases (linear)."""
+    m = len(y)
+    x = np.arange(n) * m / n
+    return np.interp(x, np.arange(m + 1), np.append(y, y[0]))
+
+
+def compare(name, binary, out_dir, dt=1e-4, cycles=20, save_every=10, dx=1e-3, nt=1000,
+            progress=None):
+    """Run one case in both solvers; the rows of the table (module docstring)."""
+    path = case_path(name)
+    case = load_case(path)
+    t0 = time.perf_counter()
+    ours = run_case(path, nt=nt, dx_max=dx, progress=progress)
+    ours_wall = time.perf_counter() - t0
+    seg_id, sv_wall = run_sv(binary, case, os.path.join(out_dir, name), dt, cycles,
+                             save_every, dx)
+    per_cycle = int(round(case.period / dt / save_every))
+    labels = [str(v["label"]) for v in case.vessels]
+    rows, changes = [], []
+    from cow_network.openbf import build_network
+    nw = build_network(case, dx)[0]
+    sv = nw.solver
+    for site in SITES.get(name, labels[:5]):
+        if site not in labels:
+            raise ConfigError(f"peer_1d: case {name}: no vessel {site!r}")
+        i = labels.index(site)
+        j = ours.segments.index(site)
+        n = int(sv.n[j])
+        x_frac = ((n - 1) // 2) / (n - 1)
+        p_sv, q_sv, change = read_sv_site(os.path.join(out_dir, name), case,
+                                          seg_id[i], x_frac, per_cycle)
+        changes.append(change)
+        p_sv, q_sv = resample(p_sv, nt), resample(q_sv, nt)
+        p, q = ours.mid_pressure_mmhg[j], ours.mid_flow_ml_s[j]
+        dp, dq = float(np.max(np.abs(p - p_sv))), float(np.max(np.abs(q - q_sv)))
+        rows.append({"vessel": site, "P_mean": [float(p.mean()), float(p_sv.mean())],
+                     "P_max": [float(p.max()), float(p_sv.max())],
+                     "P_min": [float(p.min()), float(p_sv.min())],
+                     "Q_mean": [float(q.mean()), float(q_sv.mean())],
+                     "Q_max": [float(q.max()), float(q_sv.max())],
+                     "dP_max_mmHg": dp, "dP_pct_pulse": 100.0 * dp / float(np.ptp(p_sv)),
+                     "dQ_max_ml_s": dq, "dQ_pct_range": 100.0 * dq / float(np.ptp(q_sv))})
+    return {"case": name, "cells": ours.cells, "cowsim_cycles": ours.cycles,
+            "cowsim_wall_s": ours_wall, "cowsim_kernel_s": ours.wall_s,
+            "svonedsolver_cycles": cycles, "svonedsolver_wall_s": sv_wall,
+            "svonedsolver_dt_s": dt, "svonedsolver_last_change": max(changes),
+            "speedup": sv_wall / ours_wall, "rows": rows}
+
+
+def table(results, match_alpha) -> str:
+    """peer_1d.md: one table per case."""
+    out = ["# cowsim's coupled 1D network beside svOneDSolver", "",
+           f"svOneDSolver momentum-flux coefficient α = {'1 (patched, δ = 0)' if match_alpha else '4/3 (as built)'}; "
+           "cowsim α = 1. Pressures mmHg, flows mL/s, at each vessel's middle; "
+           "'cowsim / svOneDSolver'.", ""]
+    for r in results:
+        out += [f"## {r['case']}: {r['cells']} cells; cowsim {r['cowsim_cycles']} cycles in "
+                f"{r['cowsim_wall_s']:.1f} s, svOneDSolver {r['svonedsolver_cycles']} cycles "
+                f"(dt {r['svonedsolver_dt_s']:g} s, last-cycle change "
+                f"{r['svonedsolver_last_change']:.1e}) in {r['svonedsolver_wall_s']:.0f} s: "
+                f"{r['speedup']:.0f}× ", "",
+                "| vessel | P mean | P max | P min | Q mean | Q max | max ΔP (% of pulse) | "
+                "max ΔQ (% of range) |", "|---|---|---|---|---|---|---|---|"]
+        for row in r["rows"]:
+            pair = lambda k: f"{row[k][0]:.2f} / {row[k][1]:.2f}"
+            out.append(f"| {row['vessel']} | {pair('P_mean')} | {pair('P_max')} | "
+                       f"{pair('P_min')} | {pair('Q_mean')} | {pair('Q_max')} | "
+                       f"{row['dP_max_mmHg']:.2f} ({row['dP_pct_pulse']:.1f} %) | "
+                       f"{row['dQ_max_ml_s']:.2f} ({row['dQ_pct_range']:.1f} %) |")
+        out.append("")
+    return "\n".join(out)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m cow_studies.peer_1d", description=__doc__.split("\n")[0])
+    ap.add_argument("--svonedsolver", required=True, help="path of svOneDSolver's OneDSolver")
+    ap.add_argument("--case", nargs="+", default=["cow", "adan56"])
+    ap.add_argument("--out", default="benchmarks/results/peer_1d")
+    ap.add_argument("--dt", type=float, default=1e-4, help="svOneDSolver's time step, s")
+    ap.add_argument("--cycles", type=int, default=20, help="svOneDSolver's cycles")
+    ap.add_argument("--match-alpha", action="store_true",
+                    help="the binary was built with patch_alpha (δ = 0)")
+    a = ap.parse_args(argv)
+    if not os.access(a.svonedsolver, os.X_OK):
+        sys.stderr.write(f"cow: error: --svonedsolver {a.svonedsolver}: not an executable\n")
+        return 2
+    results = []
+    try:
+        for name in a.case:
+            sys.stderr.write(f"[peer_1d] {name} …\n")
+            results.append(compare(name, a.svonedsolver, a.out, a.dt, a.cycles))
+    except ConfigError as exc:
+        sys.stderr.write(f"cow: error: {exc}\n")
+        return 2
+    os.makedirs(a.out, exist_ok=True)
+    with open(os.path.join(a.out, "peer_1d.json"), "w") as f:
+        json.dump({"match_alpha": a.match_alpha, "results": results}, f, indent=1)
+    text = table(results, a.match_alpha)
+    with open(os.path.join(a.out, "peer_1d.md"), "w") as f:
+        f.write(text + "\n")
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
