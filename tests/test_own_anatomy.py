@@ -76,6 +76,26 @@ def test_the_imported_network_runs_as_it_is(imported):
             zerod.summary["territories"][t]["mean_flow_ml_s"], rel=0.03)
 
 
+def test_the_imported_network_runs_as_one_coupled_1d_network(imported):
+    """``oned.mode: network`` on the imported anatomy (tapered ICAs, its own junctions and
+    outlets): converged, the territories' flows within 3 % of the 0D network's, a pulse wave
+    that reaches the MCA after the ICA."""
+    out, _, _ = imported
+    zerod = cowsim.simulate("baseline", network=out, oned={"enabled": False},
+                            inversion={"enabled": False})
+    net = cowsim.simulate("baseline", network=out, oned={"mode": "network"},
+                          inversion={"enabled": False})
+    assert net.converged, net.message
+    s = net.summary
+    for t, v in s["territories"].items():
+        assert v["mean_flow_ml_s"] == pytest.approx(
+            zerod.summary["territories"][t]["mean_flow_ml_s"], rel=0.03)
+    wf = s["waveforms"]
+    assert wf["RICA"]["model"] == wf["RMCA"]["model"] == "1d"
+    assert 0 < wf["RICA"]["transit_time_s"] < wf["RMCA"]["transit_time_s"]
+    assert 0.4 < wf["RMCA"]["pi"] < 1.6
+
+
 def _ends(doc):
     used = {}
     for s in doc["segments"]:

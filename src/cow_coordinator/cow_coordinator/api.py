@@ -220,6 +220,12 @@ class Result:
         """Heart metrics of the last cycle (cardiac output, aortic pressures, …)."""
         return dict(self._need().get("heart") or {})
 
+    @property
+    def notes(self) -> list:
+        """What the run said before it started (``cow: note: …``): the 1D segments that
+        ``oned.mode: network`` couples as lumped elements, why, and what would resolve them."""
+        return list((self.summary or {}).get("notes", []))
+
 
 def simulate(scenario="baseline", transport="inprocess", out=None, single_process=False,
              quiet=True, figures=True, baseline=None, on_progress=None, **overrides) -> Result:

@@ -186,6 +186,8 @@ def cmd_run(args):
         announced.append(message)
 
     def started(prepared):          # every input checked: the run starts
+        for note in prepared.notes:
+            sys.stderr.write(f"cow: note: {note}\n")
         if not args.quiet:
             scen = prepared.scenario
             sys.stderr.write(f"cowsim run '{scen.name}': "

@@ -44,6 +44,7 @@ class RunRecord:
     node_start: dict = field(default_factory=dict)   # node → forked / spawned / remote / …
     heart_changes: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
+    notes: list = field(default_factory=list)     # what the run said before it started
     segment_resistance: np.ndarray | None = None   # (segments,) final 0D R, mmHg·s/mL
     outlet_bed: np.ndarray | None = None           # (outlets, 3) final bed law dPdQ, R, Q
     #: (1D segments, place, {P mmHg, Q mL/s, A mm², U cm/s}, nt) of the last 1D cycle
@@ -148,6 +149,8 @@ def summary(rec: RunRecord) -> dict:
         out["collaterals"] = collateral_report.collateral_block(rec)
     if rec.warnings:
         out["warnings"] = list(rec.warnings)
+    if rec.notes:
+        out["notes"] = list(rec.notes)
     return out
 
 
@@ -221,20 +224,27 @@ def territory_flows(rec: RunRecord) -> dict:
 
 
 def mass_residual(rec: RunRecord) -> float:
-    """max over nodes and samples of |Σ Q_in − Σ Q_out| relative to the largest flow."""
+    """max over nodes and samples of |Σ Q_in − Σ Q_out| relative to the largest flow; with
+    ``oned.mode: network``, of the cycle means (a compliant 1D segment stores volume within
+    the cycle, so its middle's flow is not its ends' at every instant; over a periodic cycle
+    the stored volume returns)."""
     topo = rec.topology
     idx = {n["id"]: i for i, n in enumerate(topo["nodes"])}
-    bal = np.zeros((len(idx), rec.segment_flow.shape[1]))
+    oned = rec.scenario.oned
+    flow = rec.segment_flow
+    if oned.enabled and oned.mode == "network":
+        flow = flow.mean(axis=1, keepdims=True)
+    bal = np.zeros((len(idx), flow.shape[1]))
     for i, s in enumerate(topo["segments"]):
-        bal[idx[s["from"]]] -= rec.segment_flow[i]
-        bal[idx[s["to"]]] += rec.segment_flow[i]
+        bal[idx[s["from"]]] -= flow[i]
+        bal[idx[s["to"]]] += flow[i]
     skip = {idx[k["node"]] for k in topo["sinks"]} | {
         idx[s["node"]] for s in topo["sources"] if s.get("inflow", {}).get("kind", "heart")
         != "heart"}
     if topo["aortic_node"] is not None:
         skip.add(idx[topo["aortic_node"]])
     keep = [i for i in range(len(idx)) if i not in skip]
-    scale = max(np.max(np.abs(rec.segment_flow)), 1e-300)
+    scale = max(np.max(np.abs(flow)), 1e-300)
     return float(np.max(np.abs(bal[keep])) / scale) if keep else 0.0
 
 

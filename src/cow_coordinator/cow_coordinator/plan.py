@@ -34,6 +34,7 @@ class Prepared:
     baseline_flows: dict | None
     network: object                 # cow_network.network.Network, edited
     inflow: dict                    # source label → heart | flow | pressure
+    notes: tuple = ()               # what the run says before it starts (cow: note: …)
 
 
 def network_params(scen, document, network_file, baseline=False) -> dict:
@@ -174,4 +175,4 @@ def prepare(scenario, baseline=None) -> Prepared:
             raise
         raise ConfigError(f"{where}: {exc}") from None     # every error names the file
     return Prepared(scen, plan, source, baseline_flows, ctx["network"],
-                    ctx["base_network"].inflow_kinds())
+                    ctx["base_network"].inflow_kinds(), ctx.get("notes", ()))

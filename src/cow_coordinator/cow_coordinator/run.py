@@ -196,6 +196,8 @@ def run_inprocess(scenario, out_dir=None, quiet=True, figures=True, on_progress=
     transport = InProcessTransport(nodes)
     progress = on_progress or Progress(quiet)
     if not quiet:
+        for note in prepared.notes:
+            progress.stream.write(f"cow: note: {note}\n")
         compile_notice(scen, progress.stream)
     try:
         machine = RunMachine(plan, transport.store).drive(transport, progress)
@@ -203,7 +205,8 @@ def run_inprocess(scenario, out_dir=None, quiet=True, figures=True, on_progress=
         if machine.error:
             return Outcome(1, None, machine.error, failure=machine.error_kind)
         rec = _record(scen, plan, machine, transport, source, baseline_flows, "in-process",
-                      None, nodes, time.monotonic() - t_start, {n: "in-process" for n in nodes})
+                      None, nodes, time.monotonic() - t_start, {n: "in-process" for n in nodes},
+                      prepared.notes)
     except KeyboardInterrupt:
         _done(progress)
         return Outcome(130, None, "interrupted", failure="interrupted")
@@ -425,7 +428,8 @@ class RosRun:
         self.record = _record(self.scen, self.plan, self.machine, self.coord,
                               prep.setpoint_source, prep.baseline_flows,
                               "single-process" if self.single_process else "processes",
-                              self.did, self.nodes, time.monotonic() - self.t_start, start)
+                              self.did, self.nodes, time.monotonic() - self.t_start, start,
+                              prep.notes)
         self.coord.flush_recorder(self.spin, self.machine)
         self.coord.request_shutdown()
         self.summary = write_outputs(self.record, self.out_dir, figures=self.figures)
@@ -506,7 +510,7 @@ def _local_nodes(nodes, mcap_path):
 
 
 def _record(scen, plan, machine, transport, source, baseline_flows, mode, did, nodes,
-            total_s, node_start):
+            total_s, node_start, notes=()):
     res = machine.scenario_result
     store = transport.store
     flow = store.get(T.SEGMENT_FLOW.name, res.cycle_rid)
@@ -553,7 +557,7 @@ def _record(scen, plan, machine, transport, source, baseline_flows, mode, did, n
         setpoint_source=source, heart=heart_block, inversion=inversion, timing=timing,
         processes=procs, baseline_flow=baseline_flows, mode=mode, domain_id=did,
         node_start=node_start, heart_changes=res.heart_changes,
-        warnings=list(transport.bad_inputs[:20]),
+        warnings=list(transport.bad_inputs[:20]), notes=list(notes),
         segment_resistance=_values(store.get(T.SEGMENT_RESISTANCE.name, res.cycle_rid)),
         outlet_bed=_values(store.get(T.OUTLET_BED.name, res.cam_rid)),
         oned_waveforms=_values(store.get(T.ONED_WAVEFORMS.name, res.oned_rid)))

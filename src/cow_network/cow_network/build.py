@@ -89,12 +89,17 @@ def validate(params: dict, context: dict, where: str) -> dict:
     configure parameters the coordinator would send — the network document parsed once, the
     edits, collaterals and stenoses applied, the 1D options — checked before any node starts.
     Returns what the later nodes' checks and the coordinator use: the parsed base network,
-    the edited one, its outlets (the CAM's beds) and the self-contained document (inflow
-    waveforms inline: a node elsewhere needs no file of ours)."""
+    the edited one, its outlets (the CAM's beds), the self-contained document (inflow
+    waveforms inline: a node elsewhere needs no file of ours) and the notes the run gives
+    before it starts (the 1D segments the coupled network lumps)."""
     anatomy = anatomy_options(params, where)
     doc, path, base = network_document(anatomy.network, where)
     net = network_for(anatomy, path, where, base=base)
     NetworkModel(net, parse_stenoses(anatomy.stenosis, f"{where}: stenosis"))
-    oned_options(params.get("oned"), where)
+    oned = oned_options(params.get("oned"), where)
+    notes = []
+    if oned.enabled and oned.mode == "network":
+        from cow_network.oned_network import lumped_notes
+        notes = lumped_notes(net, oned)
     return {"base_network": base, "network": net, "outlets": outlets(net), "document": doc,
-            "network_file": path}
+            "network_file": path, "notes": tuple(notes)}

@@ -105,20 +105,27 @@ class OneDCoupling:
     def run_cycle(self, model, node_pressure_mmhg, period, segment_flow_ml_s=None
                   ) -> CouplingResult:
         """One 1D cycle driven by the 0D cycle: every segment by the node pressures at its two
-        ends — a tapered one, given the 0D segment flows, by its inflow Q(t) at the inlet and
-        the pressure at its outlet (with a pressure at both ends a widening taper has no state
-        once the drop exceeds its Bernoulli recovery's maximum, R²/(4k) of ΔP = RQ − kQ²,
-        k = ρ/2 (1/A_in² − 1/A_out²): the flow runs away) — then the Eq 9 update."""
+        ends — a tapered one, given the 0D segment flows, by its inflow Q(t) at the end its
+        mean flow enters (its inlet, or its outlet if the flow runs against its direction)
+        and the pressure at the other end (with a pressure at both ends a widening taper has
+        no state once the drop exceeds its Bernoulli recovery's maximum, R²/(4k) of
+        ΔP = RQ − kQ², k = ρ/2 (1/A_in² − 1/A_out²): the flow runs away) — then the Eq 9
+        update."""
         p = np.asarray(node_pressure_mmhg, float) * MMHG_PA
         nt = p.shape[1]
         solver = self.solver
-        ltype, lrow, qtab = None, self.lrow, None
+        ltype, rtype, lrow, rrow, qtab = None, None, self.lrow, self.rrow, None
         tapered = np.flatnonzero(solver.tap)
         if segment_flow_ml_s is not None and tapered.size:
             q = np.asarray(segment_flow_ml_s, float)[self.idx[tapered]] * ML_M3
-            ltype = np.where(solver.tap != 0, K.Q_TYPE, K.P_TYPE)
-            lrow = self.lrow.copy()
-            lrow[tapered] = np.arange(tapered.size)
+            back = q.mean(axis=1) < 0.0            # the flow enters at the outlet
+            ltype = np.full(solver.n_seg, K.P_TYPE)
+            rtype = np.full(solver.n_seg, K.P_TYPE)
+            ltype[tapered[~back]] = K.Q_TYPE
+            rtype[tapered[back]] = K.Q_TYPE
+            lrow, rrow = self.lrow.copy(), self.rrow.copy()
+            lrow[tapered[~back]] = np.flatnonzero(~back)
+            rrow[tapered[back]] = np.flatnonzero(back)
             qtab = q
         if self.cycle == 0:
             if self.reference == "initial":
@@ -127,7 +134,7 @@ class OneDCoupling:
             else:
                 solver.set_reference_pressure(model.net.reference_pressure)
                 solver.reset_state()
-        cyc = solver.run_cycle(period, nt, p, lrow, self.rrow, ltype=ltype, qtab=qtab)
+        cyc = solver.run_cycle(period, nt, p, lrow, rrow, ltype=ltype, rtype=rtype, qtab=qtab)
         self.cycle += 1
         r_eff = np.full(len(model.resistance), np.nan)
         r_eff[self.idx] = cyc.r_eff / RES_MMHG_S_ML

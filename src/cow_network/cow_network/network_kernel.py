@@ -13,16 +13,19 @@ One global CFL step for every 1D segment. A step:
 
        Σ_ends σ_k Q_k(P_i) + Σ_elements q_e + Q_in,i(t) − Q_out,i(P_i) = 0,
 
-   where an end's flow follows from its invariant and the node's pressure (static pressure
-   continuity: A_k = A_k(P_i) by its tube law, Q_k = A_k (W_k ∓ Φ(A_k)); σ = +1 at a
-   segment's outlet, −1 at its inlet), a lumped element's from the implicit Euler step of
+   where an end's flow follows from its invariant and the node's pressure (σ = +1 at a
+   segment's outlet, −1 at its inlet; A_k = A_k(P_k) by its tube law, Q_k = A_k (W_k ∓ Φ(A_k)))
+   with the end's static pressure P_k = P_i (static continuity) or P_k + ρu_k²/2 = P_i, the
+   node's pressure a total pressure (total continuity, at the nodes where two or more
+   branches meet: ``oned.junction``), a lumped element's from the implicit Euler step of
    L dq/dt + R q + B|q|q = P_a − P_b (a resistance, an inertance, a Young–Tsai stenosis), and an
    outlet's from its three-element Windkessel R₁–C–R₂ (implicit: q = (P − P*)/R_eff); the root
    (the heart's P_ao) and pressure inlets are known pressures, a flow inlet a known Q_in;
 4. the end nodes' states from the node pressures, the elements' and Windkessels' states.
 
 Mass is conserved at every node to the Newton tolerance at every step (the junction balance);
-the pressure condition holds exactly (each end's area is its tube law at the node pressure).
+the pressure condition holds to 10⁻⁷ Pa (each end's area is its tube law at its static
+pressure).
 """
 from __future__ import annotations
 
@@ -42,15 +45,18 @@ E_A0, E_B, E_CMP, E_KC, E_SQ0 = END[0], END[1], END[2], END[3], END[4]
 #: error dQ/dP times that, 10⁻¹³ of the flows
 NEWTON_TOL = 1e-3
 NEWTON_MAX = 40
+#: Pa, iterations: an end's static pressure from the node's total pressure (:func:`_end_law`);
+#: P + ρu²/2 − H is smooth and ~linear in P (the slope 1 ∓ u/c, u/c ≲ 0.1), three iterations
+TOTAL_TOL = 1e-7
+TOTAL_MAX = 20
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _end_law(e, p, w, a0, b, cmp, kc, sq0, law, rho, p_ref):
-    """(flow into the node, d/dP of it, area) of a segment end (e = 1 its outlet, 0 its inlet)
-    at node pressure p with its traced invariant w: A = A(P) by the tube law at the end (its
-    A₀, β, 1/β or A₀/β = cmp, √(β/ρ) = kc, √A₀ = sq0; the paper's law with one square root),
-    u = W₁ − Φ(A) at an outlet (the flow enters the node), W₂ + Φ(A) at an inlet (it leaves).
-    Scalars only: a call with arrays would count their references on every call."""
+def _end_state(e, p, w, a0, b, cmp, kc, sq0, law, rho, p_ref):
+    """(A, u, c, dP/dA) of a segment end (e = 1 its outlet, 0 its inlet) at static pressure p
+    with its traced invariant w: A = A(P) by the tube law at the end (its A₀, β, 1/β or A₀/β =
+    cmp, √(β/ρ) = kc, √A₀ = sq0; the paper's law with one square root), u = W₁ − Φ(A) at an
+    outlet, W₂ + Φ(A) at an inlet."""
     if law == 0:
         a = a0 + (p - p_ref) * cmp
         if a < 1e-6 * a0:
@@ -64,11 +70,36 @@ def _end_law(e, p, w, a0, b, cmp, kc, sq0, law, rho, p_ref):
         f = phi(law, a, a0, b, rho)
         c = wave_speed(law, a, a0, b, rho)
         pa = dpda(law, a, a0, b)
+    u = w - f if e == 1 else w + f
+    return a, u, c, pa
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _end_law(e, p, w, a0, b, cmp, kc, sq0, law, rho, p_ref, tot, kin):
+    """(flow into the node, d/dP of it, area, ρu²/2) of a segment end (e = 1 its outlet, 0 its
+    inlet) at node pressure p with its traced invariant w (:func:`_end_state`). tot = 0: p is
+    the end's static pressure (static continuity); tot = 1: p is the node's total pressure
+    H = P + ρu²/2 (total continuity), the end's static P from it by Newton on
+    P + ρu(P)²/2 = H from P = H − kin (the last kinetic pressure: one or two iterations),
+    d/dP of it 1 ∓ u/c (ρc² = A dP/dA), and the flow's derivative in H is
+    −c/(dP/dA) = −A/(ρc) at either end. Scalars only: a call with arrays would count their
+    references on every call."""
+    ps = p - kin if tot != 0.0 else p
+    a, u, c, pa = _end_state(e, ps, w, a0, b, cmp, kc, sq0, law, rho, p_ref)
+    if tot != 0.0:
+        sgn = 1.0 if e == 1 else -1.0
+        for it in range(TOTAL_MAX):
+            r = ps + 0.5 * rho * u * u - p
+            if abs(r) < TOTAL_TOL:
+                break
+            ps -= r / (1.0 - sgn * u / c)
+            a, u, c, pa = _end_state(e, ps, w, a0, b, cmp, kc, sq0, law, rho, p_ref)
+        if e == 1:
+            return a * u, -c / pa, a, p - ps
+        return -a * u, -c / pa, a, p - ps
     if e == 1:
-        u = w - f
-        return a * u, (u - c) / pa, a
-    u = w + f
-    return -a * u, -(u + c) / pa, a
+        return a * u, (u - c) / pa, a, 0.0
+    return -a * u, -(u + c) / pa, a, 0.0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -84,7 +115,8 @@ def _element_flow(dp, r, lh, bq, q_old):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _balance(i, pn, traces, par, law, rho, end_ptr, end_ids, out_of, out_reff, out_pstar, qin):
+def _balance(i, pn, traces, par, kin, law, rho, end_ptr, end_ids, out_of, out_reff, out_pstar,
+             qin):
     """(the net inflow into node i from its segment ends, outlet and inflow; its derivative
     in P_i) at the node pressures pn (the lumped elements' part: :func:`_solve_nodes`)."""
     f, d = 0.0, 0.0
@@ -95,31 +127,38 @@ def _balance(i, pn, traces, par, law, rho, end_ptr, end_ids, out_of, out_reff, o
     f += qin[i]
     for m in range(end_ptr[i], end_ptr[i + 1]):
         k = end_ids[m]
-        q, dq, _ = _end_law(k % 2, pn[i], traces[k], par[k, 0], par[k, 1], par[k, 2],
-                            par[k, 3], par[k, 4], law, rho, par[k, 5])
+        q, dq, _, kin[k] = _end_law(k % 2, pn[i], traces[k], par[k, 0], par[k, 1], par[k, 2],
+                                    par[k, 3], par[k, 4], law, rho, par[k, 5], par[k, 6],
+                                    kin[k])
         f += q
         d += dq
     return f, d
 
 
 @njit(cache=True, error_model="numpy")
-def _simple_laws(law, rho, nj, w, p, sgn, a0, b, cmp, kc, sq0, pref, q, d, area_out, flow_out):
+def _simple_laws(law, rho, nj, w, p, sgn, a0, b, cmp, kc, sq0, pref, tot, kin, q, d,
+                 area_out, flow_out):
     """The ends of the junctions alone (a flat list, one row per end): at node pressures p
     (gathered per end) and traced invariants w, the flow into the node q = σ A u, its
     derivative d in P, the end's area and its flow in the segment's direction (σ = +1 an
-    outlet, −1 an inlet). One loop without branches on the end, per tube law: SIMD."""
-    if law == 0:
-        for j in range(nj):
-            a = a0[j] + (p[j] - pref[j]) * cmp[j]
-            a = max(a, 1e-6 * a0[j])
+    outlet, −1 an inlet). Static-pressure ends with the tube law's closed forms (no branch on
+    the end: σ); total-pressure ends (tot = 1) by :func:`_end_law` (kin: their kinetic
+    pressures, updated)."""
+    for j in range(nj):
+        if tot[j] != 0.0:
+            qq, dd, a, kin[j] = _end_law(1 if sgn[j] > 0.0 else 0, p[j], w[j], a0[j], b[j],
+                                         cmp[j], kc[j], sq0[j], law, rho, pref[j], 1.0,
+                                         kin[j])
+            q[j], d[j], area_out[j], flow_out[j] = qq, dd, a, sgn[j] * qq
+        elif law == 0:
+            a = max(a0[j] + (p[j] - pref[j]) * cmp[j], 1e-6 * a0[j])
             sa = math.sqrt(a)
             u = w[j] - sgn[j] * 2.0 * kc[j] * (sa - sq0[j])
             q[j] = sgn[j] * a * u
             d[j] = sgn[j] * (u - sgn[j] * kc[j] * sa) / b[j]
             area_out[j] = a
             flow_out[j] = a * u
-    else:
-        for j in range(nj):
+        else:
             s_ = max(sq0[j] + (p[j] - pref[j]) * cmp[j], 1e-3 * sq0[j])
             a = s_ * s_
             c = math.sqrt(b[j] * s_ / (2.0 * rho * a0[j]))
@@ -132,7 +171,7 @@ def _simple_laws(law, rho, nj, w, p, sgn, a0, b, cmp, kc, sq0, pref, q, d, area_
 
 @njit(cache=True, error_model="numpy")
 def _solve_simple(law, rho, pn, traces, s_nodes, s_ptr, s_end, sgn, a0, b, cmp, kc, sq0, pref,
-                  out_of, out_reff, out_pstar, qin, w, p, q, d, area_out, flow_out):
+                  tot, kin, out_of, out_reff, out_pstar, qin, w, p, q, d, area_out, flow_out):
     """Newton on the pressure of every junction of segment ends alone, all of them at once:
     each iteration one flat pass over their ends (:func:`_simple_laws`), then per node its
     balance and step. Leaves the ends' areas and flows at the final pressures in area_out,
@@ -145,8 +184,8 @@ def _solve_simple(law, rho, pn, traces, s_nodes, s_ptr, s_end, sgn, a0, b, cmp, 
             pg = pn[s_nodes[g]]
             for j in range(s_ptr[g], s_ptr[g + 1]):
                 p[j] = pg
-        _simple_laws(law, rho, nj, w, p, sgn, a0, b, cmp, kc, sq0, pref, q, d, area_out,
-                     flow_out)
+        _simple_laws(law, rho, nj, w, p, sgn, a0, b, cmp, kc, sq0, pref, tot, kin, q, d,
+                     area_out, flow_out)
         worst, worst_node = 0.0, -1
         for g in range(s_nodes.shape[0]):
             i = s_nodes[g]
@@ -167,14 +206,14 @@ def _solve_simple(law, rho, pn, traces, s_nodes, s_ptr, s_end, sgn, a0, b, cmp, 
                 pg = pn[s_nodes[g]]
                 for j in range(s_ptr[g], s_ptr[g + 1]):
                     p[j] = pg
-            _simple_laws(law, rho, nj, w, p, sgn, a0, b, cmp, kc, sq0, pref, q, d, area_out,
-                         flow_out)
+            _simple_laws(law, rho, nj, w, p, sgn, a0, b, cmp, kc, sq0, pref, tot, kin, q, d,
+                         area_out, flow_out)
             return -1
     return max(worst_node, 0)
 
 
 @njit(cache=True, error_model="numpy")
-def _solve_nodes(comp_ptr, comp_nodes, pos, pn, known, traces, ends_c, law, rho,
+def _solve_nodes(comp_ptr, comp_nodes, pos, pn, known, traces, ends_c, kin, law, rho,
                  end_ptr, end_ids, el_ptr, el_ids, el_a, el_b, el_r, el_lh, el_bq, el_q,
                  out_of, out_reff, out_pstar, qin, jac, res):
     """Newton on the node pressures of every component (``known[i]``: a node of given
@@ -187,7 +226,7 @@ def _solve_nodes(comp_ptr, comp_nodes, pos, pn, known, traces, ends_c, law, rho,
             i = comp_nodes[lo]                  # a junction of segment ends alone
             done = False
             for it in range(NEWTON_MAX):
-                f, d = _balance(i, pn, traces, ends_c, law, rho, end_ptr, end_ids, out_of,
+                f, d = _balance(i, pn, traces, ends_c, kin, law, rho, end_ptr, end_ids, out_of,
                                 out_reff, out_pstar, qin)
                 step = -f / d
                 pn[i] += step
@@ -204,7 +243,7 @@ def _solve_nodes(comp_ptr, comp_nodes, pos, pn, known, traces, ends_c, law, rho,
                     jac[r_, c_] = 0.0
             for r_ in range(m):
                 i = comp_nodes[lo + r_]
-                f, d = _balance(i, pn, traces, ends_c, law, rho, end_ptr, end_ids, out_of,
+                f, d = _balance(i, pn, traces, ends_c, kin, law, rho, end_ptr, end_ids, out_of,
                                 out_reff, out_pstar, qin)
                 res[r_] = f
                 jac[r_, r_] += d
@@ -261,7 +300,7 @@ def _gauss(a, x, m):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap, par,
-                end_node, law, rho, kr, cfl, t_period, nt,
+                end_node, end_tot, law, rho, kr, cfl, t_period, nt,
                 pn, known, p_row, ptab, q_row, qtab,
                 s_nodes, s_ptr, s_end, s_par,
                 comp_ptr, comp_nodes, pos, end_ptr, end_ids, el_ptr, el_ids, el_a, el_b, el_r,
@@ -276,8 +315,10 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
     middle, outlet), v_el, v_out, p_int (∫P dt per node), rint (Σ R_eff Δt_k); balance: the
     largest |Σ flows into a node| / Σ|flows| of any step. The junctions of segment ends alone
     (s_nodes; their ends s_end in s_ptr order, their tube-law constants s_par: σ, A₀, β,
-    cmp, √(β/ρ) or c₀, √A₀, P_ref per row) are solved together (:func:`_solve_simple`), the
-    other components (comp_ptr, comp_nodes) one by one (:func:`_solve_nodes`)."""
+    cmp, √(β/ρ) or c₀, √A₀, P_ref, total-pressure flag per row) are solved together
+    (:func:`_solve_simple`), the other components (comp_ptr, comp_nodes) one by one
+    (:func:`_solve_nodes`); end_tot[k] = 1: end k's node pressure is a total pressure
+    (:func:`_end_law`)."""
     ns = lo.shape[0]
     nn = pn.shape[0]
     ne = el_a.shape[0]
@@ -295,12 +336,13 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
     end_at = np.empty(ends, np.int64)           # end → its node index in the segment arrays
     nb_at = np.empty(ends, np.int64)            # end → its neighbour's index
     q_mid0 = np.empty(ns)
-    ends_c = np.empty((ends, 6))                # per end: A₀, β, cmp, √(β/ρ), √A₀, P_ref
-    for kk_ in range(ends):
+    ends_c = np.empty((ends, 7))                # per end: A₀, β, cmp, √(β/ρ), √A₀, P_ref,
+    for kk_ in range(ends):                     # total-pressure flag
         s, e = kk_ // 2, kk_ % 2
         ends_c[kk_, 0], ends_c[kk_, 1] = par[E_A0, e, s], par[E_B, e, s]
         ends_c[kk_, 2], ends_c[kk_, 3] = par[E_CMP, e, s], par[E_KC, e, s]
         ends_c[kk_, 4], ends_c[kk_, 5] = par[E_SQ0, e, s], p_ref[s]
+        ends_c[kk_, 6] = end_tot[kk_]
     p_old = pn.copy()                           # node pressures one and two steps back: the
     p_old2 = pn.copy()                          # Newton's first guess extrapolates them
     dt_old, dt_old2 = 0.0, 0.0
@@ -312,6 +354,8 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
     nj = s_end.shape[0]
     w_s, p_s, q_s, d_s = np.empty(nj), np.empty(nj), np.empty(nj), np.empty(nj)
     a_s, f_s = np.empty(nj), np.empty(nj)
+    kin_s = np.zeros(nj)                        # kinetic pressures ρu²/2 of the ends (the
+    kin = np.zeros(ends)                        # total-pressure Newton's first guess)
     simple_end = np.zeros(ends, np.bool_)
     for j in range(nj):
         simple_end[s_end[j]] = True
@@ -406,7 +450,8 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
             pn[i] = guess
         dt_old2, dt_old = dt_old, dt
         bad = _solve_simple(law, rho, pn, traces, s_nodes, s_ptr, s_end, s_par[0], s_par[1],
-                            s_par[2], s_par[3], s_par[4], s_par[5], s_par[6], out_of, out_reff,
+                            s_par[2], s_par[3], s_par[4], s_par[5], s_par[6], s_par[7], kin_s,
+                            out_of, out_reff,
                             out_pstar, qin, w_s, p_s, q_s, d_s, a_s, f_s)
         if bad >= 0:
             status[0], status[1] = BAD_BC, bad
@@ -414,7 +459,7 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
         for j in range(nj):                     # their ends at t + Δt
             A[end_at[s_end[j]]] = a_s[j]
             Q[end_at[s_end[j]]] = f_s[j]
-        bad = _solve_nodes(comp_ptr, comp_nodes, pos, pn, known, traces, ends_c, law, rho,
+        bad = _solve_nodes(comp_ptr, comp_nodes, pos, pn, known, traces, ends_c, kin, law, rho,
                         end_ptr, end_ids, el_ptr, el_ids, el_a, el_b, el_r, el_lh, el_bq, el_q,
                         out_of, out_reff, out_pstar, qin, jac, res)
         if bad >= 0:
@@ -423,9 +468,10 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
         for kk_ in range(ends):                 # the other end nodes at t + Δt
             if simple_end[kk_]:
                 continue
-            q, _, a = _end_law(kk_ % 2, pn[end_node[kk_]], traces[kk_], ends_c[kk_, 0],
-                               ends_c[kk_, 1], ends_c[kk_, 2], ends_c[kk_, 3], ends_c[kk_, 4],
-                               law, rho, ends_c[kk_, 5])
+            q, _, a, kin[kk_] = _end_law(kk_ % 2, pn[end_node[kk_]], traces[kk_],
+                                         ends_c[kk_, 0], ends_c[kk_, 1], ends_c[kk_, 2],
+                                         ends_c[kk_, 3], ends_c[kk_, 4], law, rho,
+                                         ends_c[kk_, 5], ends_c[kk_, 6], kin[kk_])
             A[end_at[kk_]] = a
             Q[end_at[kk_]] = q if kk_ % 2 == 1 else -q
         for e in range(ne):

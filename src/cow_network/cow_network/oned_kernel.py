@@ -178,6 +178,7 @@ def _solve_area(kind, w, target, r1, sa, sb, law, a0, b, rho, p_ref, a_guess):
     kind 0 (outlet, pressure + stenosis):  P(A) − target − (sa Q + sb |Q| Q) = 0,  u = w − Φ
     kind 1 (inlet, flow):                   A (w + Φ(A)) − target = 0
     kind 2 (outlet, Windkessel):            P(A) − target − r1 Q = 0,  u = w − Φ
+    kind 3 (outlet, flow):                  A (w − Φ(A)) − target = 0
     On the subcritical branch (A above the sonic area) each residual is monotone in A; a
     safeguarded secant/bisection finds the root. Returns -1 if there is none."""
     ac = _critical_area(law, -w if kind == 1 else w, a0, b, rho)
@@ -215,6 +216,8 @@ def _solve_area(kind, w, target, r1, sa, sb, law, a0, b, rho, p_ref, a_guess):
 def _g(kind, a, w, target, r1, sa, sb, law, a0, b, rho, p_ref):
     if kind == 1:
         return a * (w + phi(law, a, a0, b, rho)) - target
+    if kind == 3:
+        return a * (w - phi(law, a, a0, b, rho)) - target
     q = a * (w - phi(law, a, a0, b, rho))
     dp = r1 * q if kind == 2 else sa * q + sb * abs(q) * q
     return pressure(law, a, a0, b, p_ref) - target - dp
@@ -259,8 +262,8 @@ def _inlet(ltype, left, a_e, q_e, i_e, sq_e, a_n, q_n, i_n, dt, r, par, j, p_ref
 def _outlet(rtype, right, a_e, q_e, i_e, sq_e, a_n, q_n, i_n, dt, r, par, j, p_ref, law,
             rho, kr, sa, sb, wk1, wk2, wkc, wkp, pc):
     """The outlet node at t + Δt (arguments as for :func:`_inlet`): W₁ traced, then pressure
-    ``right`` — behind the lumped stenosis ΔP = sa Q + sb |Q| Q if there is one — or a
-    Windkessel R₁ (wk1) to the compliance pressure pc, C dP_c/dt = Q − (P_c − P_out)/R₂ with
+    ``right`` — behind the lumped stenosis ΔP = sa Q + sb |Q| Q if there is one —, the flow
+    ``right`` (rtype Q), or a Windkessel R₁ (wk1) to the compliance pressure pc, C dP_c/dt = Q − (P_c − P_out)/R₂ with
     R₂, C, P_out = wk2, wkc, wkp. Returns (status, W₁, A, Q, √A, P_c at t + Δt); a junction
     outlet keeps its t_n state. par[:, 1, j]: the outlet node's and its neighbour's tube-law
     parameters."""
@@ -269,6 +272,11 @@ def _outlet(rtype, right, a_e, q_e, i_e, sq_e, a_n, q_n, i_n, dt, r, par, j, p_r
     kc, sq0 = par[E_KC, 1, j], par[E_SQ0, 1, j]
     if rtype == J_TYPE:
         return OK, w, a_e, q_e, sq_e, pc
+    if rtype == Q_TYPE:
+        ab = _solve_area(3, w, right, 0.0, 0.0, 0.0, law, a0, b, rho, p_ref, a_e)
+        if ab > 0.0:
+            return OK, w, ab, right, math.sqrt(ab), pc
+        return BAD_BC, w, a_e, q_e, sq_e, pc
     if rtype == P_TYPE:
         if sa == 0.0 and sb == 0.0:
             ab = area_c(law, right, a0, cmp, p_ref)
@@ -387,8 +395,9 @@ def _march(segs, A, Q, inv, idx, cbn, a0, b, lo, n, dx, tap, p_ref, law, rho, kr
         sq[0, j], sq[1, j] = math.sqrt(na[l]), math.sqrt(na[h])
         pc[j] = wk_state[s]
         ltab = ptab if ltype[s] == P_TYPE else qtab
+        rtab = qtab if rtype[s] == Q_TYPE else ptab
         for c in range(nt):
-            tab[j, 0, c], tab[j, 1, c] = ltab[lrow[s], c], ptab[rrow[s], c]
+            tab[j, 0, c], tab[j, 1, c] = ltab[lrow[s], c], rtab[rrow[s], c]
     dts = t_period / nt
     i_dts = nt / t_period
     eps = 1e-12 * t_period

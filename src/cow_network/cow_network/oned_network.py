@@ -7,13 +7,16 @@ What is what in the network:
 
 * **1D segments**: the segments of model ``1d`` (or ``network_model: 1d`` in the file — the
   common and external carotids of the default network, 0D in the per-segment mode) at least
-  ``oned.lumped_below_mm`` long, each resolved by cells of at most ``oned.dx_max_mm`` (two at
+  ``oned.lumped_below_mm`` long and tapered at most ``oned.taper_max_angle_deg`` (wall
+  half-angle), each resolved by cells of at most ``oned.dx_max_mm`` (two at
   least): a wave crosses from one to the next at the junctions, so the resolution along the
   network is what matters, not ten cells in a 3 mm communicating artery.
 * **Lumped elements**, coupled at the same time step (cow_network.network_kernel): the 0D
   segments — the aortic coupling at the root, collaterals, an inlet's proximal resistance —
   and the 1D segments shorter than ``lumped_below_mm`` (a segment shorter than one cell cannot
-  be resolved), each its resistance (Eq 1, or the file's) and inertance ρl/A; a stenosis
+  be resolved) or tapered more steeply (a diffuser that steep separates: the 1D model's full
+  pressure recovery is not there; :func:`lumped_notes` says which before the run), each its
+  resistance (Eq 1, or the file's) and inertance ρl/A; a stenosis
   (Eq 11, the excess over the healthy vessel) at the distal end of its segment as its own
   element between the segment's end and the node. The arch, brachiocephalic trunk and
   subclavians stay 0D at the root: they carry only the cerebral share of their flow here (the
@@ -23,8 +26,12 @@ What is what in the network:
   (at most ``r1_max_fraction`` of the bed), C the bed's compliance, R₂ the rest of the bed's
   resistance, to the pressure P* that makes the cycle-mean law the CAM's (Eq 5–6): Q̄ =
   (P̄ − P*)/(R₁ + R₂). Fixed outlet models (resistance, Windkessel) are taken as given.
-* **Nodes**: static pressure is continuous at a junction (every end's area is its tube law at
-  the node's pressure) and the node's mass balance holds at every step; the aortic node's
+* **Nodes**: where two or more branches meet, the node's pressure is a total pressure
+  P + ρu²/2, continuous into every end (``oned.junction: total``; energy is conserved at the
+  junction, and the kinetic pressure a branch point gains into a thinner end is not made
+  there) or static pressure is (``static``, as svOneDSolver's joints); every end's area is
+  its tube law at its static pressure, and the node's mass balance holds at every step.
+  Elsewhere — an outlet, the root — the pressure is static. The aortic node's
   pressure is the heart's P_ao(t) (linear between the exchange's samples), a flow inlet adds
   its Q_in(t), a pressure inlet is a known pressure behind its proximal resistance.
 """
@@ -41,6 +48,7 @@ from cow_interfaces.units import ML_M3, MMHG_PA, RES_MMHG_S_ML
 from cow_network import network_kernel as NK
 from cow_network import oned_kernel as K
 from cow_network.oned import OneDSolver
+from cow_network.taper import half_angle_deg
 from cow_network.tube_law import PAPER, compliance, wave_speed
 
 #: m³/Pa per mL/mmHg
@@ -51,6 +59,40 @@ def network_model(seg) -> str:
     """A segment's model in the coupled network: the file's ``network_model``, else its
     ``model``."""
     return seg.network_model or seg.model
+
+
+def lumped_reason(seg, opts) -> tuple[str, str] | None:
+    """Why a segment of 1D model is a lumped element of the coupled network, and what would
+    resolve it in 1D (None: it is resolved in 1D): shorter than ``oned.lumped_below_mm``, or
+    tapered more steeply than ``oned.taper_max_angle_deg`` (a diffuser that steep separates,
+    where the 1D model would recover the full ρQ²(1/A_thin² − 1/A_wide²)/2)."""
+    if seg.length < opts.lumped_below_mm * 1e-3:
+        return (f"{seg.length * 1e3:.3g} mm long, below oned.lumped_below_mm "
+                f"{opts.lumped_below_mm:g}", "lower oned.lumped_below_mm")
+    if seg.radii is not None:
+        angle = half_angle_deg(seg.radii)
+        if angle > opts.taper_max_angle_deg:
+            return (f"tapered at a {angle:.3g}° wall half-angle (radius "
+                    f"{seg.radii[0][1] * 1e3:.3g} to {seg.radii[-1][1] * 1e3:.3g} mm over "
+                    f"{seg.length * 1e3:.3g} mm), above oned.taper_max_angle_deg "
+                    f"{opts.taper_max_angle_deg:g}", "raise oned.taper_max_angle_deg")
+    return None
+
+
+def lumped_notes(net, opts) -> list[str]:
+    """What ``oned.mode: network`` does not resolve in 1D, one line per segment, for the run
+    to say before it starts: which segment, why, and what to change."""
+    notes = []
+    for s in net.segments:
+        if s.model == "occluded" or network_model(s) != "1d":
+            continue
+        why = lumped_reason(s, opts)
+        if why is not None:
+            name = f"'{s.id}'" + (f" ({s.label})" if s.label and s.label != s.id else "")
+            notes.append(f"oned.mode network: segment {name} is {why[0]}: it is a lumped "
+                         f"element (R + L) of the coupled network, without waves of its own; "
+                         f"to resolve it in 1D, {why[1]}")
+    return notes
 
 
 @dataclass
@@ -85,13 +127,17 @@ class OneDNetwork:
         lumped_below = opts.lumped_below_mm * 1e-3
         stenosis = {i: (a, b) for i, a, b in model.stenoses}
         self.seg_1d, self.elements = [], []      # indices into net.segments
+        self.lumped_why = {}                     # 1D segments coupled as elements: why
         for i, s in enumerate(net.segments):
             if s.model == "occluded":
                 continue
-            if network_model(s) == "1d" and s.length >= lumped_below:
+            why = lumped_reason(s, opts) if network_model(s) == "1d" else ("0d", "")
+            if why is None:
                 self.seg_1d.append(i)
             else:
                 self.elements.append(i)
+                if why[0] != "0d":
+                    self.lumped_why[i] = why[0]
         segs = [net.segments[i] for i in self.seg_1d]
         if not segs:
             raise ConfigError(f"oned.mode network: network '{net.name}' has no segment of 1D "
@@ -218,6 +264,13 @@ class OneDNetwork:
         self.s_nodes = np.array(simple, np.int64)
         self.s_ptr = np.cumsum([0] + [len(ends_at[i]) for i in simple]).astype(np.int64)
         self.s_end = np.array([k for i in simple for k in ends_at[i]], np.int64)
+        # total-pressure continuity where two or more branches (ends, elements) meet at a
+        # node of unknown pressure (oned.junction total); static elsewhere (an outlet's
+        # Windkessel, the root's P_ao, a flow inlet take the end's static pressure)
+        branches = np.array([len(ends_at[i]) + len(els_at[i]) for i in range(nn)])
+        joint = (branches >= 2) & ~known
+        self.end_tot = (joint[end_node] if opts.junction == "total"
+                        else np.zeros(len(end_node), bool)).astype(float)
         self.comp_ptr = np.cumsum([0] + [len(g) for g in groups]).astype(np.int64)
         self.comp_nodes = np.array([i for g in groups for i in g], np.int64)
         self.pos = np.zeros(nn, np.int64)
@@ -226,7 +279,7 @@ class OneDNetwork:
                 self.pos[i] = p
         # tube-law parameters of every end (rows oned_kernel.END), the marching groups
         self.par = _end_table(sv)
-        self.s_par = _simple_table(sv, self.par, self.s_end)
+        self.s_par = _simple_table(sv, self.par, self.s_end, self.end_tot)
         g_lo, g_hi, g_tap = [], [], []
         for g in range(len(sv.group_ptr) - 1):
             members = sv.order[sv.group_ptr[g]:sv.group_ptr[g + 1]]
@@ -313,7 +366,7 @@ class OneDNetwork:
         t0 = time.perf_counter()
         NK.run_network(sv.A, sv.Q, sv.inv, sv.node_idx, sv.node_cb, sv.node_a0, sv.node_b,
                        sv.lo, sv.n, sv.dx, sv.p_ref, self.g_lo, self.g_hi, self.g_tap,
-                       self.par, self.end_node, sv.law, sv.rho, sv.kr, sv.cfl, float(period),
+                       self.par, self.end_node, self.end_tot, sv.law, sv.rho, sv.kr, sv.cfl, float(period),
                        nt, self.pn, self.known, self.p_row, ptab, self.q_row, qtab,
                        self.s_nodes, self.s_ptr, self.s_end, self.s_par, self.comp_ptr, self.comp_nodes, self.pos, self.end_ptr, self.end_ids,
                        self.el_ptr, self.el_ids, self.el_a, self.el_b, self.el_r, self.el_l,
@@ -374,11 +427,11 @@ def _end_table(sv) -> np.ndarray:
     return par
 
 
-def _simple_table(sv, par, ends) -> np.ndarray:
-    """(7, ends) constants of the ends of the junctions alone (network_kernel._simple_laws):
+def _simple_table(sv, par, ends, end_tot) -> np.ndarray:
+    """(8, ends) constants of the ends of the junctions alone (network_kernel._simple_laws):
     σ (+1 an outlet, −1 an inlet), A₀, β, the inverse law's constant (1/β, or A₀/β for the √A
-    law), √(β/ρ) (the √A law: c₀), √A₀, P_ref."""
-    out = np.empty((7, len(ends)))
+    law), √(β/ρ) (the √A law: c₀), √A₀, P_ref, 1 if the node's pressure is a total pressure."""
+    out = np.empty((8, len(ends)))
     for j, k in enumerate(ends):
         s, e = int(k) // 2, int(k) % 2
         a0, b = par[K.E_A0, e, s], par[K.E_B, e, s]
@@ -388,8 +441,8 @@ def _simple_table(sv, par, ends) -> np.ndarray:
                      wave_speed(sv.law, a0, a0, b, sv.rho))
         out[5, j] = par[K.E_SQ0, e, s]
         out[6, j] = sv.p_ref[s]
+        out[7, j] = end_tot[k]
     return out
-
 
 
 def warm_up():

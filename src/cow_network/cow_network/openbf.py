@@ -252,9 +252,9 @@ def network_document(case: Case, law="sqrt") -> dict:
             "sinks": sinks}
 
 
-def build_network(case: Case, dx_max=1e-3, law="sqrt", cfl=0.9):
+def build_network(case: Case, dx_max=1e-3, law="sqrt", cfl=0.9, junction="static"):
     """(OneDNetwork, the network, the outlets' (R1, C, R2, P_v) in mmHg·s/mL, mL/mmHg, mmHg) of
-    a case."""
+    a case. Static-pressure junctions by default, as svOneDSolver's (cow_studies.peer_1d)."""
     from cow_network.loader import parse_network
     from cow_network.model import NetworkModel
     from cow_network.oned_network import OneDNetwork
@@ -262,7 +262,8 @@ def build_network(case: Case, dx_max=1e-3, law="sqrt", cfl=0.9):
 
     net = parse_network(network_document(case, law), case.path)
     opts = oned_options({"mode": "network", "tube_law": law, "reference": "network",
-                         "dx_max_mm": dx_max * 1e3, "cfl": cfl, "lumped_below_mm": 0.0})
+                         "dx_max_mm": dx_max * 1e3, "cfl": cfl, "lumped_below_mm": 0.0,
+                         "taper_max_angle_deg": 90.0, "junction": junction})
     nw = OneDNetwork(NetworkModel(net, []), opts)
     wk = np.array([[k.model["R1"], k.model["C"], k.model["R2"], k.model["P_v"]]
                    for k in net.sinks])
@@ -270,12 +271,12 @@ def build_network(case: Case, dx_max=1e-3, law="sqrt", cfl=0.9):
 
 
 def run_case(path: str, nt=1000, dx_max=1e-3, max_cycles=200, tol=1e-6, law="sqrt",
-             cfl=0.9, progress=None):
+             cfl=0.9, progress=None, junction="static"):
     """Run a case to its periodic state: until the estimated relative distance of the midpoint
     pressures from it (:func:`periodic_distance`) is below ``tol`` (10⁻⁶: 10⁻⁴ mmHg at
     100 mmHg), at most ``max_cycles`` cycles. ``progress(cycle, change)`` after each cycle."""
     case = load_case(path)
-    nw, net, wk = build_network(case, dx_max, law, cfl)
+    nw, net, wk = build_network(case, dx_max, law, cfl, junction)
     p0 = case.p_ext / MMHG_PA
     nw.initialize(np.full(len(net.nodes), p0), np.zeros(len(net.segments)),
                   np.zeros(len(net.sinks)), np.zeros(len(net.sinks)))

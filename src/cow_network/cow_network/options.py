@@ -126,6 +126,15 @@ class OneDOptions:
     lumped_below_mm: float = option(2.0, "network: a 1D segment shorter than this is a lumped "
                                     "element (R + L) of the network", lo=0.0, hi=100.0,
                                     kind=float, unit="mm")
+    taper_max_angle_deg: float = option(
+        5.0, "network: a 1D segment whose taper is steeper (wall half-angle, degrees) is a "
+        "lumped element (R + L) of the network: a diffuser that steep separates, and the 1D "
+        "model's full pressure recovery would run away (docs/model.md)", lo=0.0, hi=90.0,
+        kind=float, unit="deg")
+    junction: str = option(
+        "total", "network: the pressure that is continuous where branches meet — total (P + "
+        "ρu²/2; energy is conserved) | static (P; as svOneDSolver and openBF)",
+        choices=("total", "static"))
     bed_compliance: str = option(
         "cam", "network: each outlet Windkessel's C — cam (the CAM's arteriolar compliance C_a, "
         "Table A2 split by r³, Eq 5b) | alastruey2007 (the territory's peripheral compliance "

@@ -41,3 +41,11 @@ def equivalent_radius(knots) -> float:
     """The uniform radius with the same Eq 1 resistance over the same length."""
     length = knots[-1][0] - knots[0][0]
     return float((length / inverse_fourth_integral(knots)) ** 0.25)
+
+
+def half_angle_deg(knots) -> float:
+    """The steepest wall angle of the profile, atan(|Δr|/Δs) of its steepest piece, degrees (0
+    for a uniform segment): the half-angle of the diffuser (or nozzle) the taper is."""
+    s = np.array([k[0] for k in knots], float)
+    r = np.array([k[1] for k in knots], float)
+    return float(np.degrees(np.arctan(np.max(np.abs(np.diff(r)) / np.diff(s)))))

@@ -2,33 +2,37 @@
 kernel of ``oned.mode: network``) and SimVascular's svOneDSolver on the same inputs — an openBF
 case (the Alastruey 2007 Circle of Willis, ADAN56) written as svOneDSolver's input file.
 
-``python -m cow_studies.peer_1d --svonedsolver PATH [--case cow adan56] [--out DIR]`` runs both
-and writes ``peer_1d.json`` and ``peer_1d.md`` (docs/validation.md quotes them): per case and
-named vessel, the cycle-mean, maximum and minimum pressure and flow at the vessel's middle in
-both solvers, the largest pressure difference over the cycle (mmHg, and as a share of the
-pulse pressure) and the largest flow difference (mL/s, and as a share of the flow's range),
-and both solvers' wall times to the periodic state.
+    python -m cow_studies.peer_1d --build SRC            # patch (PATCHES) and build SRC/build
+    python -m cow_studies.peer_1d --svonedsolver SRC/build/bin/OneDSolver [--case cow adan56]
+
+writes ``peer_1d.json`` and ``peer_1d.md`` in ``--out`` (docs/validation.md quotes them): per
+case and named vessel, the cycle-mean, maximum and minimum pressure and flow at the vessel's
+middle in both solvers, the largest pressure difference over the cycle (mmHg, and as a share
+of the pulse pressure) and the largest flow difference (mL/s, and as a share of the flow's
+range), and both solvers' wall times to the periodic state.
 
 What is matched (svOneDSolver's input, CGS units):
 
 * the tube law: svOneDSolver's LINEAR material P = P_ref + EHR (√(S/S₀) − 1) with EHR =
   (4/3) E h/r₀ per segment is cowsim's √A law (cow_network.tube_law, β = 4√π E h/3) with h/r
   constant along the segment, P_ref the case's P_ext;
-* friction: profile exponent γ = 2, svOneDSolver's N = −2πν(γ + 2) = −8πν, the paper's;
+* friction: profile exponent γ = 2, N = −2πν(γ + 2) = −8πν, the paper's. svOneDSolver's
+  linear material has no friction at all as released (its GetN returns 0; the Olufsen
+  material's returns N): the first of :data:`PATCHES` gives it N;
 * the convective term: svOneDSolver takes δ = 1/(γ + 1) = 1/3 (a momentum-flux coefficient
-  α = 4/3), cowsim α = 1. ``--match-alpha`` says the binary was built with δ = 0 (the one-line
-  change of cvOneDMaterial.h that :func:`patch_alpha` makes); without it the table also shows
-  the effect of α;
-* geometry: every vessel one segment, its elements ``dx`` long; svOneDSolver tapers the area
-  linearly along a segment, cowsim the radius (at the middle of ADAN56's strongest taper,
-  ratio 1.23, the two areas differ by 1 %);
+  α = 4/3), cowsim α = 1; the second patch sets δ = 0 (``--alpha-as-built`` leaves it);
+* geometry: every vessel one segment of elements at most ``--sv-dx`` long (2 mm: its own
+  error at 2 mm against 0.5 mm is 0.04 % of the pulse pressure in the common carotid case);
+  svOneDSolver tapers the area linearly along a segment, cowsim the radius (at the middle of
+  ADAN56's strongest taper, ratio 1.23, the two areas differ by 1 %);
 * the junctions: one static pressure and conservation of mass in both;
 * the inflow table at the root (periodic), the Windkessels (svOneDSolver's RCR: R_p, C, R_d to
   0), the initial state A = A₀, Q = 0.
 
-svOneDSolver runs a fixed number of cycles (``--cycles``; its last cycle is compared, and its
-change from the one before is reported), cowsim until its estimated distance from the periodic
-state is below 10⁻⁶.
+svOneDSolver runs a fixed number of cycles (``--cycles``) at a fixed step (``--dt``, 0.5 ms: 1 ms
+is 0.7 % of the pulse pressure from 0.25 ms, 0.5 ms 0.25 %; 0.1 ms diverges with its
+stabilisation); its last cycle is compared, and its change from the one before is reported.
+cowsim runs until its estimated distance from the periodic state is below 10⁻⁶.
 """
 from __future__ import annotations
 
@@ -60,18 +64,36 @@ SITES = {
 }
 
 
-def patch_alpha(source_dir: str) -> bool:
-    """Make svOneDSolver's convective term that of a flat profile (δ = 0, α = 1) in its source
-    tree (cvOneDMaterial.h), leaving its friction N = −2πν(γ + 2). True if it changed it."""
-    path = os.path.join(source_dir, "Code", "Source", "cvOneDMaterial.h")
-    with open(path) as f:
-        text = f.read()
-    old = "delta = 1.0/(1.0+profile_exponent);"
-    if old not in text:
-        return False
-    with open(path, "w") as f:
-        f.write(text.replace(old, "delta = 0.0; /* cowsim peer_1d: alpha = 1 */"))
-    return True
+#: the changes of svOneDSolver's source that make its equations cowsim's (file, old, new)
+PATCHES = (
+    # the linear material's friction: GetN returned 0 (no viscous loss at all); the Olufsen
+    # material's returns N = −2πν(γ + 2), as the theory documentation has it for both
+    (os.path.join("Code", "Source", "cvOneDMaterialLinear.h"),
+     "double GetN(double S) const{return 0.0;};",
+     "double GetN(double S) const{return N;}; /* cowsim peer_1d: friction */"),
+    # the convective term of a flat profile (α = 1, δ = 0), keeping the friction of γ
+    (os.path.join("Code", "Source", "cvOneDMaterial.h"),
+     "delta = 1.0/(1.0+profile_exponent);",
+     "delta = 0.0; /* cowsim peer_1d: alpha = 1 */"),
+)
+
+
+def patch_source(source_dir: str, alpha=True) -> list:
+    """Apply :data:`PATCHES` (without the second when not ``alpha``) to an svOneDSolver source
+    tree; the files changed (a file already patched is left as it is)."""
+    done = []
+    for rel, old, new in PATCHES if alpha else PATCHES[:1]:
+        path = os.path.join(source_dir, rel)
+        with open(path) as f:
+            text = f.read()
+        if old in text:
+            with open(path, "w") as f:
+                f.write(text.replace(old, new))
+            done.append(rel)
+        elif new not in text:
+            raise ConfigError(f"{path}: the line to patch ({old}) is not there: another "
+                              f"svOneDSolver version")
+    return done
 
 
 def _elements(length_m, dx):
@@ -186,8 +208,8 @@ def resample(y, n):
     return np.interp(x, np.arange(m + 1), np.append(y, y[0]))
 
 
-def compare(name, binary, out_dir, dt=1e-4, cycles=20, save_every=10, dx=1e-3, nt=1000,
-            progress=None):
+def compare(name, binary, out_dir, dt=5e-4, cycles=12, save_every=2, dx=1e-3, sv_dx=2e-3,
+            nt=1000, progress=None):
     """Run one case in both solvers; the rows of the table (module docstring)."""
     path = case_path(name)
     case = load_case(path)
@@ -195,7 +217,7 @@ def compare(name, binary, out_dir, dt=1e-4, cycles=20, save_every=10, dx=1e-3, n
     ours = run_case(path, nt=nt, dx_max=dx, progress=progress)
     ours_wall = time.perf_counter() - t0
     seg_id, sv_wall = run_sv(binary, case, os.path.join(out_dir, name), dt, cycles,
-                             save_every, dx)
+                             save_every, sv_dx)
     per_cycle = int(round(case.period / dt / save_every))
     labels = [str(v["label"]) for v in case.vessels]
     rows, changes = [], []
@@ -229,10 +251,10 @@ def compare(name, binary, out_dir, dt=1e-4, cycles=20, save_every=10, dx=1e-3, n
             "speedup": sv_wall / ours_wall, "rows": rows}
 
 
-def table(results, match_alpha) -> str:
+def table(results, alpha) -> str:
     """peer_1d.md: one table per case."""
     out = ["# cowsim's coupled 1D network beside svOneDSolver", "",
-           f"svOneDSolver momentum-flux coefficient α = {'1 (patched, δ = 0)' if match_alpha else '4/3 (as built)'}; "
+           f"svOneDSolver with friction −8πν (patched), momentum-flux coefficient α = {alpha}; "
            "cowsim α = 1. Pressures mmHg, flows mL/s, at each vessel's middle; "
            "'cowsim / svOneDSolver'.", ""]
     for r in results:
@@ -253,31 +275,53 @@ def table(results, match_alpha) -> str:
     return "\n".join(out)
 
 
+def build(source_dir, alpha=True) -> str:
+    """Patch an svOneDSolver source tree (:func:`patch_source`) and build it with cmake into
+    SRC/build; the binary's path."""
+    patch_source(source_dir, alpha)
+    out = os.path.join(source_dir, "build")
+    for cmd in (["cmake", "-S", source_dir, "-B", out, "-DCMAKE_BUILD_TYPE=Release"],
+                ["cmake", "--build", out, "-j", str(os.cpu_count() or 1)]):
+        proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        if proc.returncode != 0:
+            raise ConfigError(f"{' '.join(cmd)}: exit {proc.returncode}: "
+                              f"{(proc.stdout.strip().splitlines() or ['?'])[-1]}")
+    return os.path.join(out, "bin", "OneDSolver")
+
+
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m cow_studies.peer_1d", description=__doc__.split("\n")[0])
-    ap.add_argument("--svonedsolver", required=True, help="path of svOneDSolver's OneDSolver")
+    ap = argparse.ArgumentParser(prog="python -m cow_studies.peer_1d",
+                                 description="cowsim's coupled 1D network beside svOneDSolver")
+    ap.add_argument("--build", metavar="SRC", help="patch and build an svOneDSolver source tree")
+    ap.add_argument("--svonedsolver", metavar="BIN", help="svOneDSolver's OneDSolver binary")
+    ap.add_argument("--alpha-as-built", action="store_true",
+                    help="--build: leave svOneDSolver's α = 4/3; run: the binary has it")
     ap.add_argument("--case", nargs="+", default=["cow", "adan56"])
     ap.add_argument("--out", default="benchmarks/results/peer_1d")
-    ap.add_argument("--dt", type=float, default=1e-4, help="svOneDSolver's time step, s")
-    ap.add_argument("--cycles", type=int, default=20, help="svOneDSolver's cycles")
-    ap.add_argument("--match-alpha", action="store_true",
-                    help="the binary was built with patch_alpha (δ = 0)")
+    ap.add_argument("--dt", type=float, default=5e-4, help="svOneDSolver's time step, s")
+    ap.add_argument("--sv-dx", type=float, default=2e-3, help="svOneDSolver's element, m")
+    ap.add_argument("--cycles", type=int, default=12, help="svOneDSolver's cycles")
     a = ap.parse_args(argv)
-    if not os.access(a.svonedsolver, os.X_OK):
-        sys.stderr.write(f"cow: error: --svonedsolver {a.svonedsolver}: not an executable\n")
-        return 2
-    results = []
     try:
+        if a.build:
+            print(build(a.build, not a.alpha_as_built))
+            return 0
+        if not a.svonedsolver or not os.access(a.svonedsolver, os.X_OK):
+            raise ConfigError(f"--svonedsolver {a.svonedsolver}: not an executable (build one "
+                              f"with --build SRC)")
+        results = []
         for name in a.case:
             sys.stderr.write(f"[peer_1d] {name} …\n")
-            results.append(compare(name, a.svonedsolver, a.out, a.dt, a.cycles))
+            results.append(compare(name, a.svonedsolver, a.out, a.dt, a.cycles,
+                                   sv_dx=a.sv_dx))
     except ConfigError as exc:
         sys.stderr.write(f"cow: error: {exc}\n")
         return 2
     os.makedirs(a.out, exist_ok=True)
+    alpha = "4/3 (as built)" if a.alpha_as_built else "1 (patched)"
     with open(os.path.join(a.out, "peer_1d.json"), "w") as f:
-        json.dump({"match_alpha": a.match_alpha, "results": results}, f, indent=1)
-    text = table(results, a.match_alpha)
+        json.dump({"svonedsolver_alpha": alpha, "results": results}, f, indent=1)
+    text = table(results, alpha)
     with open(os.path.join(a.out, "peer_1d.md"), "w") as f:
         f.write(text + "\n")
     print(text)

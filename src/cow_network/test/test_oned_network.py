@@ -1,0 +1,187 @@
+"""The coupled 1D network (cow_network.oned_network, network_kernel) alone: at every junction of
+every sample, mass conservation and the pressure condition (total or static, oned.junction),
+energy conserved at total-pressure junctions, rest stays rest, and what it lumps."""
+import math
+
+import numpy as np
+import pytest
+
+from cow_cam.territories import outlet_beds
+from cow_heart.prescribed import PrescribedHeart
+from cow_interfaces.errors import ConfigError
+from cow_network.build import default_network_path
+from cow_network.loader import load_network
+from cow_network.model import NetworkModel
+from cow_network.oned_network import OneDNetwork, lumped_notes
+from cow_network.options import oned_options
+from cow_network.taper import equivalent_radius
+
+MMHG = 133.322387415
+
+
+def network(junction, net=None, **opts):
+    net = net or load_network(default_network_path())
+    return OneDNetwork(NetworkModel(net, []), oned_options(
+        {"mode": "network", "junction": junction, "dx_max_mm": 2.0, **opts}))
+
+
+def run(nw, cycles=2, nt=100):
+    """``cycles`` periods from rest at 90 mmHg with the root at a prescribed P_ao(t) and every
+    outlet a Windkessel (R₁ its Z₀, C 0.01 mL/mmHg, R₂ the rest of its bed): the last one."""
+    net = nw.net
+    beds = outlet_beds([k.territory for k in net.sinks],
+                       [net.terminal_segment(k.node).radius for k in net.sinks])
+    p_ao = PrescribedHeart(None, 1.0, nt).p_ao
+    nw.initialize(np.full(len(net.nodes), 90.0), np.zeros(len(net.segments)),
+                  np.zeros(len(net.sinks)), nw.z_c)
+    r2 = beds.R_bed0 - nw.z_c
+    for _ in range(cycles):
+        cyc = nw.run_cycle(1.0, p_ao, nw.z_c, np.full(len(net.sinks), 0.01), r2, beds.P_v)
+    return cyc
+
+
+def junction_errors(nw, cyc):
+    """Over every sample and every node of unknown pressure where segment ends meet: the
+    largest |Σ flows in| / Σ |flows| (ends, elements, outlet), the largest departure (mmHg)
+    of each end's static (or, at a total-pressure end, total) pressure from the node's, and
+    the largest |Σ σ Q (P + ρu²/2)| / Σ |…| of the ends (the energy flux)."""
+    sv = nw.solver
+    rho = nw.net.density
+    area = cyc.seg[:, [0, 4]] * 1e-6               # (segments, {inlet, outlet}, nt), m²
+    flow = cyc.seg[:, [1, 5]] * 1e-6
+    p_static = sv.pressures(cyc.seg[:, 0::2] * 1e-6)[:, [0, 2]]     # Pa
+    u = flow / area
+    head = p_static + 0.5 * rho * u * u
+    mass = pres = energy = 0.0
+    out_of = {int(n): j for j, n in enumerate(nw.out_node)}
+    for i in range(len(nw.node_ids)):
+        ks = nw.end_ids[nw.end_ptr[i]:nw.end_ptr[i + 1]]
+        if nw.known[i] or len(ks) == 0:
+            continue
+        tot = np.zeros(cyc.seg.shape[2])
+        mag = np.zeros_like(tot)
+        e_tot, e_mag = np.zeros_like(tot), np.zeros_like(tot)
+        p_node = cyc.pressure_all[i] * MMHG
+        for k in ks:
+            s, e = k // 2, k % 2
+            sign = 1.0 if e == 1 else -1.0
+            q = sign * flow[s, e] * 1e6
+            tot += q
+            mag += abs(q)
+            e_tot += q * head[s, e]
+            e_mag += abs(q * head[s, e])
+            own = head[s, e] if nw.end_tot[k] else p_static[s, e]
+            pres = max(pres, float(np.max(np.abs(own - p_node))) / MMHG)
+        for t in nw.el_ids[nw.el_ptr[i]:nw.el_ptr[i + 1]]:
+            q = cyc.element[t] if nw.el_b[t] == i else -cyc.element[t]
+            tot += q
+            mag += abs(q)
+        if i in out_of:
+            tot -= cyc.outlet[out_of[i]]
+            mag += abs(cyc.outlet[out_of[i]])
+        mass = max(mass, float(np.max(np.abs(tot) / mag)))
+        if len(ks) >= 2 and not nw.el_ptr[i + 1] - nw.el_ptr[i] and i not in out_of:
+            energy = max(energy, float(np.max(np.abs(e_tot) / e_mag)))
+    return mass, pres, energy
+
+
+@pytest.fixture(scope="module")
+def cycles():
+    out = {}
+    for junction in ("total", "static"):
+        nw = network(junction)
+        out[junction] = (nw, run(nw))
+    return out
+
+
+@pytest.mark.parametrize("junction", ["total", "static"])
+def test_every_junction_conserves_mass_and_its_pressure_condition(cycles, junction):
+    """The default network (1D at Δx 2 mm, the carotids' and vertebrals' branch points, the
+    Circle, the stenosis-free 0D links as lumped elements): at every one of 100 samples of a
+    pulsatile cycle, mass is conserved at every node to 10⁻⁶ of its flows and every end meets
+    its node's pressure — its total pressure where two or more branches meet (oned.junction
+    total), its static pressure otherwise — to 10⁻⁶ mmHg."""
+    nw, cyc = cycles[junction]
+    mass, pres, _ = junction_errors(nw, cyc)
+    assert mass < 1e-6
+    assert pres < 1e-6
+    assert cyc.balance < 1e-6
+    meet = [i for i in range(len(nw.node_ids)) if not nw.known[i]
+            and (nw.end_ptr[i + 1] - nw.end_ptr[i]) + (nw.el_ptr[i + 1] - nw.el_ptr[i]) >= 2]
+    assert len(meet) > 10
+    flagged = {int(nw.end_node[k]) for k in np.flatnonzero(nw.end_tot)}
+    assert flagged == (set(meet) & set(nw.end_node.tolist()) if junction == "total" else set())
+
+
+def test_total_pressure_junctions_conserve_the_energy_flux(cycles):
+    """Σ σQ(P + ρu²/2) over the ends of a junction is H Σ σQ = 0 with total-pressure
+    continuity; static continuity creates or destroys the difference of the kinetic terms
+    (larger, by orders of magnitude, than the total's rounding)."""
+    _, e_total = junction_errors(*cycles["total"])[1:]
+    _, e_static = junction_errors(*cycles["static"])[1:]
+    assert e_total < 1e-6
+    assert e_static > 100 * e_total
+
+
+def test_both_junctions_give_the_same_mean_flows_within_a_percent(cycles):
+    """The kinetic pressure is ~1 % of the drops that set the mean flows."""
+    q = {j: cycles[j][1].v_seg[:, 1] for j in cycles}
+    big = np.abs(q["static"]) > 0.05 * np.max(np.abs(q["static"]))
+    assert np.max(np.abs(q["total"][big] / q["static"][big] - 1)) < 0.01
+
+
+def test_rest_stays_at_rest():
+    """Uniform pressure everywhere (root, beds' P_v), no flow: the network stays there."""
+    nw = network("total")
+    net = nw.net
+    n_out = len(net.sinks)
+    nw.initialize(np.full(len(net.nodes), 80.0), np.zeros(len(net.segments)),
+                  np.zeros(n_out), nw.z_c)
+    ones = np.ones(n_out)
+    cyc = nw.run_cycle(0.2, np.full(20, 80.0), nw.z_c, 0.01 * ones, 5.0 * ones, 80.0 * ones)
+    assert np.max(np.abs(cyc.seg[:, 1::2])) < 1e-9
+    assert np.max(np.abs(cyc.pressure_all - 80.0)) < 1e-9
+
+
+def steep(net, factor):
+    """The default network with its RMCA tapered linearly by ``factor`` end to end (its Eq 1
+    resistance kept): returns the segment."""
+    s = next(s for s in net.segments if s.label == "RMCA")
+    r_in = s.radius * 2 / (1 + factor)
+    s.radii = [(0.0, r_in), (s.length, factor * r_in)]
+    s.radius = equivalent_radius(s.radii)
+    return s
+
+
+def test_a_steep_taper_and_a_short_segment_are_lumped_and_said():
+    net = load_network(default_network_path())
+    s = steep(net, 3.0)                              # a steep diffuser
+    short = next(x for x in net.segments if x.label == "ACoA")
+    short.length = 0.5e-3
+    opts = oned_options({"mode": "network"})
+    notes = lumped_notes(net, opts)
+    text = "\n".join(notes)
+    assert len(notes) == 2
+    assert "ACoA" in text and "0.5 mm long" in text and "lower oned.lumped_below_mm" in text
+    assert "RMCA" in text and "raise oned.taper_max_angle_deg" in text
+    nw = OneDNetwork(NetworkModel(net, []), opts)
+    assert set(nw.lumped_why) == {net.segments.index(s), net.segments.index(short)}
+    loose = oned_options({"mode": "network", "taper_max_angle_deg": 90.0})
+    assert len(lumped_notes(net, loose)) == 1
+
+
+def test_a_network_without_1d_segments_long_enough_is_refused():
+    net = load_network(default_network_path())
+    for s in net.segments:
+        s.length = min(s.length, 0.05)
+    with pytest.raises(ConfigError, match="no segment of 1D model at least 100 mm long"):
+        OneDNetwork(NetworkModel(net, []), oned_options({"mode": "network",
+                                                         "lumped_below_mm": 100.0}))
+
+
+def test_angle_of_a_linear_taper():
+    from cow_network.taper import half_angle_deg
+    assert half_angle_deg([(0.0, 1e-3), (10e-3, 2e-3)]) == pytest.approx(
+        math.degrees(math.atan(0.1)))
+    assert half_angle_deg([(0.0, 2e-3), (5e-3, 2e-3), (10e-3, 1.5e-3)]) == pytest.approx(
+        math.degrees(math.atan(0.1)))

@@ -1,0 +1,65 @@
+"""Any anatomy that validates runs the full model in both 1D modes (issue 30.3): the default
+network tapered by up to 3× along every 1D segment (widening and narrowing along the flow),
+communicating arteries shorter than one cell or 0.3 mm in radius, the Circle's centerlines
+reversed. Closed-loop heart, CAM on, 1D on; what the coupled network lumps it says before the
+run starts."""
+import pytest
+
+import cowsim
+import generated
+
+MODES = ("segments", "network")
+INFLOW = ("RICA", "LICA", "BA", "RMCA", "LMCA", "RA2", "LA2")
+
+
+def simulate(doc, mode):
+    return cowsim.simulate("baseline", network=doc, oned={"mode": mode},
+                           inversion={"enabled": False})
+
+
+def check_physics(res, mode):
+    assert res.status == "converged", res.message
+    s = res.summary
+    # mass at every node: every sample (0D, per-segment 1D), the cycle means (the coupled
+    # network's compliant segments store volume within the cycle; what the last cycle leaves
+    # stored is its departure from periodicity, oned.periodic_tolerance 10⁻³)
+    assert s["mass_residual"] < (1e-9 if mode == "segments" else 2e-3)
+    for v in INFLOW:                          # the canonical direction, whatever the file's
+        assert s["vessels"][v]["mean_flow_ml_s"] > 0.3, v
+    assert 9.0 < s["total_cerebral_flow_ml_s"] < 12.0
+    wf = s["waveforms"]
+    assert wf["RMCA"]["model"] == "1d"
+    if mode == "network":                     # a pulse wave: downstream later, pulsatile
+        assert 0.4 < wf["RMCA"]["pi"] < 1.6
+        assert wf["RCCA"]["transit_time_s"] < wf["RMCA"]["transit_time_s"]
+
+
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("kind", ["tapered", "short", "thin"])
+def test_a_generated_anatomy_runs_the_full_model(kind, mode):
+    res = simulate(generated.KINDS[kind](), mode)
+    check_physics(res, mode)
+    if mode == "segments":
+        assert res.notes == []
+    elif kind == "short":                     # below oned.lumped_below_mm: lumped, said
+        assert len(res.notes) == 3
+        assert all("0.5 mm long" in n and "lower oned.lumped_below_mm" in n for n in res.notes)
+    elif kind == "tapered":                   # the steepest tapers (> 5°): lumped, said
+        assert res.notes and all("raise oned.taper_max_angle_deg" in n for n in res.notes)
+    else:
+        assert res.notes == []
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_reversed_centerlines_give_the_same_flows(mode):
+    """The Circle's seven segments (tapered) with their centerlines the other way: the
+    topology marks them against the canonical direction, and every vessel's flow is the
+    forward file's (the 1D march mirrored: to 10⁻⁴)."""
+    forward = simulate(generated.tapered(1.5, 2), mode)
+    back = simulate(generated.reversed_centerlines(generated.tapered(1.5, 2)), mode)
+    check_physics(back, mode)
+    signs = {s["label"]: s.get("canonical_sign") for s in back.record.topology["segments"]}
+    assert all(signs[lab] == -1 for lab in generated.CIRCLE)
+    for lab, v in forward.summary["vessels"].items():
+        assert back.summary["vessels"][lab]["mean_flow_ml_s"] == pytest.approx(
+            v["mean_flow_ml_s"], rel=1e-4, abs=1e-6), lab
