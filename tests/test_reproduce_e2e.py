@@ -22,7 +22,7 @@ FIGURES = ("fig3a", "fig3b", "fig3c", "fig4a", "fig4b", "fig4c", "fig5a", "fig5b
            "fig6b", "fig7", "fig8a", "fig8b", "fig8c", "figB1_baseline", "figB1_fetal_pca",
            "figB1_hypoplastic_a1", "velocity")
 TABLES = ("zarrinkoob.csv", "zarrinkoob_absolute.csv", "communicating.csv", "attribution.csv",
-          "claims.csv", "timing.csv", "tcd.csv")
+          "claims.csv", "timing.csv", "tcd.csv", "modes.csv")
 
 
 @pytest.fixture(scope="module")
@@ -150,3 +150,36 @@ def test_the_tcd_table_compares_the_baseline_with_published_normals(report):
     assert base["waveforms"]["RMCA"]["model"] == "1d"
     assert base["waveforms"]["RMCA"]["waveform"].startswith("1D middle node")
     assert "Velocities against normal TCD" in page and len(data["tcd"]) == len(rows)
+
+
+def test_both_1d_couplings_side_by_side(report):
+    """Issue 30.6: the reproduction of the coupled network (oned.mode network; its runs under
+    network/runs) beside the per-segment mode's, in tables/modes.csv and report.json, each
+    row its own runs' numbers."""
+    out, page, data, _ = report
+    rows = {r["oned.mode"]: r for r in _csv(out, "modes.csv")}
+    assert set(rows) == {"segments", "network"}
+    for mode, sub in (("segments", ""), ("network", "network")):
+        passed = total = 0
+        for name in RUNS:
+            s = load_summary(os.path.join(out, sub, "runs", name))
+            assert s["converged"], (mode, name)
+            passed += s["zarrinkoob"]["passed"]
+            total += s["zarrinkoob"]["total"]
+        assert rows[mode]["Zarrinkoob fractions within"] == f"{passed}/{total}"
+        base = load_summary(os.path.join(out, sub, "runs", "baseline"))
+        assert float(rows[mode]["MCA PI"]) == round(base["waveforms"]["RMCA"]["pi"], 2)
+    net = load_scenario_of(os.path.join(out, "network", "runs", "baseline"))
+    assert net["oned"]["mode"] == "network"
+    # the coupled network's pulsatility is in the normal TCD range, the per-segment mode's not
+    assert 0.6 < float(rows["network"]["MCA PI"]) < 1.1 < 2 * float(rows["segments"]["MCA PI"])
+    assert rows["network"]["plateau with CAM (mmHg)"] == "not run"          # --quick
+    assert "The 1D couplings side by side" in page
+    assert [m["mode"] for m in data["modes"]] == ["segments", "network"]
+
+
+def load_scenario_of(run_dir):
+    import yaml
+
+    with open(os.path.join(run_dir, "scenario.yaml")) as f:
+        return yaml.safe_load(f)

@@ -33,7 +33,17 @@ def test_every_plotted_path_exists():
     labels = {s["label"] for s in topo["segments"] if s.get("label")}
     paths = _paths(doc)
     assert len(paths) > len(topo["sinks"])
+    rows = [s for s in topo["segments"] if s.get("oned")]
+    waves = set()
     for p in paths:
+        m = re.fullmatch(r"(/cow/network/oned_waveforms)\.data\[(\d+):(\d+)\]", p)
+        if m:             # one field at one place of one 1D segment over the cycle's samples
+            first, last = int(m[2]), int(m[3])
+            assert last - first + 1 == 100, p
+            row, place, field, k = np.unravel_index(first, (len(rows), 3, 4, 100))
+            assert place == 1 and field in (0, 3) and k == 0, p
+            waves.add((rows[row]["label"], int(field)))
+            continue
         m = re.fullmatch(r"(/cow(?:/\w+)+)\.(?:data\[(\d+)\]|(\w+))", p)
         assert m, p
         topic, index, field = m.groups()
@@ -49,6 +59,19 @@ def test_every_plotted_path_exists():
     assert {p.split(".")[-1] for p in paths if p.startswith(FLOWS_TOPIC)} == \
         labels & fields
     assert doc["configById"]["3D!network"]["topics"] == {TOPIC: {"visible": True}}
+    # P and U at the middle of the CCA (0D in the per-segment mode: not plotted), ICA, MCA, BA
+    assert waves == {(v, f) for v in ("RICA", "RMCA", "BA") for f in (0, 3)}
+    assert doc["configById"]["Plot!oned_pressure"]["xAxisVal"] == "index"
+
+
+def test_a_network_mode_layout_plots_the_common_carotid():
+    from cow_coordinator.scenario import load_scenario
+
+    topo = scenario_topology(load_scenario("baseline", oned={"mode": "network"}))
+    plotted = " ".join(_paths(layout(topo)))
+    rows = [s["label"] for s in topo["segments"] if s.get("oned")]
+    first = (rows.index("RCCA") * 3 + 1) * 4 * 100
+    assert f"/cow/network/oned_waveforms.data[{first}:{first + 99}]" in plotted
 
 
 def test_the_layout_follows_the_anatomy():

@@ -369,6 +369,51 @@ def velocity_waveforms(rec, summ, path, title):
     return _save(fig, path)
 
 
+def pulse_wave(rec, path, title):
+    """Pressure and velocity along aortic root → CCA → ICA → MCA over the cycle (the 1D
+    inlet, middle and outlet of each; cow_coordinator.velocity.pulse_sites), coloured by the
+    distance from the root, with the upstroke magnified: the foot of each site's pressure
+    after the root's (the transit time) is marked. None unless those vessels are 1D."""
+    from cow_coordinator.velocity import foot_time, pulse_sites, transit_time
+
+    sites = pulse_sites(rec.topology, rec.node_pressure, rec.oned_waveforms)
+    if len(sites) < 4:
+        return None
+    period = rec.period
+    nt = len(sites[0][2])
+    t = np.arange(nt) * period / nt
+    cmap = plt.get_cmap("viridis")
+    fig = plt.figure(figsize=(11.0, 7.0))
+    grid = fig.add_gridspec(2, 2, width_ratios=(2.2, 1.0))
+    ax_p, ax_v = fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[1, 0])
+    ax_z = fig.add_subplot(grid[:, 1])
+    t0 = foot_time(sites[0][2], period)
+    for k, (name, x, p, v) in enumerate(sites):
+        colour = cmap(0.92 * k / (len(sites) - 1))
+        tt = transit_time(p, sites[0][2], period)
+        label = f"{name} ({x:.0f} mm" + ("" if v is None else f", foot +{1e3 * tt:.0f} ms") + ")"
+        ax_p.plot(t, p, color=colour, lw=1.2, label=label)
+        if v is not None:
+            ax_v.plot(t, v, color=colour, lw=1.2)
+        # the upstroke, relative to the root's foot
+        shift = ((t - t0 + 0.25 * period) % period) - 0.25 * period
+        order = np.argsort(shift)
+        keep = (shift[order] > -0.015) & (shift[order] < 0.06)
+        ax_z.plot(1e3 * shift[order][keep], p[order][keep], color=colour, lw=1.2)
+        ax_z.plot(1e3 * tt, np.interp((t0 + tt) % period, t, p, period=period), "o",
+                  color=colour, ms=4)
+    ax_p.set_ylabel("pressure (mmHg)")
+    ax_v.set_ylabel("mean velocity Q/A (cm/s)")
+    ax_v.set_xlabel("time in the cycle (s)")
+    ax_p.legend(fontsize=7, loc="upper right", frameon=False)
+    ax_z.set_xlabel("time after the root's foot (ms)")
+    ax_z.set_ylabel("pressure (mmHg)")
+    ax_z.set_title("the upstroke (dots: each foot)", fontsize=9)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
 def collateral_map(topology, block, path, title):
     """A collateral-status map: each territory's outlets coloured by the perfusion it retains
     against the baseline anatomy (red 0 % … green ≥ 100 %), labelled with that percentage;
@@ -461,6 +506,9 @@ def run_figures(rec, summ, fig_dir) -> dict:
         rec, summ, os.path.join(fig_dir, "velocity_waveforms.png"),
         f"{summ['scenario']}: velocity waveforms (Q/A; TCD reports about twice the mean "
         f"velocity)")
+    drawn["pulse_wave.png"] = pulse_wave(
+        rec, os.path.join(fig_dir, "pulse_wave.png"),
+        f"{summ['scenario']}: the pulse wave from the aortic root to the MCA (1D)")
     if rec.heart and rec.heart.get("waveforms"):
         drawn["heart.png"] = heart_figures(rec.heart["waveforms"], fig_dir,
                                            f"{summ['scenario']}: closed-loop heart")

@@ -124,6 +124,64 @@ def vessel_waveforms(topology, segment_flow, node_pressure, oned_waveforms=None)
     return out
 
 
+#: the path a pulse wave is drawn along (docs/validation.md): aortic root → CCA → ICA → MCA
+PULSE_PATH = ("RCCA", "RICA", "RMCA")
+
+
+def distance_from_root(topology) -> dict:
+    """Node id → its distance along the segments from the aortic node (mm; shortest path, the
+    segments' lengths), or {} without an aortic node."""
+    import heapq
+
+    root = topology.get("aortic_node")
+    if root is None:
+        return {}
+    adj = {}
+    for s in topology["segments"]:
+        adj.setdefault(s["from"], []).append((s["to"], s["length_mm"]))
+        adj.setdefault(s["to"], []).append((s["from"], s["length_mm"]))
+    dist, heap = {root: 0.0}, [(0.0, root)]
+    while heap:
+        d, n = heapq.heappop(heap)
+        if d > dist.get(n, np.inf):
+            continue
+        for m, length in adj.get(n, ()):
+            if d + length < dist.get(m, np.inf):
+                dist[m] = d + length
+                heapq.heappush(heap, (d + length, m))
+    return dist
+
+
+def pulse_sites(topology, node_pressure, oned_waveforms, path=PULSE_PATH) -> list:
+    """The sites of a pulse wave from the aortic root along ``path`` (labels of 1D segments):
+    [(name, distance from the root mm, P(t) mmHg, v(t) cm/s or None)] — the root's P_ao, then
+    each 1D vessel's inlet, middle and outlet node in the flow's direction. [] without the
+    1D waveforms or an aortic node."""
+    root = root_pressure(topology, node_pressure)
+    if oned_waveforms is None or root is None:
+        return []
+    segs = topology["segments"]
+    row = oned_rows(topology)
+    dist = distance_from_root(topology)
+    out = [("aortic root", 0.0, np.asarray(root, float), None)]
+    for lab in path:
+        i = next((k for k, s in enumerate(segs) if s.get("label") == lab), None)
+        if i is None or i not in row:
+            continue
+        s = segs[i]
+        a, b = dist.get(s["from"], np.nan), dist.get(s["to"], np.nan)
+        places = [(INLET, "inlet", a), (MIDDLE, "middle", 0.5 * (a + b)), (OUTLET, "outlet", b)]
+        if b < a:                               # the centerline runs against the flow
+            places = places[::-1]
+        for place, name, x in places:
+            if abs(x - out[-1][1]) < 1e-6:      # the previous vessel's outlet: the same node
+                continue
+            u = oned_waveforms[row[i], place, U_]
+            out.append((f"{lab} {name}", float(x), oned_waveforms[row[i], place, P_],
+                        -u if np.mean(u) < 0 else u))
+    return out
+
+
 def root_pressure(topology, node_pressure):
     """P_ao(t) of the run (its aortic node's), or None without one."""
     ao = topology.get("aortic_node")

@@ -34,6 +34,8 @@ from numba import njit, prange
 from cow_network.tube_law import area, area_c, compliance, dpda, phi, pressure, wave_speed
 
 P_TYPE, Q_TYPE, WK_TYPE, J_TYPE = 0, 1, 2, 3
+#: Newton iterations of a flow boundary's area (:func:`_solve_area`) before the bracketed solve
+NEWTON_AREA_MAX = 12
 OK, BAD_AREA, BAD_BC = 0, 1, 2
 #: rows of the end table par[row, end, j] of a marching group (end 0 inlet, 1 outlet; j the
 #: segment's place in the group): the end node's A₀, β, compliance, √(β/ρ), √A₀, then its
@@ -179,10 +181,24 @@ def _solve_area(kind, w, target, r1, sa, sb, law, a0, b, rho, p_ref, a_guess):
     kind 1 (inlet, flow):                   A (w + Φ(A)) − target = 0
     kind 2 (outlet, Windkessel):            P(A) − target − r1 Q = 0,  u = w − Φ
     kind 3 (outlet, flow):                  A (w − Φ(A)) − target = 0
-    On the subcritical branch (A above the sonic area) each residual is monotone in A; a
-    safeguarded secant/bisection finds the root. Returns -1 if there is none."""
+    On the subcritical branch (A above the sonic area) each residual is monotone in A. A flow
+    (kinds 1, 3) is solved by Newton from a_guess (dQ/dA = u ± c: quadratic, a few iterations
+    from the last step's area), the others — or a flow whose Newton leaves the branch — by a
+    safeguarded secant/bisection. Returns -1 if there is none."""
     ac = _critical_area(law, -w if kind == 1 else w, a0, b, rho)
     lo = max(ac * (1.0 + 1e-9), 1e-6 * a0)
+    if kind == 1 or kind == 3:
+        sgn = 1.0 if kind == 1 else -1.0
+        x = a_guess
+        for it in range(NEWTON_AREA_MAX):
+            if not x > lo:
+                break
+            u = w + sgn * phi(law, x, a0, b, rho)
+            d = u + sgn * wave_speed(law, x, a0, b, rho)
+            xn = x - (x * u - target) / d
+            if abs(xn - x) <= 1e-13 * a0 and xn > lo:
+                return xn
+            x = xn
     hi = max(50.0 * a0, 2.0 * lo)
     glo = _g(kind, lo, w, target, r1, sa, sb, law, a0, b, rho, p_ref)
     ghi = _g(kind, hi, w, target, r1, sa, sb, law, a0, b, rho, p_ref)

@@ -179,6 +179,99 @@ def bench_oned_scaling(outlets=(10, 100, 1000, 10000, 40000), period=0.05, repea
     return out
 
 
+def _network_setup(net, period, nt=100, dx_mm=1.0):
+    """A coupled network (oned.mode network, Δx ≤ dx_mm) at rest at 90 mmHg with the root at a
+    prescribed P_ao(t) and every outlet a Windkessel (R₁ its Z₀, C 0.01 mL/mmHg, R₂ the rest of
+    its bed): (network, a function running one period)."""
+    from cow_cam.territories import outlet_beds
+    from cow_heart.prescribed import PrescribedHeart
+    from cow_network.model import NetworkModel
+    from cow_network.oned_network import OneDNetwork
+    from cow_network.options import oned_options
+
+    nw = OneDNetwork(NetworkModel(net, []), oned_options({"mode": "network",
+                                                           "dx_max_mm": dx_mm}))
+    b = outlet_beds([k.territory for k in net.sinks],
+                    [net.terminal_segment(k.node).radius for k in net.sinks])
+    p = PrescribedHeart(None, 1.0, nt).p_ao
+    nw.initialize(np.full(len(net.nodes), 90.0), np.zeros(len(net.segments)),
+                  np.zeros(len(net.sinks)), nw.z_c)
+    c = np.full(len(net.sinks), 0.01)
+    r2 = np.maximum(b.R_bed0 - nw.z_c, 0.1 * b.R_bed0)
+    return nw, lambda: nw.run_cycle(period, p, nw.z_c, c, r2, b.P_v)
+
+
+def bench_network(repeats=3, outlets=(10, 100, 1000, 10000, 40000), period=0.05):
+    """The coupled 1D network (``oned.mode: network``, issue 30) on one core: the default
+    network at Δx ≤ 1 mm against the per-segment mode in the same run (wall time per simulated
+    cycle, interleaved repeats); the full baseline's network cycles per outer iteration (warm
+    started); cost growth with cells on generated networks (segments ≥ 10 mm, ``period``
+    windows)."""
+    import numba
+
+    from cow_coordinator.api import simulate
+    from cow_network import network_coupling
+    from cow_network.build import default_network_path
+    from cow_network.generate import generate_network
+    from cow_network.loader import load_network
+
+    numba.set_num_threads(1)
+    net = load_network(default_network_path())
+    nw, network_cycle = _network_setup(net, 1.0)
+    model, pressure, coupling = _coupled_setup(net)
+    network_cycle(), coupling.run_cycle(model, pressure, 1.0)     # compile, transient
+    w_net, w_seg = [], []
+    for _ in range(repeats):
+        cyc = network_cycle()
+        w_net.append(cyc.wall_s)
+        w_seg.append(coupling.run_cycle(model, pressure, 1.0).wall_s)
+    out = {"default": {
+        "cells_network": nw.total_cells, "cells_segments": coupling.solver.total_cells,
+        "segments_1d_network": len(nw.seg_1d), "segments_1d_segments": coupling.solver.n_seg,
+        "network_wall_s_per_cycle": statistics.median(w_net),
+        "segments_wall_s_per_cycle": statistics.median(w_seg),
+        "network_simulated_s_per_wall_s": 1.0 / statistics.median(w_net),
+        "ratio_network_to_segments": statistics.median(w_net) / statistics.median(w_seg),
+        "network_steps_per_cycle": cyc.steps, "repeats_network_s": w_net,
+        "repeats_segments_s": w_seg, "dx_max_mm": 1.0}}
+    # cycles per outer iteration of the full model (heart, CAM, 1D network), warm started
+    counts = []
+    couple = network_coupling.NetworkCoupling.couple
+
+    def counting(self, *a, **k):
+        res = couple(self, *a, **k)
+        counts.append(res.cycles)
+        return res
+    network_coupling.NetworkCoupling.couple = counting
+    try:
+        res = simulate("baseline", oned={"mode": "network"}, inversion={"enabled": False})
+    finally:
+        network_coupling.NetworkCoupling.couple = couple
+    out["baseline"] = {"status": res.status, "outer_iterations":
+                       res.summary["outer_iterations"], "cycles_per_outer_iteration": counts,
+                       "cycles_after_the_first": max(counts[1:]) if len(counts) > 1 else None,
+                       "timing_s": res.summary["timing_s"]}
+    # growth with cells
+    setups = [(n, *_network_setup(generate_network(n, 1, min_length_mm=10.0), period))
+              for n in outlets]
+    for _, _, run in setups:
+        run()
+    walls = {n: [] for n in outlets}
+    steps = {}
+    for _ in range(repeats):
+        for n, _, run in setups:
+            c = run()
+            walls[n].append(c.wall_s)
+            steps[n] = c.cell_steps
+    rows = [{"outlets": n, "cells": w.total_cells, "segments": len(w.seg_1d),
+             "wall_s_per_simulated_s": statistics.median(walls[n]) / period,
+             "repeats_wall_s": walls[n], "cell_steps_per_simulated_s": steps[n] / period}
+            for n, w, _ in setups]
+    out["scaling_1_core"] = _scaling_fit(rows)
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    return out
+
+
 def bench_boileau():
     """The two vendored Boileau 2015 cases run to their periodic state (estimated distance
     < 10⁻⁶); timed warm: the kernels are loaded (compiled on a first install) by an untimed
@@ -671,6 +764,23 @@ def write(results: dict, out_dir: str):
                              f"{v['periodic_error']:.0e} in {v['cycles_to_periodic']} cycles, "
                              f"{1e3 * v['wall_s']:.0f} ms warm; segment mass defect "
                              f"{v['mass_error']:.1e}{jb} | — |")
+    nwk = results.get("network")
+    if nwk:
+        d, b_ = nwk["default"], nwk["baseline"]
+        lines.append(f"| coupled 1D network (oned.mode network), default network "
+                     f"({d['cells_network']} cells, Δx ≤ 1 mm), 1 core: simulated s per wall s"
+                     f"; wall per cycle against the per-segment mode ({d['cells_segments']} "
+                     f"cells) in the same run | {d['network_simulated_s_per_wall_s']:.2f}; "
+                     f"{d['network_wall_s_per_cycle']:.3f} vs {d['segments_wall_s_per_cycle']:.3f}"
+                     f" s → {d['ratio_network_to_segments']:.2f}× | ≤ 1.5× |")
+        lines.append(f"| coupled network, full baseline ({b_['status']}, "
+                     f"{b_['outer_iterations']} outer iterations): network cycles per outer "
+                     f"iteration, warm started | {b_['cycles_per_outer_iteration']} | ≤ 4 |")
+        f = nwk["scaling_1_core"]
+        cells = ", ".join(str(r["cells"]) for r in f["rows"])
+        lines.append(f"| coupled network cost growth with cells, 1 core ({cells}) | exponent "
+                     f"{f['growth_exponent']:.3f} overall, {f['growth_exponent_largest3']:.3f} "
+                     f"over the 3 largest | ≤ 1.1 |")
     i = results.get("inversion")
     if i:
         d, e = i["default"], i["ensemble"]
@@ -764,6 +874,8 @@ def run_all(out_dir, quick=False, only=None):
              ("oned_scaling", lambda: bench_oned_scaling((10, 100, 1000) if quick else
                                                          (10, 100, 1000, 10000, 40000))),
              ("boileau", bench_boileau),
+             ("network", lambda: bench_network(1 if quick else 3, (10, 100, 1000) if quick
+                                               else (10, 100, 1000, 10000, 40000))),
              ("inversion", lambda: bench_inversion(100 if quick else 500, 10 if quick else 50,
                                                    (100, 1000) if quick else (100, 1000, 10000),
                                                    1 if quick else 5)),
@@ -794,8 +906,8 @@ def add_args(p):
     p.add_argument("--out", default="benchmarks/results")
     p.add_argument("--quick", action="store_true", help="fewer repeats and sizes")
     p.add_argument("--only", nargs="*",
-                   help="heart oned oned_scaling boileau inversion system transports replay "
-                        "cohort")
+                   help="heart oned oned_scaling boileau network inversion system transports "
+                        "replay cohort")
 
 
 def cmd(args):

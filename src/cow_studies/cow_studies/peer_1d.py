@@ -275,12 +275,14 @@ def table(results, alpha) -> str:
     return "\n".join(out)
 
 
-def build(source_dir, alpha=True) -> str:
+def build(source_dir, alpha=True, sparse="csparse") -> str:
     """Patch an svOneDSolver source tree (:func:`patch_source`) and build it with cmake into
-    SRC/build; the binary's path."""
+    SRC/build with its ``sparse`` solver (csparse: ADAN56 ran 3× faster than with the default
+    skyline, the same numbers); the binary's path."""
     patch_source(source_dir, alpha)
     out = os.path.join(source_dir, "build")
-    for cmd in (["cmake", "-S", source_dir, "-B", out, "-DCMAKE_BUILD_TYPE=Release"],
+    for cmd in (["cmake", "-S", source_dir, "-B", out, "-DCMAKE_BUILD_TYPE=Release",
+                 f"-DsparseSolverType={sparse}"],
                 ["cmake", "--build", out, "-j", str(os.cpu_count() or 1)]):
         proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         if proc.returncode != 0:
@@ -296,6 +298,8 @@ def main(argv=None):
     ap.add_argument("--svonedsolver", metavar="BIN", help="svOneDSolver's OneDSolver binary")
     ap.add_argument("--alpha-as-built", action="store_true",
                     help="--build: leave svOneDSolver's α = 4/3; run: the binary has it")
+    ap.add_argument("--sparse", default="csparse", choices=("skyline", "superlu", "csparse"),
+                    help="--build: svOneDSolver's sparse solver")
     ap.add_argument("--case", nargs="+", default=["cow", "adan56"])
     ap.add_argument("--out", default="benchmarks/results/peer_1d")
     ap.add_argument("--dt", type=float, default=5e-4, help="svOneDSolver's time step, s")
@@ -304,7 +308,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     try:
         if a.build:
-            print(build(a.build, not a.alpha_as_built))
+            print(build(a.build, not a.alpha_as_built, a.sparse))
             return 0
         if not a.svonedsolver or not os.access(a.svonedsolver, os.X_OK):
             raise ConfigError(f"--svonedsolver {a.svonedsolver}: not an executable (build one "

@@ -1,6 +1,8 @@
-"""`cow reproduce --out DIR [--quick] [--transport inprocess]`: every condition of the paper,
-over ROS 2 with every node in its own process (or in-process: the same loop and numbers), and
-one offline report.
+"""`cow reproduce --out DIR [--quick] [--transport inprocess] [--modes segments network]`: every
+condition of the paper, over ROS 2 with every node in its own process (or in-process: the same
+loop and numbers), and one offline report — with each 1D coupling of ``--modes`` (both by
+default: the report is the first's, the others' runs are under DIR/<mode>/runs, and
+tables/modes.csv sets their results side by side).
 
 Runs (each its own directory under DIR/runs with scenario.yaml, run.mcap, summary.json):
 baseline, fetal_pca, hypoplastic_a1, each with and without CAM — the CAM runs with the Appendix B
@@ -120,19 +122,33 @@ def _run(prog, scen, out_dir, baseline=None, transport="ros"):
     return res
 
 
-def run_all(out_dir, quick=False, stream=None, transport="ros"):
+#: the 1D couplings a reproduction compares (the first is the report's own; docs/model.md)
+MODES = ("segments", "network")
+
+
+def _scenario(name, mode, **overrides):
+    """A shipped scenario in 1D mode ``mode`` (the file's own when it is the default's)."""
+    if mode != "segments":
+        overrides["oned"] = {"mode": mode}
+    return load_scenario(name, **overrides)
+
+
+def run_all(out_dir, quick=False, stream=None, transport="ros", mode="segments", curve=True):
+    """Every run of the report with the 1D coupling ``mode``: the six conditions, the RP1
+    sweep and (``curve``) the autoregulation curve — 0D + CAM in the per-segment mode, as the
+    paper's; the coupled network at every point in the network mode."""
     from cow_studies.autoregulation import autoregulation_curve
     from cow_studies.sweep import sweep
 
     members = 20 if quick else 500
     levels = [0, 80] if quick else [0, 20, 50, 80]
-    prog = Progress(len(VARIANTS) * 2 + 2, stream)
+    prog = Progress(len(VARIANTS) * 2 + 1 + bool(curve), stream)
     summaries, results = {}, {}
     for v in VARIANTS:
         base = results.get("baseline") if v != "baseline" else None   # baseline: its own Q_0
-        scen = load_scenario(v, inversion={"enabled": True, "ensemble": {"members": members}})
+        scen = _scenario(v, mode, inversion={"enabled": True, "ensemble": {"members": members}})
         results[v] = _run(prog, scen, out_dir, base, transport)
-        results[v + "_nocam"] = _run(prog, load_scenario(v + "_nocam"), out_dir, base,
+        results[v + "_nocam"] = _run(prog, _scenario(v + "_nocam", mode), out_dir, base,
                                      transport)
     summaries = {k: r.summary for k, r in results.items()}
     t0 = time.monotonic()
@@ -140,15 +156,18 @@ def run_all(out_dir, quick=False, stream=None, transport="ros"):
                f"levels {levels}" + (" + bisection" if not quick else ""))
     # the report shows the sweep's own figure; its level runs draw none (a run's figures cost
     # more than its in-process run, and the bisection makes a dozen of them)
-    sw = sweep("baseline", "RP1", levels, os.path.join(out_dir, "runs", "sweep_rp1"),
-               bisect=not quick, transport=transport, quiet=False, stream=prog.stream,
-               figures=False).doc
+    sw = sweep(_scenario("baseline", mode), "RP1", levels,
+               os.path.join(out_dir, "runs", "sweep_rp1"), bisect=not quick,
+               transport=transport, quiet=False, stream=prog.stream, figures=False).doc
     prog.finished("stenosis sweep RP1", time.monotonic() - t0, single_run=False)
-    t0 = time.monotonic()
-    prog.start("autoregulation curve", None)
-    auto = autoregulation_curve("baseline", out=os.path.join(out_dir, "runs",
-                                                             "autoregulation")).doc
-    prog.finished("autoregulation curve", time.monotonic() - t0, single_run=False)
+    auto = None
+    if curve:
+        t0 = time.monotonic()
+        prog.start("autoregulation curve", None)
+        auto = autoregulation_curve(_scenario("baseline", mode),
+                                    out=os.path.join(out_dir, "runs", "autoregulation"),
+                                    oned=mode != "segments").doc
+        prog.finished("autoregulation curve", time.monotonic() - t0, single_run=False)
     return summaries, sw, auto
 
 
@@ -280,11 +299,56 @@ def claims(S, sw, auto):
             f"{k} {v if v is not None else '—'} %" for k, v in first.items())
             + ("" if resolved else " (not resolved by these levels; bisection not run)"),
             first["ACoA"] < first["RPCoA"] if resolved else None)
+    text20 = "CAM stabilises territory flow over the autoregulation range"
+    if auto is None:
+        add("C20", text20, "4.3", "the curve not run (--quick)", None)
+        return out
     lo, hi = auto["plateau_mmHg_cam"] or (None, None)
-    add("C20", "CAM stabilises territory flow over the autoregulation range", "4.3",
+    add("C20", text20, "4.3",
         f"plateau (±15 %) {lo}–{hi} mmHg with CAM, {auto['plateau_mmHg_nocam']} without",
         lo is not None and lo <= 60 and hi >= 120)
     return out
+
+
+def mode_row(mode, S, sw, auto, claim_rows) -> dict:
+    """What the side-by-side table of the 1D modes shows of one mode's reproduction: the
+    Zarrinkoob fractions and absolute flows within the clinical ranges, the claims that hold,
+    the RP1 sweep's first reversals, the plateau, and the baseline's pulsatility."""
+    frac = [S[v + c]["zarrinkoob"] for v in VARIANTS for c in ("", "_nocam")]
+    absolute = [S[v].get("zarrinkoob_absolute", {}) for v in VARIANTS]
+    tested = [c for c in claim_rows if c["pass"] is not None]
+    wf = S["baseline"]["waveforms"]
+    return {"mode": mode,
+            "fractions": [sum(z["passed"] for z in frac), sum(z["total"] for z in frac)],
+            "absolute": [sum(a.get("passed", 0) for a in absolute),
+                         sum(a.get("total", 0) for a in absolute)],
+            "claims": [sum(bool(c["pass"]) for c in tested), len(tested)],
+            "failed_claims": [c["id"] for c in tested if not c["pass"]],
+            "thresholds": sw.get("bisection") or {},
+            "plateau_mmHg_cam": None if auto is None else auto["plateau_mmHg_cam"],
+            "pi": {v: wf[v]["pi"] for v in ("RMCA", "RICA", "BA") if v in wf},
+            "ri_mca": wf.get("RMCA", {}).get("ri"),
+            "wall_s": sum(s["timing_s"]["total"] for s in S.values())}
+
+
+def modes_table(rows) -> tuple:
+    """(header, rows) of tables/modes.csv."""
+    header = ["oned.mode", "Zarrinkoob fractions within", "absolute flows within",
+              "claims hold", "failed claims", "RP1 first reversals (bisection, %)",
+              "plateau with CAM (mmHg)", "MCA PI", "MCA RI", "ICA PI", "BA PI",
+              "runs' wall time (s)"]
+    out = []
+    for r in rows:
+        th = ", ".join(f"{k} {v}" for k, v in r["thresholds"].items()) or "not bisected"
+        pl = r["plateau_mmHg_cam"]
+        out.append([r["mode"], f"{r['fractions'][0]}/{r['fractions'][1]}",
+                    f"{r['absolute'][0]}/{r['absolute'][1]}",
+                    f"{r['claims'][0]}/{r['claims'][1]}", " ".join(r["failed_claims"]), th,
+                    "not run" if pl is None else f"{pl[0]}–{pl[1]}",
+                    *[None if x is None else round(x, 2) for x in
+                      (r["pi"].get("RMCA"), r["ri_mca"], r["pi"].get("RICA"),
+                       r["pi"].get("BA"))], round(r["wall_s"], 1)])
+    return header, out
 
 
 # ---------------------------------------------------------------------------- figures, tables
@@ -527,6 +591,13 @@ def report_html(out_dir, made, tabs, claim_rows, data, quick):
         ("Fig B1 — robustness ensemble", "".join(img(made[k]) for k in made
                                                  if k.startswith("figB1"))),
         ("Autoregulation", img(made["autoregulation"])),
+        ("The 1D couplings side by side",
+         "<p>The same reproduction with each <code>oned.mode</code> (docs/model.md): "
+         "<code>segments</code>, every 1D segment driven by its two 0D nodes (the paper's "
+         "Eq 9 loop), and <code>network</code>, the 1D segments one network coupled at its "
+         "junctions with Windkessel beds (the other mode's runs are under its directory). "
+         "The autoregulation curve of the network mode couples the network at every point "
+         "(not in --quick).</p>" + table("modes.csv")),
         ("Velocities against normal TCD (baseline)",
          "<p>Model: cross-sectional mean velocity (1D segments: Q/A at the midpoint over the "
          "last 1D cycle); TCD reads the spectral envelope, between that mean (flat profile) and "
@@ -555,15 +626,26 @@ full ROS 2 run with each node in its own process (run directories under runs/).<
         f.write(doc)
 
 
-def reproduce(out_dir, quick=False, stream=None, transport="ros"):
+def reproduce(out_dir, quick=False, stream=None, transport="ros", modes=MODES):
+    """The report of the first of ``modes`` (its runs under DIR/runs), every other mode's
+    runs under DIR/<mode>/runs, and the modes side by side (tables/modes.csv)."""
     out_dir = os.path.abspath(out_dir)
     os.makedirs(out_dir, exist_ok=True)
     t0 = time.monotonic()
-    S, sw, auto = run_all(out_dir, quick, stream, transport)
+    S, sw, auto = run_all(out_dir, quick, stream, transport, modes[0])
     claim_rows = claims(S, sw, auto)
+    side = [mode_row(modes[0], S, sw, auto, claim_rows)]
+    for mode in modes[1:]:
+        other = run_all(os.path.join(out_dir, mode), quick, stream, transport, mode,
+                        curve=not quick)
+        side.append(mode_row(mode, *other, claims(*other)))
     made = figures(out_dir, S, sw, auto)
     tcd = tcd_comparison(S["baseline"]["waveforms"])
     tabs = tables(out_dir, S, sw, claim_rows, tcd)
+    header, rows = modes_table(side)
+    with open(os.path.join(out_dir, "tables", "modes.csv"), "w", newline="") as f:
+        csv.writer(f).writerows([header, *rows])
+    tabs["modes.csv"] = (header, rows)
     data = {"summaries": {k: {key: v[key] for key in ("zarrinkoob", "zarrinkoob_absolute",
                                                         "communicating", "attribution",
                                                         "vessels", "territories")
@@ -572,7 +654,7 @@ def reproduce(out_dir, quick=False, stream=None, transport="ros"):
                                                                   "plateau_mmHg_nocam")},
             "tcd": tcd,
             "claims": claim_rows, "wall_s": time.monotonic() - t0, "quick": quick,
-            "transport": transport}
+            "transport": transport, "modes": side}
     with open(os.path.join(out_dir, "report.json"), "w") as f:
         json.dump(data, f, indent=1)
     report_html(out_dir, made, tabs, claim_rows, data, quick)
@@ -583,14 +665,21 @@ def add_args(p):
     p.add_argument("--out", required=True)
     p.add_argument("--quick", action="store_true",
                    help="20 ensemble members, stenosis levels 0/80, no bisection")
+    p.add_argument("--modes", nargs="+", choices=MODES, default=list(MODES),
+                   help="the 1D couplings to reproduce, side by side (the first is the "
+                        "report's own; default: both)")
     p.add_argument("--transport", choices=("ros", "inprocess"), default="ros",
                    help="ros (default): every run over ROS 2, each node in its own process, "
                         "recorded; inprocess: the same loop and numbers, no processes")
 
 
 def cmd(args):
-    data = reproduce(args.out, args.quick, transport=args.transport)
+    modes = tuple(dict.fromkeys(args.modes))
+    data = reproduce(args.out, args.quick, transport=args.transport, modes=modes)
     print(f"reproduced in {data['wall_s']:.0f} s: {claim_count(data['claims'])}")
+    header, rows = modes_table(data["modes"])
+    for row in rows:
+        print("  " + "; ".join(f"{h} {v}" for h, v in zip(header, row)))
     for c in data["claims"]:
         print(f"  {c['id']:4} {verdict(c):7}  {c['claim']}: {c['measured']}")
     print(f"report: {os.path.join(os.path.abspath(args.out), 'report.html')}")
