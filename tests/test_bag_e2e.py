@@ -309,7 +309,8 @@ def test_foxglove_websocket_client(live_run, subprotocol):
 def _serve_to_a_client(args, port, wanted):
     """Run `cow ARGS` (a command serving Foxglove on ``port`` that ends by itself), receive a
     message on every ``wanted`` topic with a foxglove.websocket.v1 client, and return
-    (channels, {subscription id: payload}, the command's stdout) once it exited with 0."""
+    (channels, {subscription id: payload}, the command's stdout, its stderr) once it exited
+    with 0."""
     import asyncio
 
     proc = subprocess.Popen([COW, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -324,7 +325,7 @@ def _serve_to_a_client(args, port, wanted):
             proc.kill()
             proc.communicate()
     assert proc.returncode == 0, err
-    return channels, got, out
+    return channels, got, out, err
 
 
 def test_bag_play_serves_a_recording_to_foxglove(recording):
@@ -334,7 +335,7 @@ def test_bag_play_serves_a_recording_to_foxglove(recording):
     _, mcap = recording
     port = _free_port()
     topics = ["/cow/network/topology", "/cow/network/segment_flow"]
-    channels, got, out = _serve_to_a_client(
+    channels, got, out, _ = _serve_to_a_client(
         ["bag", "play", mcap, "--foxglove", str(port), "--rate", "0", "--topics", *topics,
          "--wait", "120"], port, {3: "/cow/network/segment_flow", 4: "/cow/scene/network"})
     recorded = [d for _, _, _, d in read_messages(mcap, ["/cow/network/segment_flow"])]
@@ -353,9 +354,10 @@ def test_run_with_foxglove_serves_the_scene_and_the_circle_flows(tmp_path):
     the network as a 3D scene and the Circle of Willis flows by label, which the shipped layout
     plots (ros2_ws/config/foxglove/cowsim_default.json)."""
     port = _free_port()
-    channels, got, _ = _serve_to_a_client(
+    channels, got, _, err = _serve_to_a_client(
         ["run", SHORT, "--out", str(tmp_path / "run"), "--quiet", "--no-figures", "--foxglove",
          str(port)], port, {1: "/cow/scene/network", 2: "/cow/scene/cow_flows"})
+    assert f"Foxglove WebSocket server on ws://127.0.0.1:{port}" in err    # even --quiet
     assert channels["/cow/scene/network"]["schemaName"] == "foxglove.SceneUpdate"
     assert channels["/cow/scene/cow_flows"]["encoding"] == "json"
     flows = json.loads(got[2])

@@ -86,6 +86,37 @@ def test_tables_and_waveforms_agree_with_the_summary(tmp_path):
     assert again.summary["vessels"] == s["vessels"]     # the written scenario re-runs the run
 
 
+def test_a_result_saves_and_loads_with_the_same_numbers(tmp_path):
+    """Issue 32.9: the run directory is the format — waveforms.parquet beside summary.json;
+    ``cowsim.load_result`` gives back the summary, the tables and every waveform (the 1D ones
+    too) bit for bit; ``Result.save`` writes a run made without ``out``."""
+    opts = dict(oned={"dx_max_mm": 5.0}, inversion={"enabled": False})
+    r = cowsim.simulate("baseline", out=str(tmp_path / "run"), **opts)
+    back = cowsim.load_result(r.out)
+    assert back.status == r.status and back.summary == r.summary
+    w, v = r.waveforms, back.waveforms
+    for name in ("time_s", "flow_ml_s", "pressure_mmHg", "node_pressure_mmHg", "oned"):
+        assert np.array_equal(getattr(w, name), getattr(v, name)), name
+    assert w.oned_segments == v.oned_segments and len(v.oned_segments) > 10
+    assert back.segments.equals(r.segments)
+    assert back.vessels.equals(r.vessels) and back.zarrinkoob.equals(r.zarrinkoob)
+    # a run without a directory: saved from its record, the same summary
+    bare = cowsim.simulate("baseline", **opts)
+    out = bare.save(str(tmp_path / "saved"))
+    again = cowsim.load_result(out)
+    assert again.summary["vessels"] == bare.summary["vessels"]
+    assert np.array_equal(again.waveforms.oned, bare.waveforms.oned)
+    assert os.path.exists(os.path.join(out, "figures", "network_flow.png"))
+    # a copy of a loaded result
+    copy = cowsim.load_result(back.save(str(tmp_path / "copy")))
+    assert copy.summary == r.summary
+    with pytest.raises(cowsim.ConfigError, match="no such run directory"):
+        cowsim.load_result(str(tmp_path / "nothing"))
+    os.remove(os.path.join(r.out, "waveforms.parquet"))
+    with pytest.raises(cowsim.ConfigError, match=r"waveforms\.parquet: no such file"):
+        cowsim.load_result(r.out)
+
+
 def test_the_1d_midpoint_waveforms_carry_the_0d_flow_and_give_the_velocities():
     """Issue 18: with 1D on, each 1D segment's middle node Q(t), A(t) over the last 1D cycle
     (/cow/network/oned_waveforms): its cycle-mean flow is the converged 0D flow of the segment

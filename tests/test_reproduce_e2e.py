@@ -164,15 +164,16 @@ def test_both_1d_couplings_side_by_side(report):
         for name in RUNS:
             s = load_summary(os.path.join(out, sub, "runs", name))
             assert s["converged"], (mode, name)
-            passed += s["zarrinkoob"]["passed"]
-            total += s["zarrinkoob"]["total"]
-        assert rows[mode]["Zarrinkoob fractions within"] == f"{passed}/{total}"
+            if not name.endswith("_nocam"):
+                passed += s["zarrinkoob"]["passed"]
+                total += s["zarrinkoob"]["total"]
+        assert rows[mode]["Zarrinkoob fractions within (with CAM)"] == f"{passed}/{total}"
         base = load_summary(os.path.join(out, sub, "runs", "baseline"))
         assert float(rows[mode]["MCA PI"]) == round(base["waveforms"]["RMCA"]["pi"], 2)
     net = load_scenario_of(os.path.join(out, "network", "runs", "baseline"))
     assert net["oned"]["mode"] == "network"
     # the coupled network's pulsatility is in the normal TCD range, the per-segment mode's not
-    assert 0.6 < float(rows["network"]["MCA PI"]) < 1.1 < 2 * float(rows["segments"]["MCA PI"])
+    assert float(rows["segments"]["MCA PI"]) < 0.6 < float(rows["network"]["MCA PI"]) < 1.1
     assert rows["network"]["plateau with CAM (mmHg)"] == "not run"          # --quick
     assert "The 1D couplings side by side" in page
     assert [m["mode"] for m in data["modes"]] == ["segments", "network"]

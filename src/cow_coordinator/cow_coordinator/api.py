@@ -113,6 +113,12 @@ class Result:
         """Results are there (converged or not)."""
         return self.summary is not None
 
+    def save(self, out_dir) -> str:
+        """Write this result's run directory at ``out_dir`` (``cowsim.load_result`` reads it
+        back): the files of the directory it came from, or written from its record."""
+        from cow_coordinator.run_dir import save_result
+        return save_result(self, out_dir)
+
     def raise_for_status(self):
         """Raise RuntimeError unless the run converged."""
         if not self.converged:

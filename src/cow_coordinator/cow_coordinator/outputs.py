@@ -1,7 +1,7 @@
 """Files of a run directory (architecture.md, "Outputs of a run"): summary.json (schema
 cowsim.summary/1), flows.csv, resistances.csv, paths.csv, attribution.csv, scenario.yaml (the
-scenario as run), topology.json (the solved network as /cow/network/topology carries it) and
-figures/*.png."""
+scenario as run), topology.json (the solved network as /cow/network/topology carries it),
+waveforms.parquet (the cycle's waveforms, cow_coordinator.run_dir) and figures/*.png."""
 from __future__ import annotations
 
 import csv
@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cow_coordinator import collateral_report, velocity, zarrinkoob
+from cow_coordinator.run_dir import WAVEFORMS, write_waveforms
 from cow_interfaces.labels import ALL_TERRITORIES, COMMUNICATING, EXTRACRANIAL_TERRITORIES, \
     SEGMENTS, direction
 
@@ -301,6 +302,7 @@ def write_outputs(rec: RunRecord, out_dir: str, figures=True) -> dict:
         json.dump(summ, f, indent=2, sort_keys=False)
     os.replace(tmp, _safe_join(out_dir, "summary.json"))
     write_flows_csv(rec, _safe_join(out_dir, "flows.csv"))
+    write_waveforms(rec, _safe_join(out_dir, WAVEFORMS))
     write_scenario(rec.scenario, _safe_join(out_dir, "scenario.yaml"))
     with open(_safe_join(out_dir, "topology.json"), "w") as f:
         json.dump({k: v for k, v in rec.topology.items() if k not in ("version", "request_id")},

@@ -231,7 +231,7 @@ def run_inprocess(scenario, out_dir=None, quiet=True, figures=True, on_progress=
 
 #: files of an earlier run in the same directory that a new run replaces
 STALE_OUTPUTS = ("run.mcap", "summary.json", "flows.csv", "paths.csv", "attribution.csv",
-                 "resistances.csv", "topology.json")
+                 "resistances.csv", "topology.json", "waveforms.parquet")
 
 
 def run_ros(scenario_name, out_dir, single_process=False, domain=None, discovery="localhost",
@@ -385,6 +385,11 @@ class RosRun:
         if self.foxglove is not None:
             self.bridge = registry.load(registry.TOOLS["foxglove"])(port=self.foxglove)
             self.executor.add_node(self.bridge)
+            server = self.bridge.server          # where a Foxglove client connects, always
+            self.progress.stream.write(f"Foxglove WebSocket server on ws://{server.host}:"
+                                       f"{server.port} (Open connection → Foxglove "
+                                       f"WebSocket in Foxglove or Lichtblick)\n")
+            self.progress.stream.flush()
 
     def spin(self, t):
         """One turn of the executor; a stop signal or a node process that died ends the

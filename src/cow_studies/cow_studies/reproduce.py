@@ -312,10 +312,11 @@ def claims(S, sw, auto):
 
 def mode_row(mode, S, sw, auto, claim_rows) -> dict:
     """What the side-by-side table of the 1D modes shows of one mode's reproduction: the
-    Zarrinkoob fractions and absolute flows within the clinical ranges, the claims that hold,
-    the RP1 sweep's first reversals, the plateau, and the baseline's pulsatility."""
-    frac = [S[v + c]["zarrinkoob"] for v in VARIANTS for c in ("", "_nocam")]
-    absolute = [S[v].get("zarrinkoob_absolute", {}) for v in VARIANTS]
+    Zarrinkoob fractions within the clinical ranges (the three anatomies with CAM), the
+    baseline's absolute flows within them, the claims that hold, the RP1 sweep's first
+    reversals, the plateau, and the baseline's pulsatility."""
+    frac = [S[v]["zarrinkoob"] for v in VARIANTS]
+    absolute = [S["baseline"].get("zarrinkoob_absolute", {})]
     tested = [c for c in claim_rows if c["pass"] is not None]
     wf = S["baseline"]["waveforms"]
     return {"mode": mode,
@@ -333,7 +334,8 @@ def mode_row(mode, S, sw, auto, claim_rows) -> dict:
 
 def modes_table(rows) -> tuple:
     """(header, rows) of tables/modes.csv."""
-    header = ["oned.mode", "Zarrinkoob fractions within", "absolute flows within",
+    header = ["oned.mode", "Zarrinkoob fractions within (with CAM)",
+              "baseline absolute flows within",
               "claims hold", "failed claims", "RP1 first reversals (bisection, %)",
               "plateau with CAM (mmHg)", "MCA PI", "MCA RI", "ICA PI", "BA PI",
               "runs' wall time (s)"]

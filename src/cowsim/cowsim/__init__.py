@@ -8,6 +8,7 @@
 A thin package over the others: the run and its transports are cow_coordinator's, the studies
 (sweep, autoregulation_curve, collateral_curve) cow_studies'. Every number is the one `cow run` gives."""
 from cow_coordinator.api import STATUSES, TRANSPORTS, Result, Waveforms, simulate
+from cow_coordinator.run_dir import load_result
 from cow_cam.options import CamOptions
 from cow_coordinator.scenario import OuterOptions, Scenario, Timeouts, defaults_yaml, load_scenario
 from cow_heart.options import HeartOptions
@@ -21,7 +22,7 @@ from cow_studies.sweep import SweepResult, sweep
 
 __version__ = "0.1.0"
 
-__all__ = ["load_scenario", "simulate", "sweep", "autoregulation_curve", "collateral_curve",
+__all__ = ["load_scenario", "simulate", "load_result", "sweep", "autoregulation_curve", "collateral_curve",
            "dynamic_autoregulation",
            "Scenario", "Result", "Waveforms", "SweepResult", "AutoregulationCurve",
            "CollateralCurve", "HeartOptions", "CamOptions", "AnatomyOptions", "StenosisOptions",
