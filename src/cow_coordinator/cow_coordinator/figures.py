@@ -266,7 +266,7 @@ def attribution_heatmap(topology, theta, path, title, sources, cmap="viridis",
     names of θ's columns, in its order (the data's own: the topology's sources for a run's θ,
     never an assumed order). Returns what it drew (column and row labels, territory groups,
     colour limits)."""
-    from cow_interfaces.labels import ALL_TERRITORIES
+    from cow_interfaces.labels import ALL_TERRITORIES, EXTRACRANIAL_TERRITORIES
 
     sinks = topology["sinks"]
     known = list(ALL_TERRITORIES) + sorted({k["territory"] for k in sinks} -
@@ -277,7 +277,7 @@ def attribution_heatmap(topology, theta, path, title, sources, cmap="viridis",
     if mat.shape[1] != len(sources):
         raise ValueError(f"attribution heat map: {mat.shape[1]} columns, {len(sources)} "
                          f"source names")
-    fig, ax = plt.subplots(figsize=(6.0, 0.16 * len(order) + 1.8))
+    fig, ax = plt.subplots(figsize=(6.0, 0.2 * len(order) + 2.0))
     if center:
         lim = max(np.max(np.abs(mat)), 1e-12)
         vmin, vmax, cm = -lim, lim, "RdBu_r"
@@ -286,8 +286,13 @@ def attribution_heatmap(topology, theta, path, title, sources, cmap="viridis",
     im = ax.imshow(mat, aspect="auto", cmap=cm, vmin=vmin, vmax=vmax)
     ax.set_xticks(range(len(sources)), sources)
     rows = [sinks[i].get("label") or sinks[i]["node"] for i in order]
-    ax.set_yticks(range(len(order)), rows, fontsize=5 if len(order) > 30 else 7)
+    ax.set_yticks(range(len(order)), rows, fontsize=7)
     terr = [sinks[i]["territory"] for i in order]
+    extra = sorted({t for t in terr if t in EXTRACRANIAL_TERRITORIES})
+    if extra and not np.any(mat[[j for j, t in enumerate(terr) if t in extra]]):
+        fig.text(0.01, 0.005, f"{', '.join(extra)}: the external carotids' beds are not brain "
+                 f"territories; the inversion does not attribute them (rows 0)", fontsize=7,
+                 va="bottom")
     groups = []
     for t in known:
         r = [j for j, tt in enumerate(terr) if tt == t]

@@ -76,21 +76,31 @@ PATCHES = (
      "delta = 1.0/(1.0+profile_exponent);",
      "delta = 0.0; /* cowsim peer_1d: alpha = 1 */"),
 )
+#: a fix of svOneDSolver's csparse solver, applied with either patch set: every linear solve
+#: leaked its triplet and compressed matrices (the Circle of Willis case grew past 19 GB in
+#: six minutes)
+LEAK_FIX = (os.path.join("Code", "Source", "sparse", "csparse", "csparseSolve.cxx"),
+            "  int ok = cs_lusol(A,b,sparseOrdering,tol);\n",
+            "  int ok = cs_lusol(A,b,sparseOrdering,tol);\n"
+            "  delete[] T->p; delete[] T->i; delete[] T->x; delete T; cs_spfree(A);"
+            " /* cowsim peer_1d: no leak */\n")
 
 
 def patch_source(source_dir: str, alpha=True) -> list:
-    """Apply :data:`PATCHES` (without the second when not ``alpha``) to an svOneDSolver source
-    tree; the files changed (a file already patched is left as it is)."""
+    """Apply :data:`PATCHES` (without the second when not ``alpha``) and :data:`LEAK_FIX` to an
+    svOneDSolver source tree; the files changed (a file already patched is left as it is)."""
     done = []
-    for rel, old, new in PATCHES if alpha else PATCHES[:1]:
+    for rel, old, new in (*(PATCHES if alpha else PATCHES[:1]), LEAK_FIX):
         path = os.path.join(source_dir, rel)
         with open(path) as f:
             text = f.read()
+        if new in text:                         # already patched (a patch may keep the old
+            continue                            # line: the leak fix adds after it)
         if old in text:
             with open(path, "w") as f:
                 f.write(text.replace(old, new))
             done.append(rel)
-        elif new not in text:
+        else:
             raise ConfigError(f"{path}: the line to patch ({old}) is not there: another "
                               f"svOneDSolver version")
     return done
