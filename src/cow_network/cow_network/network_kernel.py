@@ -34,7 +34,7 @@ import math
 import numpy as np
 from numba import njit
 
-from cow_network.oned_kernel import (BAD_AREA, BAD_BC, CHECK_EVERY, END, OK, _bad_nodes,
+from cow_network.oned_kernel import (BAD_AREA, BAD_BC, CHECK_EVERY, END, _bad_nodes,
                                      _lw_sweep, _max_speed, _r_eff, _trace)
 from cow_network.tube_law import area, dpda, phi, wave_speed
 
@@ -298,6 +298,146 @@ def _gauss(a, x, m):
         x[r] = acc / a[r, r]
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _boundaries(dt, w, k0, k1, pn, known, p_row, ptab, q_row, qtab, qin, el_l, el_lh, out_c,
+                out_r1, out_r2, out_pv, out_pc, out_reff, out_pstar):
+    """What the step's end (t + Δt, at the fraction w between the samples k0 and k1) imposes:
+    the known pressures and the inflows (linear between samples), each element's L/Δt, and
+    each Windkessel's implicit law q = (P − P*)/R_eff (R₁ + Δt/C / (1 + Δt/(R₂C)); a
+    resistance R₁ + R₂ without C)."""
+    for i in range(pn.shape[0]):
+        if known[i]:
+            r_ = p_row[i]
+            pn[i] = ptab[r_, k0] + w * (ptab[r_, k1] - ptab[r_, k0])
+        if q_row[i] >= 0:
+            r_ = q_row[i]
+            qin[i] = qtab[r_, k0] + w * (qtab[r_, k1] - qtab[r_, k0])
+    for e in range(el_l.shape[0]):
+        el_lh[e] = el_l[e] / dt
+    for j in range(out_c.shape[0]):
+        if out_c[j] > 0.0:
+            kk = dt / out_c[j]
+            mm = 1.0 + kk / out_r2[j]
+            out_reff[j] = out_r1[j] + kk / mm
+            out_pstar[j] = (out_pc[j] + kk * out_pv[j] / out_r2[j]) / mm
+        else:
+            out_reff[j] = out_r1[j] + out_r2[j]
+            out_pstar[j] = out_pv[j]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _first_guess(dt, dt_old, dt_old2, nodes, pn, p_old, p_old2):
+    """The Newton's first guess at the unknown node pressures: those of the last three steps
+    extrapolated to t + Δt (quadratic, Lagrange in time; linear, then constant, at the
+    start); p_old, p_old2 shift by one step."""
+    l0, l1, l2 = 1.0, 0.0, 0.0
+    if dt_old2 > 0.0:
+        h, h1, h2 = dt, dt_old, dt_old2
+        l0 = (h + h1) * (h + h1 + h2) / (h1 * (h1 + h2))
+        l1 = -h * (h + h1 + h2) / (h1 * h2)
+        l2 = h * (h + h1) / ((h1 + h2) * h2)
+    elif dt_old > 0.0:
+        l0, l1 = 1.0 + dt / dt_old, -dt / dt_old
+    for c_ in range(nodes.shape[0]):
+        i = nodes[c_]
+        guess = l0 * pn[i] + l1 * p_old[i] + l2 * p_old2[i]
+        p_old2[i] = p_old[i]
+        p_old[i] = pn[i]
+        pn[i] = guess
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _elements_and_outlets(dt, pn, el_a, el_b, el_r, el_lh, el_bq, el_q, v_el, out_node, out_c,
+                          out_r1, out_reff, out_pstar, out_pc, out_q, v_out):
+    """The lumped elements' and outlets' flows at the new node pressures (their volumes over
+    the step by the trapezoid rule), each Windkessel's compliance pressure at t + Δt:
+    P* + q Δt/(C (1 + Δt/(R₂C)))."""
+    for e in range(el_a.shape[0]):
+        q_new, _ = _element_flow(pn[el_a[e]] - pn[el_b[e]], el_r[e], el_lh[e], el_bq[e],
+                                 el_q[e])
+        v_el[e] += 0.5 * (el_q[e] + q_new) * dt
+        el_q[e] = q_new
+    for j in range(out_node.shape[0]):
+        q = (pn[out_node[j]] - out_pstar[j]) / out_reff[j]
+        v_out[j] += 0.5 * (out_q[j] + q) * dt
+        out_q[j] = q
+        if out_c[j] > 0.0:
+            out_pc[j] = out_pstar[j] + q * (out_reff[j] - out_r1[j])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _sample(k, dts, A, Q, lo, n, dx, kr, rho, pn, el_q, out_q, seg_s, node_s, el_s, out_s,
+            rint):
+    """Sample k of the cycle: every segment's inlet, middle and outlet A, Q, the node
+    pressures, element and outlet flows; Σ R_eff Δt_k of every segment."""
+    for s in range(lo.shape[0]):
+        mid = lo[s] + (n[s] - 1) // 2
+        h = lo[s] + n[s] - 1
+        seg_s[s, 0, k], seg_s[s, 1, k] = A[lo[s]], Q[lo[s]]
+        seg_s[s, 2, k], seg_s[s, 3, k] = A[mid], Q[mid]
+        seg_s[s, 4, k], seg_s[s, 5, k] = A[h], Q[h]
+        rint[s] += _r_eff(A, lo[s], n[s], dx[s], kr, rho) * dts
+    for i in range(pn.shape[0]):
+        node_s[i, k] = pn[i]
+    for e in range(el_q.shape[0]):
+        el_s[e, k] = el_q[e]
+    for j in range(out_q.shape[0]):
+        out_s[j, k] = out_q[j]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _interior_and_traces(dt, A, Q, inv, idx, cbn, a0, b, lo, n, dx, g_lo, g_hi, g_tap, par,
+                         law, rho, kr, end_at, nb_at, e_old, q_mid0, traces):
+    """Steps 1–2: every end's and middle's state at t_n kept (e_old, q_mid0), the interior of
+    every marching group by the Lax–Wendroff sweep, then every end's outgoing invariant
+    traced back along its characteristic from the t_n state."""
+    for kk_ in range(end_at.shape[0]):
+        e_old[kk_, 0], e_old[kk_, 1] = A[end_at[kk_]], Q[end_at[kk_]]
+        e_old[kk_, 2], e_old[kk_, 3] = A[nb_at[kk_]], Q[nb_at[kk_]]
+    for s in range(lo.shape[0]):
+        q_mid0[s] = Q[lo[s] + (n[s] - 1) // 2]
+    for g in range(g_lo.shape[0]):
+        _lw_sweep(A[g_lo[g]:g_hi[g] + 1], Q[g_lo[g]:g_hi[g] + 1], inv[g_lo[g]:g_hi[g] + 1],
+                  idx[g_lo[g]:g_hi[g] + 1], cbn[g_lo[g]:g_hi[g] + 1],
+                  a0[g_lo[g]:g_hi[g] + 1], b[g_lo[g]:g_hi[g] + 1], g_tap[g] != 0, dt, kr,
+                  rho, law)
+    for kk_ in range(end_at.shape[0]):
+        s = kk_ // 2
+        sign = 1.0 if kk_ % 2 == 1 else -1.0
+        ae, qe, an, qn = e_old[kk_, 0], e_old[kk_, 1], e_old[kk_, 2], e_old[kk_, 3]
+        traces[kk_] = _trace(ae, qe, 1.0 / ae, math.sqrt(ae), an, qn, 1.0 / an, sign, dt,
+                             dt / dx[s], law, par, kk_ % 2, s, rho, kr)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _other_ends(pn, end_node, traces, ends_c, kin, simple_end, end_at, law, rho, A, Q):
+    """The end nodes not at a junction of ends alone at t + Δt, from their node's pressure
+    (:func:`_end_law`)."""
+    for kk_ in range(end_at.shape[0]):
+        if simple_end[kk_]:
+            continue
+        q, _, a, kin[kk_] = _end_law(kk_ % 2, pn[end_node[kk_]], traces[kk_], ends_c[kk_, 0],
+                                     ends_c[kk_, 1], ends_c[kk_, 2], ends_c[kk_, 3],
+                                     ends_c[kk_, 4], law, rho, ends_c[kk_, 5], ends_c[kk_, 6],
+                                     kin[kk_])
+        A[end_at[kk_]] = a
+        Q[end_at[kk_]] = q if kk_ % 2 == 1 else -q
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _volumes(dt, Q, lo, n, e_old, q_mid0, pn, v_seg, p_int):
+    """The step's volumes through every segment's inlet, middle and outlet (trapezoid rule)
+    and ∫P dt of every node."""
+    for s in range(lo.shape[0]):
+        h = lo[s] + n[s] - 1
+        mid = lo[s] + (n[s] - 1) // 2
+        v_seg[s, 0] += 0.5 * (e_old[2 * s, 1] + Q[lo[s]]) * dt
+        v_seg[s, 1] += 0.5 * (q_mid0[s] + Q[mid]) * dt
+        v_seg[s, 2] += 0.5 * (e_old[2 * s + 1, 1] + Q[h]) * dt
+    for i in range(pn.shape[0]):
+        p_int[i] += pn[i] * dt
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap, par,
                 end_node, end_tot, law, rho, kr, cfl, t_period, nt,
@@ -371,19 +511,8 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
     w = 0.0
     while True:
         if k < nt and t >= k * dts - eps:
-            for s in range(ns):
-                mid = lo[s] + (n[s] - 1) // 2
-                seg_s[s, 0, k], seg_s[s, 1, k] = A[lo[s]], Q[lo[s]]
-                seg_s[s, 2, k], seg_s[s, 3, k] = A[mid], Q[mid]
-                h = lo[s] + n[s] - 1
-                seg_s[s, 4, k], seg_s[s, 5, k] = A[h], Q[h]
-                rint[s] += _r_eff(A, lo[s], n[s], dx[s], kr, rho) * dts
-            for i in range(nn):
-                node_s[i, k] = pn[i]
-            for e in range(ne):
-                el_s[e, k] = el_q[e]
-            for j in range(no):
-                out_s[j, k] = out_q[j]
+            _sample(k, dts, A, Q, lo, n, dx, kr, rho, pn, el_q, out_q, seg_s, node_s, el_s,
+                    out_s, rint)
             k += 1
             continue
         if t >= t_period - eps:
@@ -398,56 +527,11 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
         w = (t + dt) * i_dts - (k - 1)          # position in the current sample interval
         k0 = (k - 1) % nt
         k1 = k % nt
-        for i in range(nn):                     # the known pressures and inflows at t + Δt
-            if known[i]:
-                r_ = p_row[i]
-                pn[i] = ptab[r_, k0] + w * (ptab[r_, k1] - ptab[r_, k0])
-            if q_row[i] >= 0:
-                r_ = q_row[i]
-                qin[i] = qtab[r_, k0] + w * (qtab[r_, k1] - qtab[r_, k0])
-        for e in range(ne):
-            el_lh[e] = el_l[e] / dt
-        for j in range(no):                     # implicit Windkessel: q = (P − P*)/R_eff
-            if out_c[j] > 0.0:
-                kk = dt / out_c[j]
-                mm = 1.0 + kk / out_r2[j]
-                out_reff[j] = out_r1[j] + kk / mm
-                out_pstar[j] = (out_pc[j] + kk * out_pv[j] / out_r2[j]) / mm
-            else:
-                out_reff[j] = out_r1[j] + out_r2[j]
-                out_pstar[j] = out_pv[j]
-        for kk_ in range(ends):
-            e_old[kk_, 0], e_old[kk_, 1] = A[end_at[kk_]], Q[end_at[kk_]]
-            e_old[kk_, 2], e_old[kk_, 3] = A[nb_at[kk_]], Q[nb_at[kk_]]
-        for s in range(ns):
-            q_mid0[s] = Q[lo[s] + (n[s] - 1) // 2]
-        for g in range(g_lo.shape[0]):
-            _lw_sweep(A[g_lo[g]:g_hi[g] + 1], Q[g_lo[g]:g_hi[g] + 1],
-                      inv[g_lo[g]:g_hi[g] + 1], idx[g_lo[g]:g_hi[g] + 1],
-                      cbn[g_lo[g]:g_hi[g] + 1], a0[g_lo[g]:g_hi[g] + 1],
-                      b[g_lo[g]:g_hi[g] + 1], g_tap[g] != 0, dt, kr, rho, law)
-        for kk_ in range(ends):
-            s = kk_ // 2
-            sign = 1.0 if kk_ % 2 == 1 else -1.0
-            ae, qe, an, qn = e_old[kk_, 0], e_old[kk_, 1], e_old[kk_, 2], e_old[kk_, 3]
-            traces[kk_] = _trace(ae, qe, 1.0 / ae, math.sqrt(ae), an, qn, 1.0 / an, sign, dt,
-                                 dt / dx[s], law, par, kk_ % 2, s, rho, kr)
-        # first guess: the node pressures of the last three steps extrapolated (quadratic,
-        # Lagrange in time; linear, then constant, at the start)
-        l0, l1, l2 = 1.0, 0.0, 0.0
-        if dt_old2 > 0.0:
-            h, h1, h2 = dt, dt_old, dt_old2
-            l0 = (h + h1) * (h + h1 + h2) / (h1 * (h1 + h2))
-            l1 = -h * (h + h1 + h2) / (h1 * h2)
-            l2 = h * (h + h1) / ((h1 + h2) * h2)
-        elif dt_old > 0.0:
-            l0, l1 = 1.0 + dt / dt_old, -dt / dt_old
-        for c_ in range(all_nodes.shape[0]):
-            i = all_nodes[c_]
-            guess = l0 * pn[i] + l1 * p_old[i] + l2 * p_old2[i]
-            p_old2[i] = p_old[i]
-            p_old[i] = pn[i]
-            pn[i] = guess
+        _boundaries(dt, w, k0, k1, pn, known, p_row, ptab, q_row, qtab, qin, el_l, el_lh,
+                    out_c, out_r1, out_r2, out_pv, out_pc, out_reff, out_pstar)
+        _interior_and_traces(dt, A, Q, inv, idx, cbn, a0, b, lo, n, dx, g_lo, g_hi, g_tap,
+                             par, law, rho, kr, end_at, nb_at, e_old, q_mid0, traces)
+        _first_guess(dt, dt_old, dt_old2, all_nodes, pn, p_old, p_old2)
         dt_old2, dt_old = dt_old, dt
         bad = _solve_simple(law, rho, pn, traces, s_nodes, s_ptr, s_end, s_par[0], s_par[1],
                             s_par[2], s_par[3], s_par[4], s_par[5], s_par[6], s_par[7], kin_s,
@@ -465,34 +549,10 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
         if bad >= 0:
             status[0], status[1] = BAD_BC, bad
             return
-        for kk_ in range(ends):                 # the other end nodes at t + Δt
-            if simple_end[kk_]:
-                continue
-            q, _, a, kin[kk_] = _end_law(kk_ % 2, pn[end_node[kk_]], traces[kk_],
-                                         ends_c[kk_, 0], ends_c[kk_, 1], ends_c[kk_, 2],
-                                         ends_c[kk_, 3], ends_c[kk_, 4], law, rho,
-                                         ends_c[kk_, 5], ends_c[kk_, 6], kin[kk_])
-            A[end_at[kk_]] = a
-            Q[end_at[kk_]] = q if kk_ % 2 == 1 else -q
-        for e in range(ne):
-            q_new, _ = _element_flow(pn[el_a[e]] - pn[el_b[e]], el_r[e], el_lh[e], el_bq[e],
-                                     el_q[e])
-            v_el[e] += 0.5 * (el_q[e] + q_new) * dt
-            el_q[e] = q_new
-        for j in range(no):
-            q = (pn[out_node[j]] - out_pstar[j]) / out_reff[j]
-            v_out[j] += 0.5 * (out_q[j] + q) * dt
-            out_q[j] = q
-            if out_c[j] > 0.0:                  # P_c at t + Δt: P* + q Δt/(C (1 + Δt/(R₂C)))
-                out_pc[j] = out_pstar[j] + q * (out_reff[j] - out_r1[j])
-        for s in range(ns):
-            h = lo[s] + n[s] - 1
-            mid = lo[s] + (n[s] - 1) // 2
-            v_seg[s, 0] += 0.5 * (e_old[2 * s, 1] + Q[lo[s]]) * dt
-            v_seg[s, 1] += 0.5 * (q_mid0[s] + Q[mid]) * dt
-            v_seg[s, 2] += 0.5 * (e_old[2 * s + 1, 1] + Q[h]) * dt
-        for i in range(nn):
-            p_int[i] += pn[i] * dt
+        _other_ends(pn, end_node, traces, ends_c, kin, simple_end, end_at, law, rho, A, Q)
+        _elements_and_outlets(dt, pn, el_a, el_b, el_r, el_lh, el_bq, el_q, v_el, out_node,
+                              out_c, out_r1, out_reff, out_pstar, out_pc, out_q, v_out)
+        _volumes(dt, Q, lo, n, e_old, q_mid0, pn, v_seg, p_int)
         if nstep % CHECK_EVERY == 0:
             worst = _node_imbalance(pn, known, end_ptr, end_ids, el_ptr, el_ids, el_a, el_q,
                                     out_of, out_reff, out_pstar, qin, Q, end_at)

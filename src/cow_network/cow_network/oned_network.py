@@ -123,9 +123,23 @@ class OneDNetwork:
     def __init__(self, model, opts):
         net = model.net
         self.net, self.opts = net, opts
-        rho, mu = net.density, net.viscosity
-        lumped_below = opts.lumped_below_mm * 1e-3
-        stenosis = {i: (a, b) for i, a, b in model.stenoses}
+        self._classify(net, opts)
+        self._build_solver(net, opts)
+        index = self._nodes_and_elements(model)
+        self._outlets(index)
+        self._connectivity()
+        self._kernel_tables()
+        # state
+        nn = len(self.node_ids)
+        self.pn = np.zeros(nn)
+        self.el_q = np.zeros(len(self.el_a))
+        self.out_pc = np.zeros(len(self.out_node))
+        self.out_q = np.zeros(len(self.out_node))
+        self.cycles = 0
+
+    def _classify(self, net, opts):
+        """Which segments are resolved in 1D (seg_1d) and which are lumped elements (elements;
+        lumped_why: the 1D ones among them, and why)."""
         self.seg_1d, self.elements = [], []      # indices into net.segments
         self.lumped_why = {}                     # 1D segments coupled as elements: why
         for i, s in enumerate(net.segments):
@@ -138,7 +152,11 @@ class OneDNetwork:
                 self.elements.append(i)
                 if why[0] != "0d":
                     self.lumped_why[i] = why[0]
+
+    def _build_solver(self, net, opts):
+        """The 1D segments' solver (one global step: ``one_step``)."""
         segs = [net.segments[i] for i in self.seg_1d]
+        rho, mu = net.density, net.viscosity
         if not segs:
             raise ConfigError(f"oned.mode network: network '{net.name}' has no segment of 1D "
                               f"model at least {opts.lumped_below_mm:g} mm long")
@@ -147,7 +165,14 @@ class OneDNetwork:
             [net.wall_thickness(s) for s in segs], rho, mu, opts.tube_law,
             opts.dx_max_mm * 1e-3, 2, opts.cfl, [s.name for s in segs],
             tapers=[s.radii for s in segs], one_step=True)
-        sv = self.solver
+
+    def _nodes_and_elements(self, model):
+        """The kernel's nodes (the network's, a virtual one at each stenosed 1D segment's
+        distal end, one behind each pressure inlet's R_p), every end's node, the lumped
+        elements (R, L, B), the known pressures and inflows. Returns the node index."""
+        net, rho = self.net, self.net.density
+        stenosis = {i: (a, b) for i, a, b in model.stenoses}
+        segs = [net.segments[i] for i in self.seg_1d]
         # nodes: the network's, then one virtual node per stenosed 1D segment's distal end
         self.node_ids = list(net.nodes)
         index = {n: k for k, n in enumerate(self.node_ids)}
@@ -211,7 +236,12 @@ class OneDNetwork:
         self.el_a, self.el_b = np.array(el_a, np.int64), np.array(el_b, np.int64)
         self.el_r, self.el_l = np.array(el_r, float), np.array(el_l, float)
         self.el_bq = np.array(el_bq, float)
-        # outlets
+        return index
+
+    def _outlets(self, index):
+        """Each outlet's node and the characteristic impedance ρc₀/A₀ of its terminal 1D
+        segment (z_c, mmHg·s/mL; 0 for a 0D one)."""
+        net, sv, rho = self.net, self.solver, self.net.density
         self.out_node = np.array([index[k.node] for k in net.sinks], np.int64)
         self.z_c = np.zeros(len(net.sinks))     # characteristic impedance, mmHg·s/mL
         pos_1d = {i: j for j, i in enumerate(self.seg_1d)}
@@ -225,6 +255,12 @@ class OneDNetwork:
                 a0, b = sv.node_a0[lo], sv.node_b[lo]
                 c0 = wave_speed(sv.law, a0, a0, b, rho)
                 self.z_c[o] = rho * c0 / a0 / RES_MMHG_S_ML
+
+    def _connectivity(self):
+        """Adjacency (CSR: the ends and elements at each node), the groups of unknown-pressure
+        nodes the kernel solves together, and which ends take a total pressure."""
+        nn, end_node, known = len(self.node_ids), self.end_node, self.known
+        q_row, opts = self.q_row, self.opts
         # adjacency (CSR) and the components of unknown-pressure nodes joined by elements
         ends_at = [[] for _ in range(nn)]
         for k, node in enumerate(end_node):
@@ -277,7 +313,11 @@ class OneDNetwork:
         for g in groups:
             for p, i in enumerate(g):
                 self.pos[i] = p
-        # tube-law parameters of every end (rows oned_kernel.END), the marching groups
+
+    def _kernel_tables(self):
+        """The tube-law parameters of every end (rows oned_kernel.END), those of the junctions
+        alone, and the marching groups' node ranges."""
+        sv = self.solver
         self.par = _end_table(sv)
         self.s_par = _simple_table(sv, self.par, self.s_end, self.end_tot)
         g_lo, g_hi, g_tap = [], [], []
@@ -288,12 +328,6 @@ class OneDNetwork:
             g_tap.append(int(sv.tap[members[0]]))
         self.g_lo, self.g_hi = np.array(g_lo, np.int64), np.array(g_hi, np.int64)
         self.g_tap = np.array(g_tap, np.int64)
-        # state
-        self.pn = np.zeros(nn)
-        self.el_q = np.zeros(len(self.el_a))
-        self.out_pc = np.zeros(len(self.out_node))
-        self.out_q = np.zeros(len(self.out_node))
-        self.cycles = 0
 
     # ---- state -----------------------------------------------------------------------------
     def initialize(self, node_pressure_mmhg, segment_flow_ml_s, outlet_flow_ml_s, r1_mmhg):

@@ -341,7 +341,8 @@ def modes_table(rows) -> tuple:
               "runs' wall time (s)"]
     out = []
     for r in rows:
-        th = ", ".join(f"{k} {v}" for k, v in r["thresholds"].items()) or "not bisected"
+        th = ", ".join(f"{k} {v['level_pct']:g}" if v.get("reverses") else f"{k} none"
+                       for k, v in r["thresholds"].items() if k != "order") or "not bisected"
         pl = r["plateau_mmHg_cam"]
         out.append([r["mode"], f"{r['fractions'][0]}/{r['fractions'][1]}",
                     f"{r['absolute'][0]}/{r['absolute'][1]}",
