@@ -185,3 +185,32 @@ def test_angle_of_a_linear_taper():
         math.degrees(math.atan(0.1)))
     assert half_angle_deg([(0.0, 2e-3), (5e-3, 2e-3), (10e-3, 1.5e-3)]) == pytest.approx(
         math.degrees(math.atan(0.1)))
+
+
+def test_alastruey_bed_compliances_split_each_territory_by_r_cubed():
+    """``oned.bed_compliance: alastruey2007``: each territory's peripheral compliance of
+    Alastruey et al. 2007 (Table 1) over its outlets, by r³ (mL/mmHg); the CAM's C_a is
+    required otherwise."""
+    from cow_interfaces.errors import ContractError
+    from cow_network.model import BedLaw
+    from cow_network.network_coupling import (ALASTRUEY_COMPLIANCE_SI, COMPLIANCE_SI,
+                                              NetworkCoupling)
+
+    net = load_network(default_network_path())
+    model = NetworkModel(net, [])
+    coupling = NetworkCoupling(model, oned_options({"mode": "network",
+                                                    "bed_compliance": "alastruey2007"}))
+    n = len(net.sinks)
+    law = BedLaw.fixed(np.full(n, 5.0), np.full(n, 100.0))
+    c = coupling.compliance(model, law)
+    terr = [k.territory for k in net.sinks]
+    radii = np.array([net.outlet_radius(k) for k in net.sinks])
+    for t in set(terr):
+        rows = [j for j, x in enumerate(terr) if x == t]
+        assert c[rows].sum() == pytest.approx(ALASTRUEY_COMPLIANCE_SI[t[1:]] / COMPLIANCE_SI,
+                                              rel=1e-12)
+        w = radii[rows] ** 3
+        assert np.allclose(c[rows] / c[rows].sum(), w / w.sum(), rtol=1e-12)
+    cam = NetworkCoupling(model, oned_options({"mode": "network"}))
+    with pytest.raises(ContractError, match="outlet_compliance"):
+        cam.compliance(model, law)
