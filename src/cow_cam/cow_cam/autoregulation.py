@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cow_interfaces.errors import ConfigError, NumericalError
+from cow_cam.options import CamOptions
 
 
 def compliance(q, q0, beds):
@@ -206,6 +207,11 @@ class Autoregulation:
         return out
 
 
+#: the scenario's cam section at its defaults: the iteration's defaults are its options' (one
+#: place for each, cow_cam.options)
+_CAM = CamOptions()
+
+
 class Eq6Iteration:
     """The outlet-pressure iteration of Eq 6, one step per network solve.
 
@@ -216,7 +222,8 @@ class Eq6Iteration:
     returns the bed law linearised there. Converged when max |P_out,k − P_out,k−1| < ε (Eq 6)
     with an undamped step."""
 
-    def __init__(self, auto: Autoregulation, tolerance=1e-4, max_iterations=100, trust=0.2,
+    def __init__(self, auto: Autoregulation, tolerance=_CAM.tolerance_mmHg,
+                 max_iterations=_CAM.max_iterations, trust=_CAM.trust_region,
                  first_at_zero_flow=False):
         if not tolerance > 0:
             raise ValueError("tolerance must be > 0")
