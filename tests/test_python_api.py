@@ -94,6 +94,7 @@ def test_a_result_saves_and_loads_with_the_same_numbers(tmp_path):
     r = cowsim.simulate("baseline", out=str(tmp_path / "run"), **opts)
     back = cowsim.load_result(r.out)
     assert back.status == r.status and back.summary == r.summary
+    assert back.transport == "inprocess" and back.out == r.out
     w, v = r.waveforms, back.waveforms
     for name in ("time_s", "flow_ml_s", "pressure_mmHg", "node_pressure_mmHg", "oned"):
         assert np.array_equal(getattr(w, name), getattr(v, name)), name

@@ -179,7 +179,8 @@ def load_result(run_dir):
         segment_resistance=None if res is None else np.array(res),
         oned_waveforms=wf["oned_waveforms"])
     return Result(summ["status"], summ.get("message", ""), summ, run_dir,
-                  (summ.get("run") or {}).get("mode") or "inprocess", rec)
+                  "inprocess" if (summ.get("run") or {}).get("mode") == "in-process" else "ros",
+                  rec)
 
 
 def save_result(result, out_dir):
