@@ -237,14 +237,12 @@ class OneDSolver:
     def segment_slice(self, s):
         return slice(self.lo[s], self.lo[s] + self.n[s])
 
-    def run_cycle(self, period, nt, ptab, lrow, rrow, ltype=None, rtype=None, qtab=None,
-                  junctions=None):
-        """Advance every segment over one period.
+    def run_cycle(self, period, nt, ptab, lrow, rrow, ltype=None, rtype=None, qtab=None):
+        """Advance every segment over one period, each driven by its own ends (segments joined
+        at junctions are the coupled network's: cow_network.oned_network).
 
         ptab: (rows, nt) boundary pressures in Pa; lrow/rrow: the row of each segment's inlet and
-        outlet; ltype/rtype: boundary types (default pressure); qtab: (rows, nt) inflows, m³/s;
-        junctions: list of [(segment, end)] (end 0 = inlet, 1 = outlet) meeting at one node —
-        with junctions all segments march on one global step (``run_coupled``)."""
+        outlet; ltype/rtype: boundary types (default pressure); qtab: (rows, nt) flows, m³/s."""
         ns = self.n_seg
         ltype = np.zeros(ns, np.int64) if ltype is None else np.asarray(ltype, np.int64)
         rtype = np.zeros(ns, np.int64) if rtype is None else np.asarray(rtype, np.int64)
@@ -261,14 +259,8 @@ class OneDSolver:
                   np.asarray(lrow, np.int64), rtype, np.asarray(rrow, np.int64), ptab, qtab,
                   self.wk, self.wk_state, self.sa, self.sb)
         results = (samples, rint, vin, vmid, vout, steps, status)
-        if junctions:
-            ends = [e for j in junctions for e in j]
-            jptr = np.cumsum([0] + [len(j) for j in junctions]).astype(np.int64)
-            K.run_coupled(*nodes, self.order, *common, jptr,
-                          np.asarray(ends, np.int64).reshape(-1, 2), *results)
-        else:
-            mine, ptr = share_out(self.group_cost, numba.get_num_threads())
-            K.run_independent(*nodes, self.order, self.group_ptr, mine, ptr, *common, *results)
+        mine, ptr = share_out(self.group_cost, numba.get_num_threads())
+        K.run_independent(*nodes, self.order, self.group_ptr, mine, ptr, *common, *results)
         wall = time.perf_counter() - t0
         if np.any(status != K.OK):
             s = int(np.flatnonzero(status != K.OK)[0])

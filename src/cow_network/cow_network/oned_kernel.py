@@ -10,19 +10,18 @@ is stepped with Eq 8's pressure gradient instead of ∂B/∂x (:func:`_lw_sweep`
 
 Boundary types (per segment end):
   0 pressure P(t) from a periodic table (the 0D nodal pressure: the multiscale coupling)
-  1 flow Q(t) from a periodic table (inlet of the benchmark cases)
-  2 three-element Windkessel R₁–C–R₂ to P_out (outlet of the benchmark cases)
-  3 junction (solved with the other segment ends meeting at the node: Σ Q = 0, equal pressure)
+  1 flow Q(t) from a periodic table (a tapered segment's end its flow enters, a flow inlet)
+  2 three-element Windkessel R₁–C–R₂ to P_out
+Segments joined at their ends by junctions are the coupled network's
+(cow_network.network_kernel), which uses this module's sweep and characteristic trace.
 A segment may carry a lumped stenosis ΔP = a Q + b |Q| Q (Eq 11 excess) at its distal end.
 
 One time loop, ``_march``, advances a group of segments that are consecutive in the node
 arrays over one period on the group's CFL step: per step one Lax–Wendroff sweep over all the
 group's nodes, then both end nodes of every segment (for a group whose ends are all 0D
 pressures, the multiscale coupling, in one loop compiled to SIMD instructions:
-``_pressure_ends``), then the group's junctions. Two drivers:
-``run_independent`` marches groups of segments whose both ends are of types 0–2, each group on
-its own step (local time stepping by group; groups in parallel), and ``run_coupled`` marches a
-network with junctions as one group.
+``_pressure_ends``). ``run_independent`` marches the groups, each on its own step (local time
+stepping by group; groups in parallel).
 """
 from __future__ import annotations
 
@@ -31,9 +30,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from cow_network.tube_law import area, area_c, compliance, dpda, phi, pressure, wave_speed
+from cow_network.tube_law import area, area_c, compliance, phi, pressure, wave_speed
 
-P_TYPE, Q_TYPE, WK_TYPE, J_TYPE = 0, 1, 2, 3
+P_TYPE, Q_TYPE, WK_TYPE = 0, 1, 2
 #: Newton iterations of a flow boundary's area (:func:`_solve_area`) before the bracketed solve
 NEWTON_AREA_MAX = 12
 OK, BAD_AREA, BAD_BC = 0, 1, 2
@@ -257,8 +256,7 @@ def _inlet(ltype, left, a_e, q_e, i_e, sq_e, a_n, q_n, i_n, dt, r, par, j, p_ref
     neighbour (a_n, q_n, 1/A = i_n) at t_n, r = Δt/Δx: W₂ traced along its characteristic, then
     pressure ``left`` (A from the tube law) or flow ``left`` (A from Q = A (W₂ + Φ(A))).
     par[:, 0, j]: the tube-law parameters of the inlet node and its neighbour (rows :data:`END`).
-    Returns (status, W₂, A, Q, √A); a junction inlet keeps its t_n state for the junction
-    solve."""
+    Returns (status, W₂, A, Q, √A)."""
     w = _trace(a_e, q_e, i_e, sq_e, a_n, q_n, i_n, -1.0, dt, r, law, par, 0, j, rho, kr)
     a0, b, cmp = par[E_A0, 0, j], par[E_B, 0, j], par[E_CMP, 0, j]
     kc, sq0 = par[E_KC, 0, j], par[E_SQ0, 0, j]
@@ -280,14 +278,12 @@ def _outlet(rtype, right, a_e, q_e, i_e, sq_e, a_n, q_n, i_n, dt, r, par, j, p_r
     """The outlet node at t + Δt (arguments as for :func:`_inlet`): W₁ traced, then pressure
     ``right`` — behind the lumped stenosis ΔP = sa Q + sb |Q| Q if there is one —, the flow
     ``right`` (rtype Q), or a Windkessel R₁ (wk1) to the compliance pressure pc, C dP_c/dt = Q − (P_c − P_out)/R₂ with
-    R₂, C, P_out = wk2, wkc, wkp. Returns (status, W₁, A, Q, √A, P_c at t + Δt); a junction
-    outlet keeps its t_n state. par[:, 1, j]: the outlet node's and its neighbour's tube-law
+    R₂, C, P_out = wk2, wkc, wkp. Returns (status, W₁, A, Q, √A, P_c at t + Δt).
+    par[:, 1, j]: the outlet node's and its neighbour's tube-law
     parameters."""
     w = _trace(a_e, q_e, i_e, sq_e, a_n, q_n, i_n, 1.0, dt, r, law, par, 1, j, rho, kr)
     a0, b, cmp = par[E_A0, 1, j], par[E_B, 1, j], par[E_CMP, 1, j]
     kc, sq0 = par[E_KC, 1, j], par[E_SQ0, 1, j]
-    if rtype == J_TYPE:
-        return OK, w, a_e, q_e, sq_e, pc
     if rtype == Q_TYPE:
         ab = _solve_area(3, w, right, 0.0, 0.0, 0.0, law, a0, b, rho, p_ref, a_e)
         if ab > 0.0:
@@ -342,15 +338,15 @@ def _pressure_ends(m, e, bnd, w, dt, g_idx, sq, par, p_ref, law, rho, kr, ends):
 
 @njit(cache=True, error_model="numpy")
 def _march(segs, A, Q, inv, idx, cbn, a0, b, lo, n, dx, tap, p_ref, law, rho, kr, cfl,
-           t_period, nt, ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa, sb, jptr, jends,
+           t_period, nt, ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa, sb,
            samples, rint, vin, vmid, vout, steps, status):
     """Advance the segments ``segs`` — consecutive in the node arrays — over one period on one
     CFL step (the smallest of theirs, rescanned every CHECK_EVERY steps with a 5 % margin),
     recording the samples t_k = k·T/nt and the cycle integrals (R_eff averaged over the
     samples; ∫Q dt at the inlet, the middle node and the outlet over every step — the cycle-mean
     flows: a mean of the nt samples aliases the scheme's high-frequency content, 10⁻⁴ of a
-    steep systolic waveform at 1000 samples per cycle). A step: one Lax–Wendroff sweep over all their nodes, both
-    ends of every segment, then the junctions jptr/jends (if any) between them.
+    steep systolic waveform at 1000 samples per cycle). A step: one Lax–Wendroff sweep over all
+    their nodes, then both ends of every segment.
 
     Per node: A, Q, the scratch 1/A (inv), 1/Δx (idx), the flux coefficient (cbn), the tube
     law's A₀ and β (a0, b); per segment: tap ≠ 0 if it is tapered (a group holds tapered
@@ -379,19 +375,15 @@ def _march(segs, A, Q, inv, idx, cbn, a0, b, lo, n, dx, tap, p_ref, law, rho, kr
     pc = np.empty(m)                # Windkessel compliance pressures
     vol = np.zeros((3, m))          # ∫Q dt at the inlet, the outlet and the middle node
     q_mid0 = np.empty(m)            # Q of the middle node at t_n
-    traces = np.zeros((m, 2))       # outgoing invariants at both ends (the junction solve)
+    traces = np.zeros((m, 2))       # outgoing invariants at both ends
     # the group's boundary waveforms and its samples, in the group's order: the network-wide
     # tables are far larger than the caches, the group touches them once per cycle
     tab = np.empty((m, 2, nt))      # inlet, outlet boundary values at the samples
     smp = np.empty((m, 6, nt))      # A, Q at the inlet, the middle and the outlet
     g_rint = np.zeros(m)            # Σ R_eff dt over the samples
-    nj = jptr.shape[0] - 1
-    place = np.full(lo.shape[0] if nj > 0 else 0, -1, np.int64)     # segment → j
-    pressure_ends = nj == 0         # every end a 0D pressure, no stenosis: _pressure_ends
+    pressure_ends = True            # every end a 0D pressure, no stenosis: _pressure_ends
     for j in range(m):
         s = segs[j]
-        if nj > 0:
-            place[s] = j
         l, h = lo[s] - first, lo[s] + n[s] - 1 - first
         ix[j, 0], ix[j, 1], ix[j, 2], ix[j, 3], ix[j, 4] = l, l + 1, h, h - 1, l + (n[s] - 1) // 2
         typ[j, 0], typ[j, 1] = ltype[s], rtype[s]
@@ -472,15 +464,6 @@ def _march(segs, A, Q, inv, idx, cbn, a0, b, lo, n, dx, tap, p_ref, law, rho, kr
                 if c1 != OK or c2 != OK:
                     status[segs[j]] = BAD_BC
                     return
-            for jn in range(nj):
-                js = jends[jptr[jn]:jptr[jn + 1]]
-                if _junction(A, Q, js, js.shape[0], traces, place, lo, n, a0, b, p_ref, law,
-                             rho) != OK:
-                    status[js[0, 0]] = BAD_BC
-                    return
-                for c in range(js.shape[0]):        # √A afresh where the junction moved it
-                    sg, end = js[c, 0], js[c, 1]
-                    sq[end, place[sg]] = math.sqrt(A[lo[sg] + (n[sg] - 1 if end == 1 else 0)])
             for j in range(m):
                 vol[0, j] += 0.5 * (e[1, j] + nq[ix[j, 0]]) * dt
                 vol[1, j] += 0.5 * (e[5, j] + nq[ix[j, 2]]) * dt
@@ -537,78 +520,9 @@ def run_independent(A, Q, inv, idx, cbn, a0, b, order, cptr, mine, wptr, lo, n, 
     (segments consecutive in the node arrays, of similar CFL step), each on its own step (local
     time stepping by group). Worker k (one per thread) marches the groups
     mine[wptr[k]:wptr[k+1]]."""
-    none = np.zeros(1, np.int64)
-    no_ends = np.zeros((0, 2), np.int64)
     for k in prange(wptr.shape[0] - 1):
         for q in range(wptr[k], wptr[k + 1]):
             g = mine[q]
             _march(order[cptr[g]:cptr[g + 1]], A, Q, inv, idx, cbn, a0, b, lo, n, dx, tap,
                    p_ref, law, rho, kr, cfl, t_period, nt, ltype, lrow, rtype, rrow, ptab, qtab,
-                   wk, wk_state, sa, sb, none, no_ends, samples, rint, vin, vmid, vout, steps,
-                   status)
-
-
-@njit(cache=True, error_model="numpy")
-def _junction(A, Q, ends, m, traces, place, lo, n, a0, b, p_ref, law, rho):
-    """Set the end nodes of the m segment ends meeting at a junction: mass conservation
-    Σ σ_k Q_k = 0 and equal static pressure, each end closed by its outgoing invariant
-    traces[place[segment], end] (an outlet end: u = W₁ − Φ(A); an inlet end: u = W₂ + Φ(A)).
-    Newton on the m areas (a0, b: the tube law per node)."""
-    idx = np.empty(m, np.int64)
-    sig = np.empty(m)
-    w = np.empty(m)
-    x = np.empty(m)
-    for k in range(m):
-        seg, end = ends[k, 0], ends[k, 1]
-        idx[k] = lo[seg] + (n[seg] - 1 if end == 1 else 0)
-        sig[k] = 1.0 if end == 1 else -1.0        # outlet end: its flow enters the junction
-        w[k] = traces[place[seg], end]
-        x[k] = A[idx[k]]
-    J = np.zeros((m, m))
-    F = np.zeros(m)
-    for it in range(50):
-        for k in range(m):
-            f = phi(law, x[k], a0[idx[k]], b[idx[k]], rho)
-            c = wave_speed(law, x[k], a0[idx[k]], b[idx[k]], rho)
-            u = w[k] - sig[k] * f
-            # dQ/dA = u − σ c  (dΦ/dA = c/A)
-            J[0, k] = sig[k] * (u - sig[k] * c)
-            if k == 0:
-                F[0] = sig[k] * x[k] * u
-            else:
-                F[0] += sig[k] * x[k] * u
-        seg0 = ends[0, 0]
-        p0 = pressure(law, x[0], a0[idx[0]], b[idx[0]], p_ref[seg0])
-        d0 = dpda(law, x[0], a0[idx[0]], b[idx[0]])
-        for k in range(1, m):
-            seg = ends[k, 0]
-            for j in range(m):
-                J[k, j] = 0.0
-            F[k] = pressure(law, x[k], a0[idx[k]], b[idx[k]], p_ref[seg]) - p0
-            J[k, 0] = -d0
-            J[k, k] = dpda(law, x[k], a0[idx[k]], b[idx[k]])
-        dxk = np.linalg.solve(J, F)
-        big = 0.0
-        for k in range(m):
-            step = dxk[k]
-            if x[k] - step <= 0.1 * x[k]:
-                step = 0.9 * x[k]
-            x[k] -= step
-            big = max(big, abs(step) / x[k])
-        if big < 1e-12:
-            break
-    for k in range(m):
-        A[idx[k]] = x[k]
-        Q[idx[k]] = x[k] * (w[k] - sig[k] * phi(law, x[k], a0[idx[k]], b[idx[k]], rho))
-    return OK if big < 1e-8 else BAD_BC
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def run_coupled(A, Q, inv, idx, cbn, a0, b, order, lo, n, dx, tap, p_ref, law, rho, kr, cfl,
-                t_period, nt, ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa, sb, jptr,
-                jends, samples, rint, vin, vmid, vout, steps, status):
-    """One period of a 1D network with junctions, all segments (``order``: the node-array
-    order) on one global CFL step."""
-    _march(order, A, Q, inv, idx, cbn, a0, b, lo, n, dx, tap, p_ref, law, rho, kr, cfl,
-           t_period, nt, ltype, lrow, rtype, rrow, ptab, qtab, wk, wk_state, sa, sb, jptr, jends,
-           samples, rint, vin, vmid, vout, steps, status)
+                   wk, wk_state, sa, sb, samples, rint, vin, vmid, vout, steps, status)

@@ -7,7 +7,7 @@ import pytest
 
 from cow_network.oned import OneDSolver
 from cow_network.taper import tapered_resistance
-from cow_interfaces.units import ML_M3, MMHG_PA
+from cow_interfaces.units import ML_M3, MMHG_PA, RES_MMHG_S_ML
 
 RHO, MU, E = 1050.0, 0.0045, 1.6e6
 L, R_IN, R_OUT = 0.06, 2.0e-3, 1.2e-3
@@ -113,11 +113,15 @@ def test_pulsatile_taper_conserves_mass_over_a_periodic_cycle(law):
 
 def test_taper_agrees_with_a_staircase_of_uniform_segments():
     """An independent discretisation: the taper as 30 uniform 2 mm pieces (each of its own
-    equivalent radius) joined by junctions, stepped in the conservative form. At low velocity
-    (a junction's equal static pressure ignores the Bernoulli drop of a contraction, ρu²/2,
-    0.6 % of the pressure drop here) the pulsatile cycle's inflow agrees with the tapered
-    segment's within 1 % at every sample."""
-    nt = 100
+    equivalent radius) joined at junctions in the coupled network (cow_network.network_kernel,
+    total-pressure junctions), stepped in the conservative form. The pulsatile cycle's inflow
+    agrees with the tapered segment's within 1 % at every sample."""
+    from cow_network.loader import parse_network
+    from cow_network.model import NetworkModel
+    from cow_network.oned_network import OneDNetwork
+    from cow_network.options import oned_options
+
+    nt, period = 100, 0.8
     t = np.arange(nt) / nt
     p_in = 11801 + 2 * np.sin(np.pi * t) ** 2
     pieces = 30
@@ -125,22 +129,33 @@ def test_taper_agrees_with_a_staircase_of_uniform_segments():
     radii = [(ds / (ds * (r0 * r0 + r0 * r1 + r1 * r1) / (3 * r0 ** 3 * r1 ** 3))) ** 0.25
              for ds, r0, r1 in zip(np.diff(edges), np.interp(edges[:-1], [0, L], [R_IN, R_OUT]),
                                    np.interp(edges[1:], [0, L], [R_IN, R_OUT]))]
-    stairs = OneDSolver(np.diff(edges), radii, [E] * pieces, [0.25 * r for r in radii], RHO, MU,
-                        dx_max=2e-3 / 3, min_cells=3)
+    doc = {"format": "cowsim.network/2", "name": "staircase",
+           "units": {"length": "m", "radius": "m", "wall_thickness": "m",
+                     "youngs_modulus": "Pa", "pressure": "Pa", "resistance": "Pa*s/m^3"},
+           "blood": {"density": RHO, "viscosity": MU}, "reference_pressure": 11800.0,
+           "aortic_node": "n0", "nodes": [{"id": f"n{k}"} for k in range(pieces + 1)],
+           "segments": [{"id": f"p{k}", "from": f"n{k}", "to": f"n{k + 1}", "length": L / pieces,
+                         "radius": r, "youngs_modulus": E, "wall_thickness": 0.25 * r}
+                        for k, r in enumerate(radii)],
+           "sources": ["p0"],
+           "sinks": [{"node": f"n{pieces}", "territory": "RMCA",      # ~ a pressure of 11800 Pa
+                      "model": {"kind": "resistance", "R": 1e3, "P_v": 11800.0}}]}
+    net = parse_network(doc, "<staircase>")
+    stairs = OneDNetwork(NetworkModel(net, []), oned_options(
+        {"mode": "network", "reference": "network", "dx_max_mm": 2.0 / 3, "lumped_below_mm": 0.0}))
+    stairs.initialize(np.full(pieces + 1, 11801.0 / MMHG_PA), np.zeros(pieces), [0.0], [0.0])
     taper = OneDSolver([L], [R_EQ], [E], [0.25 * R_EQ], RHO, MU, dx_max=2e-3 / 3,
                        tapers=[KNOTS])
-    junctions = [[(k, 1), (k + 1, 0)] for k in range(pieces - 1)]
-    ltype = [0] + [3] * (pieces - 1)
-    rtype = [3] * (pieces - 1) + [0]
+    taper.set_reference_pressure(11800.0)
+    taper.set_state_from_pressure(11801.0)
     ptab = np.array([p_in, np.full(nt, 11800.0)])
-    for s in (stairs, taper):
-        s.set_reference_pressure(11800.0)
-        s.set_state_from_pressure(11801.0)
     for _ in range(4):
-        a = stairs.run_cycle(0.8, nt, ptab, [0] * pieces, [1] * pieces, ltype, rtype,
-                             junctions=junctions)
-        b = taper.run_cycle(0.8, nt, ptab, [0], [1])
+        a = stairs.run_cycle(period, p_in / MMHG_PA, [0.0], [0.0], [1e3 / RES_MMHG_S_ML],
+                             [11800.0 / MMHG_PA])
+        b = taper.run_cycle(period, nt, ptab, [0], [1])
+    q_in = a.seg[0, 1] * ML_M3              # mL/s → m³/s
+    q_out = a.seg[-1, 5] * ML_M3
     scale = np.max(np.abs(b.q_in[0]))
-    assert np.max(np.abs(a.q_in[0] - b.q_in[0])) < 0.01 * scale
-    assert np.max(np.abs(a.q_out[-1] - b.q_out[0])) < 0.01 * scale
-    assert a.v_in[0] == pytest.approx(b.v_in[0], rel=5e-3)
+    assert np.max(np.abs(q_in - b.q_in[0])) < 0.01 * scale
+    assert np.max(np.abs(q_out - b.q_out[0])) < 0.01 * scale
+    assert a.v_seg[0, 0] * ML_M3 == pytest.approx(b.v_in[0], rel=5e-3)
