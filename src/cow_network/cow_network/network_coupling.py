@@ -19,8 +19,8 @@ Each outer iteration:
    its cycle-mean flow; a segment carrying less than 10⁻³ of the largest flow, or with a drop
    against its flow, keeps Eq 9's ∫8πμ/A² dx), relaxed by γ. With it the 0D mean solve
    reproduces the network's cycle means at the periodic state, exactly: the junctions
-   conserve mass and share their node's pressure (total or static), the lumped elements' and Windkessels' mean
-   laws are their resistances. J_n (Eq 10) compares the middle nodes' Q(t), A(t) of two
+   conserve mass and share their node's pressure (total or static), the lumped elements' and
+   Windkessels' mean laws are their resistances. J_n (Eq 10) compares the middle nodes' Q(t), A(t) of two
    consecutive outer iterations.
 """
 from __future__ import annotations

@@ -27,9 +27,9 @@ What is what in the network:
   resistance, to the pressure P* that makes the cycle-mean law the CAM's (Eq 5–6): Q̄ =
   (P̄ − P*)/(R₁ + R₂). Fixed outlet models (resistance, Windkessel) are taken as given.
 * **Nodes**: where two or more branches meet, the node's pressure is a total pressure
-  P + ρu²/2, continuous into every end (``oned.junction: total``; energy is conserved at the
-  junction, and the kinetic pressure a branch point gains into a thinner end is not made
-  there) or static pressure is (``static``, as svOneDSolver's joints); every end's area is
+  P + ρu²/2, continuous into every end (``oned.junction: total``: energy is conserved at the
+  junction, a thinner end's higher kinetic pressure paid for by its static pressure), or the
+  static pressure is (``static``, as svOneDSolver's joints); every end's area is
   its tube law at its static pressure, and the node's mass balance holds at every step.
   Elsewhere — an outlet, the root — the pressure is static. The aortic node's
   pressure is the heart's P_ao(t) (linear between the exchange's samples), a flow inlet adds
