@@ -1,8 +1,9 @@
 """Any anatomy that validates runs the full model in both 1D modes (issue 30.3): the default
 network tapered by up to 3× along every 1D segment (widening and narrowing along the flow),
 communicating arteries shorter than one cell or 0.3 mm in radius, the Circle's centerlines
-reversed. Closed-loop heart, CAM on, 1D on; what the coupled network lumps it says before the
-run starts."""
+reversed. Closed-loop heart, CAM on, 1D on at Δx ≤ 2 mm (half the default's cells: the
+suite's time; the anatomies are what is tested); what the coupled network lumps it says before
+the run starts."""
 import pytest
 
 import cowsim
@@ -13,7 +14,7 @@ INFLOW = ("RICA", "LICA", "BA", "RMCA", "LMCA", "RA2", "LA2")
 
 
 def simulate(doc, mode):
-    return cowsim.simulate("baseline", network=doc, oned={"mode": mode},
+    return cowsim.simulate("baseline", network=doc, oned={"mode": mode, "dx_max_mm": 2.0},
                            inversion={"enabled": False})
 
 
