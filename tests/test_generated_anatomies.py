@@ -13,9 +13,9 @@ MODES = ("segments", "network")
 INFLOW = ("RICA", "LICA", "BA", "RMCA", "LMCA", "RA2", "LA2")
 
 
-def simulate(doc, mode):
+def simulate(doc, mode, quiet=True):
     return cowsim.simulate("baseline", network=doc, oned={"mode": mode, "dx_max_mm": 2.0},
-                           inversion={"enabled": False})
+                           inversion={"enabled": False}, quiet=quiet)
 
 
 def check_physics(res, mode):
@@ -37,9 +37,13 @@ def check_physics(res, mode):
 
 @pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("kind", ["tapered", "short", "thin"])
-def test_a_generated_anatomy_runs_the_full_model(kind, mode):
-    res = simulate(generated.KINDS[kind](), mode)
+def test_a_generated_anatomy_runs_the_full_model(kind, mode, capsys):
+    res = simulate(generated.KINDS[kind](), mode, quiet=False)
     check_physics(res, mode)
+    err = capsys.readouterr().err.splitlines()
+    said = [k for k, line in enumerate(err) if line.startswith("cow: note: ")]
+    assert [err[k][len("cow: note: "):] for k in said] == res.notes
+    assert said == list(range(len(said)))           # before anything else the run says
     if mode == "segments":
         assert res.notes == []
     elif kind == "short":                     # below oned.lumped_below_mm: lumped, said
