@@ -781,6 +781,7 @@ def write(results: dict, out_dir: str):
         lines.append(f"| coupled network cost growth with cells, 1 core ({cells}) | exponent "
                      f"{f['growth_exponent']:.3f} overall, {f['growth_exponent_largest3']:.3f} "
                      f"over the 3 largest | ≤ 1.1 |")
+    lines += _peer_rows(out_dir)
     i = results.get("inversion")
     if i:
         d, e = i["default"], i["ensemble"]
@@ -865,6 +866,31 @@ def write(results: dict, out_dir: str):
     with open(os.path.join(out_dir, "README.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
     return "\n".join(lines)
+
+
+def _peer_rows(out_dir) -> list:
+    """The svOneDSolver side by side (``python -m cow_studies.peer_1d --out DIR/peer_1d``, not
+    run by `cow bench`: it needs the peer's binary) as rows of the table, when recorded."""
+    path = os.path.join(out_dir, "peer_1d", "peer_1d.json")
+    if not os.path.exists(path):
+        return []
+    with open(path) as f:
+        doc = json.load(f)
+    m = doc.get("measured", {})
+    rows = []
+    for r in doc["results"]:
+        dp = max(x["dP_pct_pulse"] for x in r["rows"])
+        dq = max(x["dQ_pct_range"] for x in r["rows"])
+        rows.append(f"| {r['case']} ({r['cells']} cells) in cowsim's coupled network and in "
+                    f"svOneDSolver (`python -m cow_studies.peer_1d`; {m.get('cpu', '?')}, "
+                    f"{m.get('date', '?')}): wall time (cowsim to its periodic state, 10⁻⁶; "
+                    f"svOneDSolver its fixed cycles); largest pressure and flow differences at "
+                    f"the named sites | {r['cowsim_wall_s']:.1f} s "
+                    f"({r['cowsim_cycles']} cycles) vs {r['svonedsolver_wall_s']:.0f} s "
+                    f"({r['svonedsolver_cycles']} cycles) → {r['speedup']:.0f}×; "
+                    f"{dp:.2f} % of the pulse pressure, {dq:.2f} % of the flow's range | "
+                    f"{'≥ 100× at ≤ 1 %' if r['case'] == 'adan56' else '—'} |")
+    return rows
 
 
 def run_all(out_dir, quick=False, only=None):

@@ -333,8 +333,10 @@ def main(argv=None):
         return 2
     os.makedirs(a.out, exist_ok=True)
     alpha = "4/3 (as built)" if a.alpha_as_built else "1 (patched)"
+    from cow_studies.bench import machine
     with open(os.path.join(a.out, "peer_1d.json"), "w") as f:
-        json.dump({"svonedsolver_alpha": alpha, "results": results}, f, indent=1)
+        json.dump({"svonedsolver_alpha": alpha, "measured": machine(), "results": results}, f,
+                  indent=1)
     text = table(results, alpha)
     with open(os.path.join(a.out, "peer_1d.md"), "w") as f:
         f.write(text + "\n")
