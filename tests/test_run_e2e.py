@@ -217,3 +217,23 @@ def test_ctrl_c_leaves_readable_mcap_and_no_processes(tmp_path):
     assert info.messages > 0
     time.sleep(0.5)
     assert kids and not any(_alive(k) for k in kids)
+
+
+def test_the_coupled_network_over_ros_gives_the_in_process_numbers(tmp_path):
+    """``oned.mode: network`` with every node in its own process: the CAM publishes the beds'
+    compliances, the network the 1D waveforms (both recorded), and every number — summary,
+    waveforms — is the in-process run's, bit for bit."""
+    import cowsim
+
+    scen = os.path.join(ROOT, "tests", "data", "network_mode.yaml")
+    out = str(tmp_path / "ros")
+    p = cow("run", scen, "--out", out, "--quiet", "--no-figures")
+    assert p.returncode == 0, p.stderr
+    ros = cowsim.load_result(out)
+    here = cowsim.simulate(scen)
+    for key in (*PHYSICS_KEYS, "waveforms", "mass_residual"):
+        assert ros.summary[key] == here.summary[key], key
+    assert np.array_equal(ros.waveforms.oned, here.waveforms.oned)
+    channels = bag_info(os.path.join(out, "run.mcap")).channels
+    assert channels["/cow/cam/outlet_compliance"].count > 0
+    assert channels["/cow/network/oned_waveforms"].count > 0
