@@ -36,22 +36,23 @@ def tapered(ratio=3.0, seed=1, doc=None) -> dict:
     return doc
 
 
-def short(length_mm=0.5, doc=None) -> dict:
-    """The communicating arteries ``length_mm`` long: shorter than one 1 mm cell."""
+def _communicating(field, value, doc=None) -> dict:
+    """The communicating arteries with ``field`` (mm) set to ``value``."""
     doc = copy.deepcopy(doc or default_doc())
     for s in doc["segments"]:
         if s.get("label") in COMMUNICATING:
-            s["length"] = length_mm
+            s[field] = value
     return doc
+
+
+def short(length_mm=0.5, doc=None) -> dict:
+    """The communicating arteries ``length_mm`` long: shorter than one 1 mm cell."""
+    return _communicating("length", length_mm, doc)
 
 
 def thin(radius_mm=0.3, doc=None) -> dict:
     """The communicating arteries ``radius_mm`` in radius (hypoplastic)."""
-    doc = copy.deepcopy(doc or default_doc())
-    for s in doc["segments"]:
-        if s.get("label") in COMMUNICATING:
-            s["radius"] = radius_mm
-    return doc
+    return _communicating("radius", radius_mm, doc)
 
 
 #: the vessels of the Circle whose direction a centerline may take either way (a segmented

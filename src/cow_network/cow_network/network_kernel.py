@@ -139,34 +139,14 @@ def _balance(i, pn, traces, par, kin, law, rho, end_ptr, end_ids, out_of, out_re
 def _simple_laws(law, rho, nj, w, p, sgn, a0, b, cmp, kc, sq0, pref, tot, kin, q, d,
                  area_out, flow_out):
     """The ends of the junctions alone (a flat list, one row per end): at node pressures p
-    (gathered per end) and traced invariants w, the flow into the node q = σ A u, its
+    (gathered per end) and traced invariants w, each end's law (:func:`_end_law`; tot: a total
+    pressure, kin: the kinetic pressures, updated) — the flow into the node q = σ A u, its
     derivative d in P, the end's area and its flow in the segment's direction (σ = +1 an
-    outlet, −1 an inlet). Static-pressure ends with the tube law's closed forms (no branch on
-    the end: σ); total-pressure ends (tot = 1) by :func:`_end_law` (kin: their kinetic
-    pressures, updated)."""
+    outlet, −1 an inlet)."""
     for j in range(nj):
-        if tot[j] != 0.0:
-            qq, dd, a, kin[j] = _end_law(1 if sgn[j] > 0.0 else 0, p[j], w[j], a0[j], b[j],
-                                         cmp[j], kc[j], sq0[j], law, rho, pref[j], 1.0,
-                                         kin[j])
-            q[j], d[j], area_out[j], flow_out[j] = qq, dd, a, sgn[j] * qq
-        elif law == 0:
-            a = max(a0[j] + (p[j] - pref[j]) * cmp[j], 1e-6 * a0[j])
-            sa = math.sqrt(a)
-            u = w[j] - sgn[j] * 2.0 * kc[j] * (sa - sq0[j])
-            q[j] = sgn[j] * a * u
-            d[j] = sgn[j] * (u - sgn[j] * kc[j] * sa) / b[j]
-            area_out[j] = a
-            flow_out[j] = a * u
-        else:
-            s_ = max(sq0[j] + (p[j] - pref[j]) * cmp[j], 1e-3 * sq0[j])
-            a = s_ * s_
-            c = math.sqrt(b[j] * s_ / (2.0 * rho * a0[j]))
-            u = w[j] - sgn[j] * 4.0 * (c - kc[j])
-            q[j] = sgn[j] * a * u
-            d[j] = sgn[j] * (u - sgn[j] * c) * 2.0 * a0[j] * s_ / b[j]
-            area_out[j] = a
-            flow_out[j] = a * u
+        qq, dd, a, kin[j] = _end_law(1 if sgn[j] > 0.0 else 0, p[j], w[j], a0[j], b[j], cmp[j],
+                                     kc[j], sq0[j], law, rho, pref[j], tot[j], kin[j])
+        q[j], d[j], area_out[j], flow_out[j] = qq, dd, a, sgn[j] * qq
 
 
 @njit(cache=True, error_model="numpy")
@@ -442,7 +422,7 @@ def _volumes(dt, Q, lo, n, e_old, q_mid0, pn, v_seg, p_int):
 def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap, par,
                 end_node, end_tot, law, rho, kr, cfl, t_period, nt,
                 pn, known, p_row, ptab, q_row, qtab,
-                s_nodes, s_ptr, s_end, s_par,
+                s_nodes, s_ptr, s_end,
                 comp_ptr, comp_nodes, pos, end_ptr, end_ids, el_ptr, el_ids, el_a, el_b, el_r,
                 el_l, el_bq, el_q, out_node, out_r1, out_c, out_r2, out_pv, out_pc, out_q,
                 seg_s, node_s, el_s, out_s, v_seg, v_el, v_out, p_int, rint, balance, steps,
@@ -454,9 +434,9 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
     (outlets × nt); integrals over every step: v_seg (segments × 3: ∫Q dt at the inlet,
     middle, outlet), v_el, v_out, p_int (∫P dt per node), rint (Σ R_eff Δt_k); balance: the
     largest |Σ flows into a node| / Σ|flows| of any step. The junctions of segment ends alone
-    (s_nodes; their ends s_end in s_ptr order, their tube-law constants s_par: σ, A₀, β,
-    cmp, √(β/ρ) or c₀, √A₀, P_ref, total-pressure flag per row) are solved together
-    (:func:`_solve_simple`), the other components (comp_ptr, comp_nodes) one by one
+    (s_nodes; their ends s_end in s_ptr order, whose constants are gathered into a flat table
+    s_par: σ, then the ends' rows of ends_c) are solved together (:func:`_solve_simple`), the
+    other components (comp_ptr, comp_nodes) one by one
     (:func:`_solve_nodes`); end_tot[k] = 1: end k's node pressure is a total pressure
     (:func:`_end_law`)."""
     ns = lo.shape[0]
@@ -483,6 +463,11 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
         ends_c[kk_, 2], ends_c[kk_, 3] = par[E_CMP, e, s], par[E_KC, e, s]
         ends_c[kk_, 4], ends_c[kk_, 5] = par[E_SQ0, e, s], p_ref[s]
         ends_c[kk_, 6] = end_tot[kk_]
+    s_par = np.empty((8, s_end.shape[0]))       # the junctions alone: one column per end
+    for j in range(s_end.shape[0]):
+        s_par[0, j] = 1.0 if s_end[j] % 2 == 1 else -1.0
+        for r_ in range(7):
+            s_par[1 + r_, j] = ends_c[s_end[j], r_]
     p_old = pn.copy()                           # node pressures one and two steps back: the
     p_old2 = pn.copy()                          # Newton's first guess extrapolates them
     dt_old, dt_old2 = 0.0, 0.0

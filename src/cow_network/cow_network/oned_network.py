@@ -49,7 +49,7 @@ from cow_network import network_kernel as NK
 from cow_network import oned_kernel as K
 from cow_network.oned import OneDSolver
 from cow_network.taper import half_angle_deg
-from cow_network.tube_law import PAPER, compliance, wave_speed
+from cow_network.tube_law import compliance, wave_speed
 
 #: m³/Pa per mL/mmHg
 COMPLIANCE_SI = ML_M3 / MMHG_PA
@@ -315,11 +315,10 @@ class OneDNetwork:
                 self.pos[i] = p
 
     def _kernel_tables(self):
-        """The tube-law parameters of every end (rows oned_kernel.END), those of the junctions
-        alone, and the marching groups' node ranges."""
+        """The tube-law parameters of every end (rows oned_kernel.END) and the marching groups'
+        node ranges."""
         sv = self.solver
         self.par = _end_table(sv)
-        self.s_par = _simple_table(sv, self.par, self.s_end, self.end_tot)
         g_lo, g_hi, g_tap = [], [], []
         for g in range(len(sv.group_ptr) - 1):
             members = sv.order[sv.group_ptr[g]:sv.group_ptr[g + 1]]
@@ -396,13 +395,12 @@ class OneDNetwork:
         balance = np.zeros(1)
         steps = np.zeros(1, np.int64)
         status = np.zeros(2, np.int64)
-        self.s_par[6] = sv.p_ref[self.s_end // 2]      # the reference pressures now
         t0 = time.perf_counter()
         NK.run_network(sv.A, sv.Q, sv.inv, sv.node_idx, sv.node_cb, sv.node_a0, sv.node_b,
                        sv.lo, sv.n, sv.dx, sv.p_ref, self.g_lo, self.g_hi, self.g_tap,
                        self.par, self.end_node, self.end_tot, sv.law, sv.rho, sv.kr, sv.cfl, float(period),
                        nt, self.pn, self.known, self.p_row, ptab, self.q_row, qtab,
-                       self.s_nodes, self.s_ptr, self.s_end, self.s_par, self.comp_ptr, self.comp_nodes, self.pos, self.end_ptr, self.end_ids,
+                       self.s_nodes, self.s_ptr, self.s_end, self.comp_ptr, self.comp_nodes, self.pos, self.end_ptr, self.end_ids,
                        self.el_ptr, self.el_ids, self.el_a, self.el_b, self.el_r, self.el_l,
                        self.el_bq, self.el_q, self.out_node,
                        np.asarray(r1, float) * RES_MMHG_S_ML,
@@ -459,24 +457,6 @@ def _end_table(sv) -> np.ndarray:
             par[K.E_KC, end, s], par[K.E_SQ0, end, s] = math.sqrt(b / sv.rho), math.sqrt(a0)
             par[K.N_A0, end, s], par[K.N_B, end, s] = sv.node_a0[gn], sv.node_b[gn]
     return par
-
-
-def _simple_table(sv, par, ends, end_tot) -> np.ndarray:
-    """(8, ends) constants of the ends of the junctions alone (network_kernel._simple_laws):
-    σ (+1 an outlet, −1 an inlet), A₀, β, the inverse law's constant (1/β, or A₀/β for the √A
-    law), √(β/ρ) (the √A law: c₀), √A₀, P_ref, 1 if the node's pressure is a total pressure."""
-    out = np.empty((8, len(ends)))
-    for j, k in enumerate(ends):
-        s, e = int(k) // 2, int(k) % 2
-        a0, b = par[K.E_A0, e, s], par[K.E_B, e, s]
-        out[0, j] = 1.0 if e == 1 else -1.0
-        out[1, j], out[2, j], out[3, j] = a0, b, par[K.E_CMP, e, s]
-        out[4, j] = (par[K.E_KC, e, s] if sv.law == PAPER else
-                     wave_speed(sv.law, a0, a0, b, sv.rho))
-        out[5, j] = par[K.E_SQ0, e, s]
-        out[6, j] = sv.p_ref[s]
-        out[7, j] = end_tot[k]
-    return out
 
 
 def warm_up():

@@ -84,6 +84,8 @@ class BenchmarkResult:
     wall_s: float
     cells: int = 0
     steps: int = 0
+    #: (segments,) where the middle node sits along each segment, a fraction of its length
+    mid_fraction: np.ndarray | None = None
 
     def table(self):
         rows = []
@@ -302,4 +304,4 @@ def run_case(path: str, nt=1000, dx_max=1e-3, max_cycles=200, tol=1e-6, law="sqr
     return BenchmarkResult(case.name, cycle, changes[-1] if changes else np.inf, error,
                            case.period, list(sv.names), p, cyc.seg[:, 3].copy(),
                            cyc.v_seg[:, 1] / case.period, mass, cyc.balance, wall,
-                           sv.total_cells, steps)
+                           sv.total_cells, steps, ((sv.n - 1) // 2) / (sv.n - 1))

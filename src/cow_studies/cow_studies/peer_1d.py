@@ -112,8 +112,9 @@ def _elements(length_m, dx):
     return n + (n % 2)
 
 
-def sv_input(case, dt, cycles, save_every, dx=1e-3, exponent=2.0) -> str:
-    """svOneDSolver's input file of an openBF case (module docstring)."""
+def sv_input(case, dt, cycles, save_every, dx=1e-3, exponent=2.0) -> tuple:
+    """(svOneDSolver's input file of an openBF case (module docstring), its segment number of
+    each of the case's vessels)."""
     root, outlets = root_and_outlets(case)
     z_c = {i: characteristic_impedance(case, i) for i in outlets}
     wk = windkessels(case, z_c)
@@ -231,18 +232,13 @@ def compare(name, binary, out_dir, dt=5e-4, cycles=12, save_every=2, dx=1e-3, sv
     per_cycle = int(round(case.period / dt / save_every))
     labels = [str(v["label"]) for v in case.vessels]
     rows, changes = [], []
-    from cow_network.openbf import build_network
-    nw = build_network(case, dx)[0]
-    sv = nw.solver
     for site in SITES.get(name, labels[:5]):
         if site not in labels:
             raise ConfigError(f"peer_1d: case {name}: no vessel {site!r}")
         i = labels.index(site)
         j = ours.segments.index(site)
-        n = int(sv.n[j])
-        x_frac = ((n - 1) // 2) / (n - 1)
-        p_sv, q_sv, change = read_sv_site(os.path.join(out_dir, name), case,
-                                          seg_id[i], x_frac, per_cycle)
+        p_sv, q_sv, change = read_sv_site(os.path.join(out_dir, name), case, seg_id[i],
+                                          float(ours.mid_fraction[j]), per_cycle)
         changes.append(change)
         p_sv, q_sv = resample(p_sv, nt), resample(q_sv, nt)
         p, q = ours.mid_pressure_mmhg[j], ours.mid_flow_ml_s[j]
