@@ -85,6 +85,8 @@ class NetworkCoupling:
         self.wall = 0.0
         self.cell_steps = 0
         self.steps = 0
+        self.law = None                # (P̄_ao, bed law, samples) of the last cycles run
+        self.reference = None          # their 0D cycle means at the resistances of Eq 9 since
 
     # ---- the beds ------------------------------------------------------------------------
     def beds(self, model, bed, mean):
@@ -132,14 +134,21 @@ class NetworkCoupling:
         cerebral inflow; every mean the cycle integral's)."""
         net1d = self.network
         r1, c, r2, p_star = self.beds(model, bed, mean)
+        dp = None
         if not self.started:
             net1d.initialize(mean.pressure, mean.flow, mean.outlet_flow, r1)
             self.started = True
+        elif self.reference is not None:
+            ref = self.reference
+            dp = net1d.shift_means(mean.pressure - ref.pressure, mean.flow - ref.flow,
+                                   mean.outlet_flow - ref.outlet_flow)
+        self.law = (float(np.mean(p_aortic)), bed, len(p_aortic))
         self.cycles_run, self.wall, self.cell_steps, self.steps = 0, 0.0, 0, 0
         prev, change = None, np.inf
         for _ in range(self.opts.cycles_max):
             if self.last is not None:
-                self._shift_compliances(r1, c, r2, p_star, period)
+                self._shift_compliances(r1, c, r2, p_star, period, dp)
+                dp = None
             cyc = net1d.run_cycle(period, p_aortic, r1, c, r2, p_star)
             self.cycles_run += 1
             self.wall += cyc.wall_s
@@ -154,19 +163,22 @@ class NetworkCoupling:
         self.change = change
         return self.cycle_state(model, self.last, period)
 
-    def _shift_compliances(self, r1, c, r2, p_star, period):
+    def _shift_compliances(self, r1, c, r2, p_star, period, dp=None):
         """Every Windkessel's compliance pressure set to the periodic state of its RC under the
         last cycle's node pressure P(t): C dP_c/dt = (P − P_c)/R₁ − (P_c − P*)/R₂, i.e.
         dP_c/dt = −P_c/τ + g(t), τ = C R₁R₂/(R₁ + R₂), g = (P/R₁ + P*/R₂)/C — integrated exactly
         over the samples (g linear between them) from 0, y(T), so that P_c(0) = y(T)/(1 −
         e^{−T/τ}). The node's pressure follows the arteries upstream more than the bed, so
-        the next cycles settle fast; at the periodic state P_c is unchanged by this."""
+        the next cycles settle fast; at the periodic state P_c is unchanged by this. dp (Pa
+        per node): the change of the means the state was just shifted by, added to P(t)."""
         net1d, cyc = self.network, self.last
         has_c = (np.asarray(c) > 0.0) & (np.asarray(r1) > 0.0)
         if not has_c.any():
             return
         r1, c, r2 = (np.asarray(x, float)[has_c] for x in (r1, c, r2))
         p = cyc.pressure_all[net1d.out_node[has_c]]          # (outlets, nt) mmHg
+        if dp is not None:
+            p = p + (dp[net1d.out_node[has_c]] / MMHG_PA)[:, None]
         nt = p.shape[1]
         h = period / nt
         tau = c * r1 * r2 / (r1 + r2)
@@ -222,6 +234,10 @@ class NetworkCoupling:
         full = model.resistance.copy()
         full[self.idx] = r_eff[self.idx]
         model.update_resistance(full, self.gamma, self.mask)
+        if self.law is not None:        # the next outer iteration's warm start (cycle)
+            p_mean, bed, nt = self.law
+            ref = model.solve_mean(p_mean, bed, nt=nt)
+            self.reference = _Means(ref.pressure, ref.flow, ref.outlet_flow)
         q_mid, a_mid = cyc.seg[:, 3], cyc.seg[:, 2]
         if self.previous is None:
             q_prev = np.zeros_like(q_mid)
@@ -251,7 +267,8 @@ class NetworkCoupling:
         return {"network": self.network.state(), "started": self.started, "outer": self.outer,
                 "history": list(self.history),
                 "previous": None if self.previous is None else
-                {"seg": self.previous.seg}}
+                {"seg": self.previous.seg},
+                "reference": None if self.reference is None else vars(self.reference)}
 
     def restore(self, state: dict):
         self.network.restore(state["network"])
@@ -260,6 +277,20 @@ class NetworkCoupling:
         self.history = list(state["history"])
         prev = state["previous"]
         self.previous = None if prev is None else _Seg(np.asarray(prev["seg"]))
+        ref = state.get("reference")
+        self.reference = None if ref is None else _Means(
+            *(np.asarray(ref[k], float) for k in ("pressure", "flow", "outlet_flow")))
+
+
+@dataclass
+class _Means:
+    """The 0D cycle means of the last cycles' bed law at the resistances Eq 9 gave since (mmHg
+    per node, mL/s per segment and outlet): the next bed law's 0D means less these are the
+    change its warm start shifts the network by."""
+
+    pressure: np.ndarray
+    flow: np.ndarray
+    outlet_flow: np.ndarray
 
 
 @dataclass

@@ -49,6 +49,7 @@ NEWTON_MAX = 40
 #: P + ρu²/2 − H is smooth and ~linear in P (the slope 1 ∓ u/c, u/c ≲ 0.1), three iterations
 TOTAL_TOL = 1e-7
 TOTAL_MAX = 20
+TOTAL_LIN = 1.0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -76,30 +77,41 @@ def _end_state(e, p, w, a0, b, cmp, kc, sq0, law, rho, p_ref):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _end_law(e, p, w, a0, b, cmp, kc, sq0, law, rho, p_ref, tot, kin):
-    """(flow into the node, d/dP of it, area, ρu²/2) of a segment end (e = 1 its outlet, 0 its
-    inlet) at node pressure p with its traced invariant w (:func:`_end_state`). tot = 0: p is
-    the end's static pressure (static continuity); tot = 1: p is the node's total pressure
-    H = P + ρu²/2 (total continuity), the end's static P from it by Newton on
-    P + ρu(P)²/2 = H from P = H − kin (the last kinetic pressure: one or two iterations),
-    d/dP of it 1 ∓ u/c (ρc² = A dP/dA), and the flow's derivative in H is
-    −c/(dP/dA) = −A/(ρc) at either end. Scalars only: a call with arrays would count their
-    references on every call."""
+    """(flow into the node, d/dP of it, area, ρu²/2, d/dP of the area and of ρu²/2) of a segment end (e = 1 its
+    outlet, 0 its inlet) at node pressure p with its traced invariant w (:func:`_end_state`).
+    tot = 0: p is the end's static pressure (static continuity); tot = 1: p is the node's
+    total pressure H = P + ρu²/2 (total continuity), the end's static P from it by Newton on
+    P + ρu(P)²/2 = H from P = H − kin (the kinetic pressure extrapolated from the last
+    steps), d/dP of it s = 1 ∓ u/c (ρc² = A dP/dA); a correction below ``TOTAL_LIN`` is the
+    last and is applied to first order (dA = δ/(dP/dA), du = ∓(c/A) dA: what it leaves in H is
+    ~ ρδ²/(ρc)², 10⁻¹³ Pa for the extrapolated kinetic pressure's δ ~ 10⁻³ Pa). The flow's
+    derivative in H is −c/(dP/dA) = −A/(ρc) at either end, the area's 1/(s dP/dA), the kinetic
+    pressure's 1 − 1/s. Scalars
+    only: a call with arrays would count their references on every call."""
     ps = p - kin if tot != 0.0 else p
     a, u, c, pa = _end_state(e, ps, w, a0, b, cmp, kc, sq0, law, rho, p_ref)
     if tot != 0.0:
         sgn = 1.0 if e == 1 else -1.0
+        s = 1.0 - sgn * u / c
         for it in range(TOTAL_MAX):
             r = ps + 0.5 * rho * u * u - p
             if abs(r) < TOTAL_TOL:
                 break
-            ps -= r / (1.0 - sgn * u / c)
+            delta = -r / s
+            ps += delta
+            if abs(delta) < TOTAL_LIN:
+                da = delta / pa
+                u -= sgn * c / a * da
+                a += da
+                break
             a, u, c, pa = _end_state(e, ps, w, a0, b, cmp, kc, sq0, law, rho, p_ref)
+            s = 1.0 - sgn * u / c
         if e == 1:
-            return a * u, -c / pa, a, p - ps
-        return -a * u, -c / pa, a, p - ps
+            return a * u, -c / pa, a, p - ps, 1.0 / (s * pa), 1.0 - 1.0 / s
+        return -a * u, -c / pa, a, p - ps, 1.0 / (s * pa), 1.0 - 1.0 / s
     if e == 1:
-        return a * u, (u - c) / pa, a, 0.0
-    return -a * u, -(u + c) / pa, a, 0.0
+        return a * u, (u - c) / pa, a, 0.0, 1.0 / pa, 0.0
+    return -a * u, -(u + c) / pa, a, 0.0, 1.0 / pa, 0.0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -127,7 +139,7 @@ def _balance(i, pn, traces, par, kin, law, rho, end_ptr, end_ids, out_of, out_re
     f += qin[i]
     for m in range(end_ptr[i], end_ptr[i + 1]):
         k = end_ids[m]
-        q, dq, _, kin[k] = _end_law(k % 2, pn[i], traces[k], par[k, 0], par[k, 1], par[k, 2],
+        q, dq, _, kin[k], _, _ = _end_law(k % 2, pn[i], traces[k], par[k, 0], par[k, 1], par[k, 2],
                                     par[k, 3], par[k, 4], law, rho, par[k, 5], par[k, 6],
                                     kin[k])
         f += q
@@ -136,36 +148,45 @@ def _balance(i, pn, traces, par, kin, law, rho, end_ptr, end_ids, out_of, out_re
 
 
 @njit(cache=True, error_model="numpy")
-def _simple_laws(law, rho, nj, w, p, sgn, a0, b, cmp, kc, sq0, pref, tot, kin, q, d,
-                 area_out, flow_out):
+def _simple_laws(law, rho, nj, w, p, sgn, a0, b, cmp, kc, sq0, pref, tot, kin, q, d, area_out,
+                 da, dk):
     """The ends of the junctions alone (a flat list, one row per end): at node pressures p
     (gathered per end) and traced invariants w, each end's law (:func:`_end_law`; tot: a total
     pressure, kin: the kinetic pressures, updated) — the flow into the node q = σ A u, its
-    derivative d in P, the end's area and its flow in the segment's direction (σ = +1 an
-    outlet, −1 an inlet)."""
+    derivative d in P, the end's area and the derivatives da, dk of it and of the kinetic
+    pressure in P (σ = +1 an outlet, −1 an inlet)."""
     for j in range(nj):
-        qq, dd, a, kin[j] = _end_law(1 if sgn[j] > 0.0 else 0, p[j], w[j], a0[j], b[j], cmp[j],
-                                     kc[j], sq0[j], law, rho, pref[j], tot[j], kin[j])
-        q[j], d[j], area_out[j], flow_out[j] = qq, dd, a, sgn[j] * qq
+        qq, dd, a, kin[j], aa, kk = _end_law(1 if sgn[j] > 0.0 else 0, p[j], w[j], a0[j], b[j],
+                                         cmp[j], kc[j], sq0[j], law, rho, pref[j], tot[j],
+                                         kin[j])
+        q[j], d[j], area_out[j], da[j], dk[j] = qq, dd, a, aa, kk
 
 
 @njit(cache=True, error_model="numpy")
-def _solve_simple(law, rho, pn, traces, s_nodes, s_ptr, s_end, sgn, a0, b, cmp, kc, sq0, pref,
-                  tot, kin, out_of, out_reff, out_pstar, qin, w, p, q, d, area_out, flow_out):
+def _solve_simple(law, rho, ratio, pn, traces, s_nodes, s_ptr, s_end, sgn, a0, b, cmp, kc, sq0,
+                  pref, tot, kin, kin_old, out_of, out_reff, out_pstar, qin, w, p, q, d,
+                  area_out, flow_out, da, dk, st):
     """Newton on the pressure of every junction of segment ends alone, all of them at once:
     each iteration one flat pass over their ends (:func:`_simple_laws`), then per node its
-    balance and step. Leaves the ends' areas and flows at the final pressures in area_out,
-    flow_out. Returns −1, or the node whose Newton did not converge."""
+    balance and step. The last step (below ``NEWTON_TOL``) moves the ends along Newton's linear
+    model (q + dq/dP δ, A + dA/dP δ), whose node balances it closes exactly: no further pass.
+    Leaves the ends' areas and flows at the final pressures in area_out, flow_out. The kinetic
+    pressures' first guess (kin) is extrapolated from the last two steps (ratio: this step
+    over the last; kin_old: the last step's, shifted). Returns −1, or the node whose Newton
+    did not converge."""
     nj = s_end.shape[0]
     for j in range(nj):
         w[j] = traces[s_end[j]]
+        k_new = kin[j] + ratio * (kin[j] - kin_old[j])
+        kin_old[j] = kin[j]
+        kin[j] = k_new
     for it in range(NEWTON_MAX):
         for g in range(s_nodes.shape[0]):
             pg = pn[s_nodes[g]]
             for j in range(s_ptr[g], s_ptr[g + 1]):
                 p[j] = pg
         _simple_laws(law, rho, nj, w, p, sgn, a0, b, cmp, kc, sq0, pref, tot, kin, q, d,
-                     area_out, flow_out)
+                     area_out, da, dk)
         worst, worst_node = 0.0, -1
         for g in range(s_nodes.shape[0]):
             i = s_nodes[g]
@@ -178,16 +199,17 @@ def _solve_simple(law, rho, pn, traces, s_nodes, s_ptr, s_end, sgn, a0, b, cmp, 
                 f += q[j]
                 dd += d[j]
             step = -f / dd
+            st[g] = step
             pn[i] += step
             if not abs(step) <= worst:
                 worst, worst_node = abs(step), i
         if worst < NEWTON_TOL:
             for g in range(s_nodes.shape[0]):   # the ends at the final pressures
-                pg = pn[s_nodes[g]]
                 for j in range(s_ptr[g], s_ptr[g + 1]):
-                    p[j] = pg
-            _simple_laws(law, rho, nj, w, p, sgn, a0, b, cmp, kc, sq0, pref, tot, kin, q, d,
-                         area_out, flow_out)
+                    q[j] += d[j] * st[g]
+                    area_out[j] += da[j] * st[g]
+                    kin[j] += dk[j] * st[g]
+                    flow_out[j] = sgn[j] * q[j]
             return -1
     return max(worst_node, 0)
 
@@ -396,7 +418,7 @@ def _other_ends(pn, end_node, traces, ends_c, kin, simple_end, end_at, law, rho,
     for kk_ in range(end_at.shape[0]):
         if simple_end[kk_]:
             continue
-        q, _, a, kin[kk_] = _end_law(kk_ % 2, pn[end_node[kk_]], traces[kk_], ends_c[kk_, 0],
+        q, _, a, kin[kk_], _, _ = _end_law(kk_ % 2, pn[end_node[kk_]], traces[kk_], ends_c[kk_, 0],
                                      ends_c[kk_, 1], ends_c[kk_, 2], ends_c[kk_, 3],
                                      ends_c[kk_, 4], law, rho, ends_c[kk_, 5], ends_c[kk_, 6],
                                      kin[kk_])
@@ -478,7 +500,9 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
     res = np.zeros(msize)
     nj = s_end.shape[0]
     w_s, p_s, q_s, d_s = np.empty(nj), np.empty(nj), np.empty(nj), np.empty(nj)
-    a_s, f_s = np.empty(nj), np.empty(nj)
+    a_s, f_s, da_s, dk_s = np.empty(nj), np.empty(nj), np.empty(nj), np.empty(nj)
+    st_s = np.empty(s_nodes.shape[0])
+    kin_s_old = np.zeros(nj)
     kin_s = np.zeros(nj)                        # kinetic pressures ρu²/2 of the ends (the
     kin = np.zeros(ends)                        # total-pressure Newton's first guess)
     simple_end = np.zeros(ends, np.bool_)
@@ -518,10 +542,11 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
                              par, law, rho, kr, end_at, nb_at, e_old, q_mid0, traces)
         _first_guess(dt, dt_old, dt_old2, all_nodes, pn, p_old, p_old2)
         dt_old2, dt_old = dt_old, dt
-        bad = _solve_simple(law, rho, pn, traces, s_nodes, s_ptr, s_end, s_par[0], s_par[1],
-                            s_par[2], s_par[3], s_par[4], s_par[5], s_par[6], s_par[7], kin_s,
-                            out_of, out_reff,
-                            out_pstar, qin, w_s, p_s, q_s, d_s, a_s, f_s)
+        ratio = dt / dt_old2 if nstep >= 2 else 0.0
+        bad = _solve_simple(law, rho, ratio, pn, traces, s_nodes, s_ptr, s_end, s_par[0],
+                            s_par[1], s_par[2], s_par[3], s_par[4], s_par[5], s_par[6],
+                            s_par[7], kin_s, kin_s_old, out_of, out_reff, out_pstar, qin, w_s,
+                            p_s, q_s, d_s, a_s, f_s, da_s, dk_s, st_s)
         if bad >= 0:
             status[0], status[1] = BAD_BC, bad
             return

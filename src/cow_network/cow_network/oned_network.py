@@ -49,7 +49,7 @@ from cow_network import network_kernel as NK
 from cow_network import oned_kernel as K
 from cow_network.oned import OneDSolver
 from cow_network.taper import half_angle_deg
-from cow_network.tube_law import compliance, wave_speed
+from cow_network.tube_law import compliance, shift_areas, wave_speed
 
 #: m³/Pa per mL/mmHg
 COMPLIANCE_SI = ML_M3 / MMHG_PA
@@ -358,6 +358,33 @@ class OneDNetwork:
         q_out = np.asarray(outlet_flow_ml_s, float) * ML_M3
         self.out_q[:] = q_out
         self.out_pc[:] = self.pn[self.out_node] - np.asarray(r1_mmhg) * RES_MMHG_S_ML * q_out
+
+    def shift_means(self, dp_node_mmhg, dq_segment_ml_s, dq_outlet_ml_s) -> np.ndarray:
+        """The state moved by a change of its cycle means (a warm start under a new bed law):
+        every node's pressure by its ΔP̄ (a stenosis' node by its segment's end node's), each
+        1D segment's areas to the tube law at P + ΔP̄ (ΔP̄ linear between its end nodes') and
+        its flow by its ΔQ̄, the elements' and outlets' flows by theirs. mmHg, mL/s. Returns
+        ΔP̄ of every node of the network, Pa."""
+        nn0 = len(self.net.nodes)
+        dp = np.zeros(len(self.pn))
+        dp[:nn0] = np.asarray(dp_node_mmhg, float) * MMHG_PA
+        for k in range(self.n_stenosis_elements):
+            dp[self.el_a[k]] = dp[self.el_b[k]]
+        dq = np.asarray(dq_segment_ml_s, float) * ML_M3
+        self.pn += dp
+        sv = self.solver
+        dp_nodes = np.empty(len(sv.A))
+        for j, i in enumerate(self.seg_1d):
+            sl = sv.segment_slice(j)
+            dp_nodes[sl] = np.linspace(dp[self.end_node[2 * j]], dp[self.end_node[2 * j + 1]],
+                                       sv.n[j])
+            sv.Q[sl] += dq[i]
+        shift_areas(sv.law, sv.A, sv.node_a0, sv.node_b, dp_nodes)
+        for k, e in enumerate(self.element_of):
+            if e >= 0:
+                self.el_q[k] += dq[e]
+        self.out_q += np.asarray(dq_outlet_ml_s, float) * ML_M3
+        return dp
 
     STATE = ("pn", "el_q", "out_pc", "out_q", "cycles")
     SOLVER_STATE = ("A", "Q", "p_ref")

@@ -73,6 +73,14 @@ def area(law, p, a0, b, p_ref):
 
 
 @njit(cache=True, error_model="numpy")
+def shift_areas(law, a, a0, b, dp):
+    """Every node's area moved to its tube law at P(A) + ΔP (arrays per node, in place): the
+    laws' P(A) and A(P) above, node by node."""
+    for i in range(a.shape[0]):
+        a[i] = area(law, pressure(law, a[i], a0[i], b[i], 0.0) + dp[i], a0[i], b[i], 0.0)
+
+
+@njit(cache=True, error_model="numpy")
 def dpda(law, a, a0, b):
     if law == 0:
         return b
