@@ -10,7 +10,13 @@ Each outer iteration:
    and every outlet the Windkessel of the CAM's new bed law (R₁ + R₂ its instantaneous
    resistance, C its compliance, P* its intercept: the mean law is Eq 5–6's), from the last
    cycle's state (warm start), until two consecutive cycles agree to
-   ``oned.periodic_tolerance`` (at most ``oned.cycles_max``). Before each cycle every
+   ``oned.periodic_tolerance`` (at most ``oned.cycles_max``). The warm start is shifted first
+   by the change of the cycle means the new bed law asks: the 0D mean solve under the new law
+   less the 0D mean solve under the last cycles' law at the same resistances (Eq 9's, after the
+   last update), ΔP̄ per node and ΔQ̄ per segment and outlet
+   (:meth:`cow_network.oned_network.OneDNetwork.shift_means`) — without it the first cycle
+   after an update carried the whole change of the means as a transient (baseline: the
+   periodic change of that cycle 1.3 against 0.04 with it). Before each cycle every
    Windkessel's compliance pressure is shifted by the mean it lacks: at the periodic state its
    cycle mean is P* + R₂ Q̄, so the shift P* + (R₁ + R₂)Q̄ − P̄_node (the last cycle's means) is 0
    there — without it the beds' RC times of seconds would take tens of cycles to settle;

@@ -23,9 +23,10 @@ One global CFL step for every 1D segment. A step:
    (the heart's P_ao) and pressure inlets are known pressures, a flow inlet a known Q_in;
 4. the end nodes' states from the node pressures, the elements' and Windkessels' states.
 
-Mass is conserved at every node to the Newton tolerance at every step (the junction balance);
-the pressure condition holds to 10⁻⁷ Pa (each end's area is its tube law at its static
-pressure).
+The Newton's last step (below ``NEWTON_TOL``) moves the ends along its linear model, which
+closes every node's mass balance exactly (to rounding: the junction balance); the pressure
+condition holds to ~10⁻⁷ Pa (each end's area is its tube law at its static pressure, the
+static pressure from the total one to first order in a correction of ≲ 10⁻³ Pa).
 """
 from __future__ import annotations
 
@@ -39,14 +40,16 @@ from cow_network.oned_kernel import (BAD_AREA, BAD_BC, CHECK_EVERY, END, _bad_no
 from cow_network.tube_law import area, dpda, phi, wave_speed
 
 E_A0, E_B, E_CMP, E_KC, E_SQ0 = END[0], END[1], END[2], END[3], END[4]
-#: Pa: a Newton correction below this is the last: Newton converges quadratically here (the
-#: junction balance is smooth in P, the first guess extrapolated from the last two steps), so
-#: the error it leaves is ~ (10⁻³ Pa)² over the pressure scale, 10⁻¹⁰ Pa, and the mass balance
-#: error dQ/dP times that, 10⁻¹³ of the flows
+#: Pa: a Newton correction below this is the last, taken along the linear model: Newton
+#: converges quadratically here (the junction balance is smooth in P, the first guess
+#: extrapolated from the last three steps: one iteration a step), so the pressure error it
+#: leaves is ~ (10⁻³ Pa)² over the pressure scale, 10⁻¹⁰ Pa; the node balances of the linear
+#: model are closed exactly
 NEWTON_TOL = 1e-3
 NEWTON_MAX = 40
-#: Pa, iterations: an end's static pressure from the node's total pressure (:func:`_end_law`);
-#: P + ρu²/2 − H is smooth and ~linear in P (the slope 1 ∓ u/c, u/c ≲ 0.1), three iterations
+#: Pa, iterations, Pa: an end's static pressure from the node's total pressure
+#: (:func:`_end_law`); P + ρu²/2 − H is smooth and ~linear in P (the slope 1 ∓ u/c, u/c ≲ 0.1):
+#: from the extrapolated kinetic pressure one correction, below TOTAL_LIN applied to first order
 TOTAL_TOL = 1e-7
 TOTAL_MAX = 20
 TOTAL_LIN = 1.0
@@ -54,10 +57,10 @@ TOTAL_LIN = 1.0
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _end_state(e, p, w, a0, b, cmp, kc, sq0, law, rho, p_ref):
-    """(A, u, c, dP/dA) of a segment end (e = 1 its outlet, 0 its inlet) at static pressure p
+    """(A, u, c, dA/dP) of a segment end (e = 1 its outlet, 0 its inlet) at static pressure p
     with its traced invariant w: A = A(P) by the tube law at the end (its A₀, β, 1/β or A₀/β =
-    cmp, √(β/ρ) = kc, √A₀ = sq0; the paper's law with one square root), u = W₁ − Φ(A) at an
-    outlet, W₂ + Φ(A) at an inlet."""
+    cmp, √(β/ρ) = kc, √A₀ = sq0; the paper's law with one square root and no division: dA/dP
+    = 1/β = cmp), u = W₁ − Φ(A) at an outlet, W₂ + Φ(A) at an inlet."""
     if law == 0:
         a = a0 + (p - p_ref) * cmp
         if a < 1e-6 * a0:
@@ -65,53 +68,54 @@ def _end_state(e, p, w, a0, b, cmp, kc, sq0, law, rho, p_ref):
         sa = math.sqrt(a)
         f = 2.0 * kc * (sa - sq0)
         c = kc * sa
-        pa = b
+        ap = cmp
     else:
         a = area(law, p, a0, b, p_ref)
         f = phi(law, a, a0, b, rho)
         c = wave_speed(law, a, a0, b, rho)
-        pa = dpda(law, a, a0, b)
+        ap = 1.0 / dpda(law, a, a0, b)
     u = w - f if e == 1 else w + f
-    return a, u, c, pa
+    return a, u, c, ap
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _end_law(e, p, w, a0, b, cmp, kc, sq0, law, rho, p_ref, tot, kin):
-    """(flow into the node, d/dP of it, area, ρu²/2, d/dP of the area and of ρu²/2) of a segment end (e = 1 its
-    outlet, 0 its inlet) at node pressure p with its traced invariant w (:func:`_end_state`).
-    tot = 0: p is the end's static pressure (static continuity); tot = 1: p is the node's
-    total pressure H = P + ρu²/2 (total continuity), the end's static P from it by Newton on
-    P + ρu(P)²/2 = H from P = H − kin (the kinetic pressure extrapolated from the last
-    steps), d/dP of it s = 1 ∓ u/c (ρc² = A dP/dA); a correction below ``TOTAL_LIN`` is the
-    last and is applied to first order (dA = δ/(dP/dA), du = ∓(c/A) dA: what it leaves in H is
-    ~ ρδ²/(ρc)², 10⁻¹³ Pa for the extrapolated kinetic pressure's δ ~ 10⁻³ Pa). The flow's
-    derivative in H is −c/(dP/dA) = −A/(ρc) at either end, the area's 1/(s dP/dA), the kinetic
-    pressure's 1 − 1/s. Scalars
-    only: a call with arrays would count their references on every call."""
+    """(flow into the node, d/dP of it, area, ρu²/2, d/dP of the area and of ρu²/2) of a
+    segment end (e = 1 its outlet, 0 its inlet) at node pressure p with its traced invariant w
+    (:func:`_end_state`). tot = 0: p is the end's static pressure (static continuity); tot = 1:
+    p is the node's total pressure H = P + ρu²/2 (total continuity), the end's static P from it
+    by Newton on P + ρu(P)²/2 = H from P = H − kin (the kinetic pressure extrapolated from the
+    last steps), d/dP of it s = 1 ∓ u/c (du/dP = ∓1/(ρc)); a correction δ below ``TOTAL_LIN``
+    is the last and is applied to first order (dA = δ dA/dP, du = ∓δ/(ρc): what it leaves in H
+    is ~ ρδ²/(ρc)², 10⁻¹³ Pa for the extrapolated kinetic pressure's δ ~ 10⁻³ Pa). The flow's
+    derivative in H is −c dA/dP = −A/(ρc) at either end, the area's (dA/dP)/s, the kinetic
+    pressure's 1 − 1/s. Scalars only: a call with arrays would count their references on every
+    call."""
     ps = p - kin if tot != 0.0 else p
-    a, u, c, pa = _end_state(e, ps, w, a0, b, cmp, kc, sq0, law, rho, p_ref)
+    a, u, c, ap = _end_state(e, ps, w, a0, b, cmp, kc, sq0, law, rho, p_ref)
     if tot != 0.0:
         sgn = 1.0 if e == 1 else -1.0
-        s = 1.0 - sgn * u / c
+        ic = 1.0 / c
+        i_s = 1.0 / (1.0 - sgn * u * ic)
         for it in range(TOTAL_MAX):
             r = ps + 0.5 * rho * u * u - p
             if abs(r) < TOTAL_TOL:
                 break
-            delta = -r / s
+            delta = -r * i_s
             ps += delta
             if abs(delta) < TOTAL_LIN:
-                da = delta / pa
-                u -= sgn * c / a * da
-                a += da
+                u -= sgn * delta * ic / rho
+                a += delta * ap
                 break
-            a, u, c, pa = _end_state(e, ps, w, a0, b, cmp, kc, sq0, law, rho, p_ref)
-            s = 1.0 - sgn * u / c
+            a, u, c, ap = _end_state(e, ps, w, a0, b, cmp, kc, sq0, law, rho, p_ref)
+            ic = 1.0 / c
+            i_s = 1.0 / (1.0 - sgn * u * ic)
         if e == 1:
-            return a * u, -c / pa, a, p - ps, 1.0 / (s * pa), 1.0 - 1.0 / s
-        return -a * u, -c / pa, a, p - ps, 1.0 / (s * pa), 1.0 - 1.0 / s
+            return a * u, -c * ap, a, p - ps, ap * i_s, 1.0 - i_s
+        return -a * u, -c * ap, a, p - ps, ap * i_s, 1.0 - i_s
     if e == 1:
-        return a * u, (u - c) / pa, a, 0.0, 1.0 / pa, 0.0
-    return -a * u, -(u + c) / pa, a, 0.0, 1.0 / pa, 0.0
+        return a * u, (u - c) * ap, a, 0.0, ap, 0.0
+    return -a * u, -(u + c) * ap, a, 0.0, ap, 0.0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -127,15 +131,15 @@ def _element_flow(dp, r, lh, bq, q_old):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _balance(i, pn, traces, par, kin, law, rho, end_ptr, end_ids, out_of, out_reff, out_pstar,
+def _balance(i, pn, traces, par, kin, law, rho, end_ptr, end_ids, out_of, out_g, out_pstar,
              qin):
     """(the net inflow into node i from its segment ends, outlet and inflow; its derivative
     in P_i) at the node pressures pn (the lumped elements' part: :func:`_solve_nodes`)."""
     f, d = 0.0, 0.0
     if out_of[i] >= 0:
         j = out_of[i]
-        f -= (pn[i] - out_pstar[j]) / out_reff[j]
-        d -= 1.0 / out_reff[j]
+        f -= (pn[i] - out_pstar[j]) * out_g[j]
+        d -= out_g[j]
     f += qin[i]
     for m in range(end_ptr[i], end_ptr[i + 1]):
         k = end_ids[m]
@@ -164,7 +168,7 @@ def _simple_laws(law, rho, nj, w, p, sgn, a0, b, cmp, kc, sq0, pref, tot, kin, q
 
 @njit(cache=True, error_model="numpy")
 def _solve_simple(law, rho, ratio, pn, traces, s_nodes, s_ptr, s_end, sgn, a0, b, cmp, kc, sq0,
-                  pref, tot, kin, kin_old, out_of, out_reff, out_pstar, qin, w, p, q, d,
+                  pref, tot, kin, kin_old, out_of, out_g, out_pstar, qin, w, p, q, d,
                   area_out, flow_out, da, dk, st):
     """Newton on the pressure of every junction of segment ends alone, all of them at once:
     each iteration one flat pass over their ends (:func:`_simple_laws`), then per node its
@@ -193,8 +197,8 @@ def _solve_simple(law, rho, ratio, pn, traces, s_nodes, s_ptr, s_end, sgn, a0, b
             f, dd = qin[i], 0.0
             if out_of[i] >= 0:
                 o = out_of[i]
-                f -= (pn[i] - out_pstar[o]) / out_reff[o]
-                dd -= 1.0 / out_reff[o]
+                f -= (pn[i] - out_pstar[o]) * out_g[o]
+                dd -= out_g[o]
             for j in range(s_ptr[g], s_ptr[g + 1]):
                 f += q[j]
                 dd += d[j]
@@ -217,7 +221,7 @@ def _solve_simple(law, rho, ratio, pn, traces, s_nodes, s_ptr, s_end, sgn, a0, b
 @njit(cache=True, error_model="numpy")
 def _solve_nodes(comp_ptr, comp_nodes, pos, pn, known, traces, ends_c, kin, law, rho,
                  end_ptr, end_ids, el_ptr, el_ids, el_a, el_b, el_r, el_lh, el_bq, el_q,
-                 out_of, out_reff, out_pstar, qin, jac, res):
+                 out_of, out_g, out_pstar, qin, jac, res):
     """Newton on the node pressures of every component (``known[i]``: a node of given
     pressure; ``jac``, ``res``: work arrays of the largest component's size). Returns −1, or a
     node of the component whose Newton did not converge."""
@@ -229,7 +233,7 @@ def _solve_nodes(comp_ptr, comp_nodes, pos, pn, known, traces, ends_c, kin, law,
             done = False
             for it in range(NEWTON_MAX):
                 f, d = _balance(i, pn, traces, ends_c, kin, law, rho, end_ptr, end_ids, out_of,
-                                out_reff, out_pstar, qin)
+                                out_g, out_pstar, qin)
                 step = -f / d
                 pn[i] += step
                 if abs(step) < NEWTON_TOL:
@@ -246,7 +250,7 @@ def _solve_nodes(comp_ptr, comp_nodes, pos, pn, known, traces, ends_c, kin, law,
             for r_ in range(m):
                 i = comp_nodes[lo + r_]
                 f, d = _balance(i, pn, traces, ends_c, kin, law, rho, end_ptr, end_ids, out_of,
-                                out_reff, out_pstar, qin)
+                                out_g, out_pstar, qin)
                 res[r_] = f
                 jac[r_, r_] += d
                 for t in range(el_ptr[i], el_ptr[i + 1]):
@@ -300,31 +304,44 @@ def _gauss(a, x, m):
         x[r] = acc / a[r, r]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _boundaries(dt, w, k0, k1, pn, known, p_row, ptab, q_row, qtab, qin, el_l, el_lh, out_c,
-                out_r1, out_r2, out_pv, out_pc, out_reff, out_pstar):
-    """What the step's end (t + Δt, at the fraction w between the samples k0 and k1) imposes:
-    the known pressures and the inflows (linear between samples), each element's L/Δt, and
-    each Windkessel's implicit law q = (P − P*)/R_eff (R₁ + Δt/C / (1 + Δt/(R₂C)); a
-    resistance R₁ + R₂ without C)."""
-    for i in range(pn.shape[0]):
-        if known[i]:
-            r_ = p_row[i]
-            pn[i] = ptab[r_, k0] + w * (ptab[r_, k1] - ptab[r_, k0])
-        if q_row[i] >= 0:
-            r_ = q_row[i]
-            qin[i] = qtab[r_, k0] + w * (qtab[r_, k1] - qtab[r_, k0])
+@njit(cache=True, error_model="numpy")
+def _step_laws(dt, el_l, el_lh, out_c, out_r1, out_r2, out_pv, out_reff, out_g, out_a, out_b):
+    """What depends on Δt alone (computed when it changes): each element's L/Δt, each
+    Windkessel's implicit law q = (P − P*)/R_eff over the step, R_eff = R₁ + k/m (k = Δt/C,
+    m = 1 + k/R₂), P* = (P_c + k P_v/R₂)/m = a P_c + b; a resistance R₁ + R₂ without C
+    (P* = P_v); g = 1/R_eff."""
     for e in range(el_l.shape[0]):
         el_lh[e] = el_l[e] / dt
     for j in range(out_c.shape[0]):
         if out_c[j] > 0.0:
             kk = dt / out_c[j]
-            mm = 1.0 + kk / out_r2[j]
-            out_reff[j] = out_r1[j] + kk / mm
-            out_pstar[j] = (out_pc[j] + kk * out_pv[j] / out_r2[j]) / mm
+            im = 1.0 / (1.0 + kk / out_r2[j])
+            out_reff[j] = out_r1[j] + kk * im
+            out_a[j] = im
+            out_b[j] = kk * out_pv[j] / out_r2[j] * im
         else:
             out_reff[j] = out_r1[j] + out_r2[j]
-            out_pstar[j] = out_pv[j]
+            out_a[j] = 0.0
+            out_b[j] = out_pv[j]
+        out_g[j] = 1.0 / out_reff[j]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _boundaries(w, k0, k1, pn, p_nodes, p_row, ptab, q_nodes, q_row, qtab, qin, out_pc, out_a,
+                out_b, out_pstar):
+    """What the step's end (t + Δt, at the fraction w between the samples k0 and k1) imposes:
+    the known pressures (p_nodes) and the inflows (q_nodes), linear between samples, and each
+    Windkessel's P* from its compliance pressure (:func:`_step_laws`)."""
+    for m in range(p_nodes.shape[0]):
+        i = p_nodes[m]
+        r_ = p_row[i]
+        pn[i] = ptab[r_, k0] + w * (ptab[r_, k1] - ptab[r_, k0])
+    for m in range(q_nodes.shape[0]):
+        i = q_nodes[m]
+        r_ = q_row[i]
+        qin[i] = qtab[r_, k0] + w * (qtab[r_, k1] - qtab[r_, k0])
+    for j in range(out_pc.shape[0]):
+        out_pstar[j] = out_a[j] * out_pc[j] + out_b[j]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -350,7 +367,7 @@ def _first_guess(dt, dt_old, dt_old2, nodes, pn, p_old, p_old2):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _elements_and_outlets(dt, pn, el_a, el_b, el_r, el_lh, el_bq, el_q, v_el, out_node, out_c,
-                          out_r1, out_reff, out_pstar, out_pc, out_q, v_out):
+                          out_r1, out_reff, out_g, out_pstar, out_pc, out_q, v_out):
     """The lumped elements' and outlets' flows at the new node pressures (their volumes over
     the step by the trapezoid rule), each Windkessel's compliance pressure at t + Δt:
     P* + q Δt/(C (1 + Δt/(R₂C)))."""
@@ -360,7 +377,7 @@ def _elements_and_outlets(dt, pn, el_a, el_b, el_r, el_lh, el_bq, el_q, v_el, ou
         v_el[e] += 0.5 * (el_q[e] + q_new) * dt
         el_q[e] = q_new
     for j in range(out_node.shape[0]):
-        q = (pn[out_node[j]] - out_pstar[j]) / out_reff[j]
+        q = (pn[out_node[j]] - out_pstar[j]) * out_g[j]
         v_out[j] += 0.5 * (out_q[j] + q) * dt
         out_q[j] = q
         if out_c[j] > 0.0:
@@ -391,8 +408,8 @@ def _sample(k, dts, A, Q, lo, n, dx, kr, rho, pn, el_q, out_q, seg_s, node_s, el
 def _interior_and_traces(dt, A, Q, inv, idx, cbn, a0, b, lo, n, dx, g_lo, g_hi, g_tap, par,
                          law, rho, kr, end_at, nb_at, e_old, q_mid0, traces):
     """Steps 1–2: every end's and middle's state at t_n kept (e_old, q_mid0), the interior of
-    every marching group by the Lax–Wendroff sweep, then every end's outgoing invariant
-    traced back along its characteristic from the t_n state."""
+    every marching group by the Lax–Wendroff sweep (which leaves 1/A at t_n in inv), then
+    every end's outgoing invariant traced back along its characteristic from the t_n state."""
     for kk_ in range(end_at.shape[0]):
         e_old[kk_, 0], e_old[kk_, 1] = A[end_at[kk_]], Q[end_at[kk_]]
         e_old[kk_, 2], e_old[kk_, 3] = A[nb_at[kk_]], Q[nb_at[kk_]]
@@ -407,8 +424,8 @@ def _interior_and_traces(dt, A, Q, inv, idx, cbn, a0, b, lo, n, dx, g_lo, g_hi, 
         s = kk_ // 2
         sign = 1.0 if kk_ % 2 == 1 else -1.0
         ae, qe, an, qn = e_old[kk_, 0], e_old[kk_, 1], e_old[kk_, 2], e_old[kk_, 3]
-        traces[kk_] = _trace(ae, qe, 1.0 / ae, math.sqrt(ae), an, qn, 1.0 / an, sign, dt,
-                             dt / dx[s], law, par, kk_ % 2, s, rho, kr)
+        traces[kk_] = _trace(ae, qe, inv[end_at[kk_]], math.sqrt(ae), an, qn, inv[nb_at[kk_]],
+                             sign, dt, dt / dx[s], law, par, kk_ % 2, s, rho, kr)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -472,6 +489,11 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
     for j in range(no):
         out_of[out_node[j]] = j
     out_reff = np.empty(no)
+    out_g = np.empty(no)
+    out_a, out_b = np.empty(no), np.empty(no)
+    p_nodes = np.flatnonzero(known)
+    q_nodes = np.flatnonzero(q_row >= 0)
+    dt_laws = -1.0                              # the Δt of _step_laws' values
     out_pstar = np.empty(no)
     qin = np.zeros(nn)
     el_lh = np.empty(ne)
@@ -536,8 +558,12 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
         w = (t + dt) * i_dts - (k - 1)          # position in the current sample interval
         k0 = (k - 1) % nt
         k1 = k % nt
-        _boundaries(dt, w, k0, k1, pn, known, p_row, ptab, q_row, qtab, qin, el_l, el_lh,
-                    out_c, out_r1, out_r2, out_pv, out_pc, out_reff, out_pstar)
+        if dt != dt_laws:
+            _step_laws(dt, el_l, el_lh, out_c, out_r1, out_r2, out_pv, out_reff, out_g, out_a,
+                       out_b)
+            dt_laws = dt
+        _boundaries(w, k0, k1, pn, p_nodes, p_row, ptab, q_nodes, q_row, qtab, qin, out_pc,
+                    out_a, out_b, out_pstar)
         _interior_and_traces(dt, A, Q, inv, idx, cbn, a0, b, lo, n, dx, g_lo, g_hi, g_tap,
                              par, law, rho, kr, end_at, nb_at, e_old, q_mid0, traces)
         _first_guess(dt, dt_old, dt_old2, all_nodes, pn, p_old, p_old2)
@@ -545,7 +571,7 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
         ratio = dt / dt_old2 if nstep >= 2 else 0.0
         bad = _solve_simple(law, rho, ratio, pn, traces, s_nodes, s_ptr, s_end, s_par[0],
                             s_par[1], s_par[2], s_par[3], s_par[4], s_par[5], s_par[6],
-                            s_par[7], kin_s, kin_s_old, out_of, out_reff, out_pstar, qin, w_s,
+                            s_par[7], kin_s, kin_s_old, out_of, out_g, out_pstar, qin, w_s,
                             p_s, q_s, d_s, a_s, f_s, da_s, dk_s, st_s)
         if bad >= 0:
             status[0], status[1] = BAD_BC, bad
@@ -555,17 +581,17 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
             Q[end_at[s_end[j]]] = f_s[j]
         bad = _solve_nodes(comp_ptr, comp_nodes, pos, pn, known, traces, ends_c, kin, law, rho,
                         end_ptr, end_ids, el_ptr, el_ids, el_a, el_b, el_r, el_lh, el_bq, el_q,
-                        out_of, out_reff, out_pstar, qin, jac, res)
+                        out_of, out_g, out_pstar, qin, jac, res)
         if bad >= 0:
             status[0], status[1] = BAD_BC, bad
             return
         _other_ends(pn, end_node, traces, ends_c, kin, simple_end, end_at, law, rho, A, Q)
         _elements_and_outlets(dt, pn, el_a, el_b, el_r, el_lh, el_bq, el_q, v_el, out_node,
-                              out_c, out_r1, out_reff, out_pstar, out_pc, out_q, v_out)
+                              out_c, out_r1, out_reff, out_g, out_pstar, out_pc, out_q, v_out)
         _volumes(dt, Q, lo, n, e_old, q_mid0, pn, v_seg, p_int)
         if nstep % CHECK_EVERY == 0:
             worst = _node_imbalance(pn, known, end_ptr, end_ids, el_ptr, el_ids, el_a, el_q,
-                                    out_of, out_reff, out_pstar, qin, Q, end_at)
+                                    out_of, out_g, out_pstar, qin, Q, end_at)
             if worst > balance[0]:
                 balance[0] = worst
             for s in range(ns):
@@ -583,7 +609,7 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
 
 
 @njit(cache=True, error_model="numpy")
-def _node_imbalance(pn, known, end_ptr, end_ids, el_ptr, el_ids, el_a, el_q, out_of, out_reff,
+def _node_imbalance(pn, known, end_ptr, end_ids, el_ptr, el_ids, el_a, el_q, out_of, out_g,
                     out_pstar, qin, Q, end_at):
     """The largest |Σ flows into a node| / Σ |flows| over the nodes of unknown pressure, with
     the end nodes', elements' and outlets' flows just set."""
@@ -604,7 +630,7 @@ def _node_imbalance(pn, known, end_ptr, end_ids, el_ptr, el_ids, el_a, el_q, out
             mag += abs(q)
         if out_of[i] >= 0:
             j = out_of[i]
-            q = (pn[i] - out_pstar[j]) / out_reff[j]
+            q = (pn[i] - out_pstar[j]) * out_g[j]
             tot -= q
             mag += abs(q)
         if mag > 0.0 and abs(tot) / mag > worst:
