@@ -148,6 +148,7 @@ class NetworkCoupling:
             ref = self.reference
             dp = net1d.shift_means(mean.pressure - ref.pressure, mean.flow - ref.flow,
                                    mean.outlet_flow - ref.outlet_flow)
+            self.reference = None      # once: the state has the new law's means now
         self.law = (float(np.mean(p_aortic)), bed, len(p_aortic))
         self.cycles_run, self.wall, self.cell_steps, self.steps = 0, 0.0, 0, 0
         prev, change = None, np.inf

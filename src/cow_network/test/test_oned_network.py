@@ -214,3 +214,72 @@ def test_alastruey_bed_compliances_split_each_territory_by_r_cubed():
     cam = NetworkCoupling(model, oned_options({"mode": "network"}))
     with pytest.raises(ContractError, match="outlet_compliance"):
         cam.compliance(model, law)
+
+
+def _node_pressures(sv):
+    """The tube law's pressure (Pa) at every node of the solver's arrays (the paper's law)."""
+    assert sv.law == 0
+    return np.repeat(sv.p_ref, sv.n) + sv.node_b * (sv.A - sv.node_a0)
+
+
+def test_a_shift_of_the_means_moves_every_pressure_and_flow_by_it():
+    """OneDNetwork.shift_means (the warm start under a new bed law): each node's pressure by
+    its ΔP̄, every 1D node's tube-law pressure by ΔP̄ linear between its segment's end nodes',
+    its flow by the segment's ΔQ̄, the outlets' flows by theirs."""
+    nw = network("total")
+    net, sv = nw.net, nw.solver
+    nw.initialize(np.full(len(net.nodes), 90.0), np.zeros(len(net.segments)),
+                  np.zeros(len(net.sinks)), nw.z_c)
+    rng = np.random.default_rng(3)
+    dp = rng.uniform(-5.0, 5.0, len(net.nodes))
+    dq = rng.uniform(-1.0, 1.0, len(net.segments))
+    dq_out = rng.uniform(-0.5, 0.5, len(net.sinks))
+    p0, q0, pn0, out0 = _node_pressures(sv), sv.Q.copy(), nw.pn.copy(), nw.out_q.copy()
+    moved = nw.shift_means(dp, dq, dq_out)
+    assert np.allclose(moved[:len(net.nodes)], dp * MMHG, rtol=0, atol=1e-9)
+    assert np.allclose(nw.pn - pn0, moved, rtol=0, atol=1e-9)
+    p1 = _node_pressures(sv)
+    for j, i in enumerate(nw.seg_1d):
+        sl = sv.segment_slice(j)
+        ends = moved[nw.end_node[2 * j]], moved[nw.end_node[2 * j + 1]]
+        assert np.allclose(p1[sl] - p0[sl], np.linspace(*ends, sv.n[j]), rtol=0, atol=1e-6)
+        assert np.allclose(sv.Q[sl] - q0[sl], dq[i] * 1e-6, rtol=0, atol=1e-18)
+    assert np.allclose(nw.out_q - out0, dq_out * 1e-6, rtol=0, atol=1e-18)
+
+
+def test_the_warm_start_after_a_new_bed_law_is_closer_to_periodic():
+    """NetworkCoupling.cycle after Eq 9's update and a new bed law (every bed 15 % more
+    resistive): the first cycle from the state shifted by the change of the 0D means is
+    several times closer to the new periodic state than the first cycle from the last state as
+    it is (node pressures, relative to the largest), and it gets there in no more cycles."""
+    import dataclasses
+
+    from cow_network.model import BedLaw
+    from cow_network.network_coupling import NetworkCoupling
+
+    net = load_network(default_network_path())
+    beds = outlet_beds([k.territory for k in net.sinks],
+                       [net.terminal_segment(k.node).radius for k in net.sinks])
+    p_ao = PrescribedHeart(None, 1.0, 100).p_ao
+    opts = oned_options({"mode": "network", "dx_max_mm": 2.0, "bed_compliance": "alastruey2007"})
+    first, periodic, cycles = {}, {}, {}
+    for shifted in (True, False):
+        model = NetworkModel(net, [])
+        nc = NetworkCoupling(model, opts)
+        law = BedLaw.fixed(beds.P_v, beds.R_bed0)
+        nc.cycle(model, p_ao, law, model.solve_mean(float(p_ao.mean()), law, nt=100), 1.0)
+        nc.couple(model, 1.0)
+        if not shifted:
+            nc.reference = None
+        law = BedLaw.fixed(beds.P_v, 1.15 * beds.R_bed0)
+        mean = model.solve_mean(float(p_ao.mean()), law, nt=100)
+        nc.opts = dataclasses.replace(opts, cycles_max=1)
+        first[shifted] = nc.cycle(model, p_ao, law, mean, 1.0).pressure
+        nc.opts = opts
+        periodic[shifted] = nc.cycle(model, p_ao, law, mean, 1.0).pressure
+        cycles[shifted] = 1 + nc.cycles_run
+    scale = np.max(np.abs(periodic[True]))
+    assert np.max(np.abs(periodic[True] - periodic[False])) < 1e-3 * scale
+    err = {k: np.max(np.abs(first[k] - periodic[True])) / scale for k in first}
+    assert err[True] < 0.3 * err[False], err
+    assert cycles[True] <= cycles[False], cycles
