@@ -143,9 +143,9 @@ def _balance(i, pn, traces, par, kin, law, rho, end_ptr, end_ids, out_of, out_g,
     f += qin[i]
     for m in range(end_ptr[i], end_ptr[i + 1]):
         k = end_ids[m]
-        q, dq, _, kin[k], _, _ = _end_law(k % 2, pn[i], traces[k], par[k, 0], par[k, 1], par[k, 2],
-                                    par[k, 3], par[k, 4], law, rho, par[k, 5], par[k, 6],
-                                    kin[k])
+        q, dq, _, kin[k], _, _ = _end_law(k % 2, pn[i], traces[k], par[k, 0], par[k, 1],
+                                          par[k, 2], par[k, 3], par[k, 4], law, rho,
+                                          par[k, 5], par[k, 6], kin[k])
         f += q
         d += dq
     return f, d
@@ -435,10 +435,10 @@ def _other_ends(pn, end_node, traces, ends_c, kin, simple_end, end_at, law, rho,
     for kk_ in range(end_at.shape[0]):
         if simple_end[kk_]:
             continue
-        q, _, a, kin[kk_], _, _ = _end_law(kk_ % 2, pn[end_node[kk_]], traces[kk_], ends_c[kk_, 0],
-                                     ends_c[kk_, 1], ends_c[kk_, 2], ends_c[kk_, 3],
-                                     ends_c[kk_, 4], law, rho, ends_c[kk_, 5], ends_c[kk_, 6],
-                                     kin[kk_])
+        q, _, a, kin[kk_], _, _ = _end_law(kk_ % 2, pn[end_node[kk_]], traces[kk_],
+                                           ends_c[kk_, 0], ends_c[kk_, 1], ends_c[kk_, 2],
+                                           ends_c[kk_, 3], ends_c[kk_, 4], law, rho,
+                                           ends_c[kk_, 5], ends_c[kk_, 6], kin[kk_])
         A[end_at[kk_]] = a
         Q[end_at[kk_]] = q if kk_ % 2 == 1 else -q
 
@@ -568,7 +568,7 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
                              par, law, rho, kr, end_at, nb_at, e_old, q_mid0, traces)
         _first_guess(dt, dt_old, dt_old2, all_nodes, pn, p_old, p_old2)
         dt_old2, dt_old = dt_old, dt
-        ratio = dt / dt_old2 if nstep >= 2 else 0.0
+        ratio = dt / dt_old2 if nstep >= 2 else 0.0     # this step over the last
         bad = _solve_simple(law, rho, ratio, pn, traces, s_nodes, s_ptr, s_end, s_par[0],
                             s_par[1], s_par[2], s_par[3], s_par[4], s_par[5], s_par[6],
                             s_par[7], kin_s, kin_s_old, out_of, out_g, out_pstar, qin, w_s,
