@@ -275,7 +275,8 @@ class NetworkCoupling:
                 "history": list(self.history),
                 "previous": None if self.previous is None else
                 {"seg": self.previous.seg},
-                "reference": None if self.reference is None else vars(self.reference)}
+                "reference": None if self.reference is None else vars(self.reference),
+                "last_pressure": None if self.last is None else self.last.pressure_all}
 
     def restore(self, state: dict):
         self.network.restore(state["network"])
@@ -287,6 +288,8 @@ class NetworkCoupling:
         ref = state.get("reference")
         self.reference = None if ref is None else _Means(
             *(np.asarray(ref[k], float) for k in ("pressure", "flow", "outlet_flow")))
+        last = state.get("last_pressure")
+        self.last = None if last is None else _Pressures(np.asarray(last, float))
 
 
 @dataclass
@@ -298,6 +301,14 @@ class _Means:
     pressure: np.ndarray
     flow: np.ndarray
     outlet_flow: np.ndarray
+
+
+@dataclass
+class _Pressures:
+    """The part of a restored last cycle that the compliances' warm start reads: every
+    kernel node's pressure over the cycle, mmHg."""
+
+    pressure_all: np.ndarray
 
 
 @dataclass

@@ -283,3 +283,36 @@ def test_the_warm_start_after_a_new_bed_law_is_closer_to_periodic():
     err = {k: np.max(np.abs(first[k] - periodic[True])) / scale for k in first}
     assert err[True] < 0.3 * err[False], err
     assert cycles[True] <= cycles[False], cycles
+
+
+def test_a_restored_coupling_continues_bit_for_bit(tmp_path):
+    """A checkpoint between outer iterations (NetworkCoupling.state through a checkpoint file,
+    restored into a new coupling of the same model) keeps what the warm start reads — the
+    reference means, the last cycle's pressures: the next cycle under a new bed law is the
+    uninterrupted one's, bit for bit."""
+    from cow_interfaces import checkpoint
+    from cow_network.model import BedLaw
+    from cow_network.network_coupling import NetworkCoupling
+
+    net = load_network(default_network_path())
+    beds = outlet_beds([k.territory for k in net.sinks],
+                       [net.terminal_segment(k.node).radius for k in net.sinks])
+    p_ao = PrescribedHeart(None, 1.0, 100).p_ao
+    opts = oned_options({"mode": "network", "dx_max_mm": 2.0, "bed_compliance": "alastruey2007",
+                         "cycles_max": 2})
+    model = NetworkModel(net, [])
+    nc = NetworkCoupling(model, opts)
+    law = BedLaw.fixed(beds.P_v, beds.R_bed0)
+    nc.cycle(model, p_ao, law, model.solve_mean(float(p_ao.mean()), law, nt=100), 1.0)
+    nc.couple(model, 1.0)
+    assert nc.reference is not None
+    twin = NetworkModel(net, [])
+    twin.resistance = model.resistance.copy()
+    back = NetworkCoupling(twin, opts)
+    path = checkpoint.save(str(tmp_path / "network.npz"), nc.state())
+    back.restore(checkpoint.load(path))
+    law = BedLaw.fixed(beds.P_v, 1.15 * beds.R_bed0)
+    out = [c.cycle(m, p_ao, law, m.solve_mean(float(p_ao.mean()), law, nt=100), 1.0)
+           for c, m in ((nc, model), (back, twin))]
+    assert np.array_equal(out[0].pressure, out[1].pressure)
+    assert np.array_equal(out[0].flow, out[1].flow)
