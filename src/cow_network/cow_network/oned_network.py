@@ -171,7 +171,9 @@ class OneDNetwork:
         distal end, one behind each pressure inlet's R_p), every end's node, the lumped
         elements (R, L, B), the known pressures and inflows. Returns the node index."""
         net, rho = self.net, self.net.density
-        stenosis = {i: (a, b) for i, a, b in model.stenoses}
+        # a 0 % stenosis has no excess (Eq 11–12 at R_s = 0): no element, whose zero resistance
+        # and inertance would join its two nodes with nothing to solve them by
+        stenosis = {i: (a, b) for i, a, b in model.stenoses if a != 0.0 or b != 0.0}
         segs = [net.segments[i] for i in self.seg_1d]
         # nodes: the network's, then one virtual node per stenosed 1D segment's distal end
         self.node_ids = list(net.nodes)

@@ -316,3 +316,22 @@ def test_a_restored_coupling_continues_bit_for_bit(tmp_path):
            for c, m in ((nc, model), (back, twin))]
     assert np.array_equal(out[0].pressure, out[1].pressure)
     assert np.array_equal(out[0].flow, out[1].flow)
+
+
+def test_a_zero_percent_stenosis_is_no_element():
+    """A 0 % stenosis (Eq 11–12's excess vanishes) adds no lumped element — one of zero
+    resistance and inertance would leave its two nodes singular (it failed in cycle 1) — and
+    the network runs as without it, bit for bit; a 50 % one is an element at the segment's
+    end."""
+    from cow_network.stenosis import Stenosis
+
+    net = load_network(default_network_path())
+    cycles = {}
+    for sev in (None, 0.0, 50.0):
+        stenoses = [] if sev is None else [Stenosis("RICA", sev, 5e-3)]
+        nw = OneDNetwork(NetworkModel(net, stenoses), oned_options(
+            {"mode": "network", "junction": "total", "dx_max_mm": 2.0}))
+        assert nw.n_stenosis_elements == (1 if sev else 0)
+        cycles[sev] = run(nw, cycles=1)
+    assert np.array_equal(cycles[0.0].seg, cycles[None].seg)
+    assert not np.array_equal(cycles[50.0].seg, cycles[None].seg)
