@@ -284,12 +284,12 @@ class NetworkCoupling:
         self.outer = int(state["outer"])
         self.history = list(state["history"])
         prev = state["previous"]
-        self.previous = None if prev is None else _Seg(np.asarray(prev["seg"]))
+        self.previous = None if prev is None else _Restored(seg=np.asarray(prev["seg"]))
         ref = state.get("reference")
         self.reference = None if ref is None else _Means(
             *(np.asarray(ref[k], float) for k in ("pressure", "flow", "outlet_flow")))
         last = state.get("last_pressure")
-        self.last = None if last is None else _Pressures(np.asarray(last, float))
+        self.last = None if last is None else _Restored(pressure_all=np.asarray(last, float))
 
 
 @dataclass
@@ -304,18 +304,13 @@ class _Means:
 
 
 @dataclass
-class _Pressures:
-    """The part of a restored last cycle that the compliances' warm start reads: every
-    kernel node's pressure over the cycle, mmHg."""
+class _Restored:
+    """What a checkpoint keeps of a network cycle: the segments' samples Eq 10 compares (of the
+    previous outer iteration's last cycle) or every kernel node's pressure over the cycle, mmHg,
+    that the compliances' warm start reads (of the last cycle run)."""
 
-    pressure_all: np.ndarray
-
-
-@dataclass
-class _Seg:
-    """The part of a restored cycle that Eq 10 compares."""
-
-    seg: np.ndarray
+    seg: np.ndarray | None = None
+    pressure_all: np.ndarray | None = None
 
 
 def periodic_change(a, b) -> float:

@@ -524,9 +524,10 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
     w_s, p_s, q_s, d_s = np.empty(nj), np.empty(nj), np.empty(nj), np.empty(nj)
     a_s, f_s, da_s, dk_s = np.empty(nj), np.empty(nj), np.empty(nj), np.empty(nj)
     st_s = np.empty(s_nodes.shape[0])
-    kin_s_old = np.zeros(nj)
     kin_s = np.zeros(nj)                        # kinetic pressures ρu²/2 of the ends (the
     kin = np.zeros(ends)                        # total-pressure Newton's first guess)
+    kin_s_old = np.zeros(nj)                    # the junctions' of the step before (their
+                                                # extrapolation)
     simple_end = np.zeros(ends, np.bool_)
     for j in range(nj):
         simple_end[s_end[j]] = True

@@ -247,6 +247,37 @@ def test_a_shift_of_the_means_moves_every_pressure_and_flow_by_it():
     assert np.allclose(nw.out_q - out0, dq_out * 1e-6, rtol=0, atol=1e-18)
 
 
+class _Beds:
+    """The default network's beds as fixed laws (Table A2), and the root's P_ao(t): one outer
+    iteration of NetworkCoupling (its cycles, Eq 9's update) under the resting beds, then
+    ``mean(factor)``: the 0D means of the beds ``factor`` times as resistive."""
+
+    def __init__(self):
+        self.net = load_network(default_network_path())
+        self.beds = outlet_beds([k.territory for k in self.net.sinks],
+                                [self.net.terminal_segment(k.node).radius
+                                 for k in self.net.sinks])
+        self.p_ao = PrescribedHeart(None, 1.0, 100).p_ao
+
+    def law(self, factor=1.0):
+        from cow_network.model import BedLaw
+
+        return BedLaw.fixed(self.beds.P_v, factor * self.beds.R_bed0)
+
+    def mean(self, model, law):
+        return model.solve_mean(float(self.p_ao.mean()), law, nt=100)
+
+    def coupled_once(self, opts):
+        from cow_network.network_coupling import NetworkCoupling
+
+        model = NetworkModel(self.net, [])
+        nc = NetworkCoupling(model, opts)
+        law = self.law()
+        nc.cycle(model, self.p_ao, law, self.mean(model, law), 1.0)
+        nc.couple(model, 1.0)
+        return model, nc
+
+
 def test_the_warm_start_after_a_new_bed_law_is_closer_to_periodic():
     """NetworkCoupling.cycle after Eq 9's update and a new bed law (every bed 15 % more
     resistive): the first cycle from the state shifted by the change of the 0D means is
@@ -254,29 +285,19 @@ def test_the_warm_start_after_a_new_bed_law_is_closer_to_periodic():
     it is (node pressures, relative to the largest), and it gets there in no more cycles."""
     import dataclasses
 
-    from cow_network.model import BedLaw
-    from cow_network.network_coupling import NetworkCoupling
-
-    net = load_network(default_network_path())
-    beds = outlet_beds([k.territory for k in net.sinks],
-                       [net.terminal_segment(k.node).radius for k in net.sinks])
-    p_ao = PrescribedHeart(None, 1.0, 100).p_ao
+    b = _Beds()
     opts = oned_options({"mode": "network", "dx_max_mm": 2.0, "bed_compliance": "alastruey2007"})
     first, periodic, cycles = {}, {}, {}
     for shifted in (True, False):
-        model = NetworkModel(net, [])
-        nc = NetworkCoupling(model, opts)
-        law = BedLaw.fixed(beds.P_v, beds.R_bed0)
-        nc.cycle(model, p_ao, law, model.solve_mean(float(p_ao.mean()), law, nt=100), 1.0)
-        nc.couple(model, 1.0)
+        model, nc = b.coupled_once(opts)
         if not shifted:
             nc.reference = None
-        law = BedLaw.fixed(beds.P_v, 1.15 * beds.R_bed0)
-        mean = model.solve_mean(float(p_ao.mean()), law, nt=100)
+        law = b.law(1.15)
+        mean = b.mean(model, law)
         nc.opts = dataclasses.replace(opts, cycles_max=1)
-        first[shifted] = nc.cycle(model, p_ao, law, mean, 1.0).pressure
+        first[shifted] = nc.cycle(model, b.p_ao, law, mean, 1.0).pressure
         nc.opts = opts
-        periodic[shifted] = nc.cycle(model, p_ao, law, mean, 1.0).pressure
+        periodic[shifted] = nc.cycle(model, b.p_ao, law, mean, 1.0).pressure
         cycles[shifted] = 1 + nc.cycles_run
     scale = np.max(np.abs(periodic[True]))
     assert np.max(np.abs(periodic[True] - periodic[False])) < 1e-3 * scale
@@ -291,29 +312,20 @@ def test_a_restored_coupling_continues_bit_for_bit(tmp_path):
     reference means, the last cycle's pressures: the next cycle under a new bed law is the
     uninterrupted one's, bit for bit."""
     from cow_interfaces import checkpoint
-    from cow_network.model import BedLaw
     from cow_network.network_coupling import NetworkCoupling
 
-    net = load_network(default_network_path())
-    beds = outlet_beds([k.territory for k in net.sinks],
-                       [net.terminal_segment(k.node).radius for k in net.sinks])
-    p_ao = PrescribedHeart(None, 1.0, 100).p_ao
+    b = _Beds()
     opts = oned_options({"mode": "network", "dx_max_mm": 2.0, "bed_compliance": "alastruey2007",
                          "cycles_max": 2})
-    model = NetworkModel(net, [])
-    nc = NetworkCoupling(model, opts)
-    law = BedLaw.fixed(beds.P_v, beds.R_bed0)
-    nc.cycle(model, p_ao, law, model.solve_mean(float(p_ao.mean()), law, nt=100), 1.0)
-    nc.couple(model, 1.0)
+    model, nc = b.coupled_once(opts)
     assert nc.reference is not None
-    twin = NetworkModel(net, [])
+    twin = NetworkModel(b.net, [])
     twin.resistance = model.resistance.copy()
     back = NetworkCoupling(twin, opts)
     path = checkpoint.save(str(tmp_path / "network.npz"), nc.state())
     back.restore(checkpoint.load(path))
-    law = BedLaw.fixed(beds.P_v, 1.15 * beds.R_bed0)
-    out = [c.cycle(m, p_ao, law, m.solve_mean(float(p_ao.mean()), law, nt=100), 1.0)
-           for c, m in ((nc, model), (back, twin))]
+    law = b.law(1.15)
+    out = [c.cycle(m, b.p_ao, law, b.mean(m, law), 1.0) for c, m in ((nc, model), (back, twin))]
     assert np.array_equal(out[0].pressure, out[1].pressure)
     assert np.array_equal(out[0].flow, out[1].flow)
 
