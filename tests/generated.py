@@ -36,6 +36,23 @@ def tapered(ratio=3.0, seed=1, doc=None) -> dict:
     return doc
 
 
+def shrunk(seed=225207, ratio=2.75, doc=None) -> dict:
+    """Every 1D segment tapered by up to ``ratio`` (:func:`tapered`), then its length scaled by
+    a factor drawn log-uniformly in [0.05, 2] (at least 0.3 mm) and its radii by one in
+    [0.3, 1] (at least 0.3 mm): short, thin, steep tapers side by side, a third of them
+    lumped. The default draw failed in cycle 1 of the coupled network before its tapered
+    ends traced their invariants at the neighbour's total pressure (docs/model.md)."""
+    doc = tapered(ratio, seed, doc)
+    rng = np.random.default_rng(seed)
+    for s in one_d(doc):
+        s["length"] = max(0.3, s["length"] * float(np.exp(rng.uniform(np.log(0.05),
+                                                                        np.log(2.0)))))
+        s["radii"][-1][0] = s["length"]
+        g = float(np.exp(rng.uniform(np.log(0.3), 0.0)))
+        s["radii"] = [[x, max(0.3, y * g)] for x, y in s["radii"]]
+    return doc
+
+
 def _communicating(field, value, doc=None) -> dict:
     """The communicating arteries with ``field`` (mm) set to ``value``."""
     doc = copy.deepcopy(doc or default_doc())
@@ -73,5 +90,5 @@ def reversed_centerlines(doc=None, labels=CIRCLE) -> dict:
     return doc
 
 
-KINDS = {"tapered": tapered, "short": short, "thin": thin,
+KINDS = {"tapered": tapered, "short": short, "thin": thin, "shrunk": shrunk,
          "reversed": lambda: reversed_centerlines(tapered(1.5, 2))}

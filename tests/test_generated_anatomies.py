@@ -1,7 +1,7 @@
 """Any anatomy that validates runs the full model in both 1D modes (issue 30.3): the default
 network tapered by up to 3× along every 1D segment (widening and narrowing along the flow),
 communicating arteries shorter than one cell or 0.3 mm in radius, the Circle's centerlines
-reversed. Closed-loop heart, CAM on, 1D on at Δx ≤ 2 mm (half the default's cells: the
+reversed, every 1D segment shortened, thinned and tapered at random. Closed-loop heart, CAM on, 1D on at Δx ≤ 2 mm (half the default's cells: the
 suite's time; the anatomies are what is tested); what the coupled network lumps it says before
 the run starts."""
 import pytest
@@ -68,3 +68,32 @@ def test_reversed_centerlines_give_the_same_flows(mode):
     for lab, v in forward.summary["vessels"].items():
         assert back.summary["vessels"][lab]["mean_flow_ml_s"] == pytest.approx(
             v["mean_flow_ml_s"], rel=1e-4, abs=1e-6), lab
+
+
+def test_a_shrunk_anatomy_runs_in_both_couplings(capsys):
+    """Every 1D segment of the default network shortened (×0.05–2), thinned (×0.3–1, radii ≥
+    0.3 mm) and tapered by up to 2.75× (generated.shrunk): 27 of its segments lumped, the
+    rest short steep tapers side by side. The coupled network ran away in cycle 1 ('segment
+    LMabb: non-positive area') until the tapered ends traced their invariants at the
+    neighbour's total pressure; now both couplings converge, their cycle means agree (the
+    network's are what the 0D surrogate solves with its secant resistances), and the coupled
+    one is a pulse wave. The anatomy is so thin that the CAM cannot restore the flows: a
+    total of 4.6 mL/s, not the 9–12 of check_physics."""
+    doc = generated.shrunk()
+    seg, net = simulate(doc, "segments"), simulate(doc, "network", quiet=False)
+    for res, mode in ((seg, "segments"), (net, "network")):
+        assert res.status == "converged", res.message
+        assert res.summary["mass_residual"] < (1e-9 if mode == "segments" else 2e-3)
+    notes = [line for line in capsys.readouterr().err.splitlines()
+             if line.startswith("cow: note: ")]
+    assert len(net.notes) == len(notes) > 10
+    assert all("oned.mode network: segment" in n for n in net.notes)
+    for v in INFLOW:
+        a = seg.summary["vessels"][v]["mean_flow_ml_s"]
+        assert a > 0.1, v
+        assert net.summary["vessels"][v]["mean_flow_ml_s"] == pytest.approx(a, rel=0.03), v
+    assert net.summary["total_cerebral_flow_ml_s"] == pytest.approx(
+        seg.summary["total_cerebral_flow_ml_s"], rel=0.02)
+    wf = net.summary["waveforms"]
+    assert wf["RCCA"]["transit_time_s"] < wf["RMCA"]["transit_time_s"]
+    assert wf["RMCA"]["pi"] > 0.2

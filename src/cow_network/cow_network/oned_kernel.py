@@ -30,7 +30,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from cow_network.tube_law import area, area_c, compliance, phi, pressure, wave_speed
+from cow_network.tube_law import area, area_c, compliance, dpda, phi, pressure, wave_speed
 
 P_TYPE, Q_TYPE, WK_TYPE = 0, 1, 2
 #: Newton iterations of a flow boundary's area (:func:`_solve_area`) before the bracketed solve
@@ -45,6 +45,11 @@ END = (E_A0, E_B, E_CMP, E_KC, E_SQ0, N_A0, N_B) = tuple(range(7))
 # a change would differ from later ones and from --single-process. No measurable speed cost
 # (measured side by side before the step was inlined: 2.53x real time on one core either way).
 FAST = False
+#: the tapered ends' mapping of the neighbour to the end's tube (:func:`_trace`): Newton from
+#: the area at the same static pressure, which is off by the kinetic pressure's change over one
+#: cell; relative to |P + ρu²/2| + 1 Pa
+TRACE_MAP_MAX = 6
+TRACE_MAP_TOL = 1e-12
 CHECK_EVERY = 16        # steps between wave-speed scans and NaN/area checks
 
 
@@ -73,27 +78,30 @@ def _lw_sweep(a, q, inv, idx, cbn, a0, b, taper, dt, kr, rho, law):
     characteristic traces use it). Indices start at 0 (views): no negative-index handling.
 
     ``taper`` (a tapered segment among them: A₀ = a0 and β = b vary from node to node): the
-    momentum equation is stepped in the form Eq 8 is written in, with the pressure gradient
-    (A/ρ) ∂P/∂x instead of ∂B/∂x — B(A) = ∫A dP/dA dA/ρ is the pressure force only where A₀
-    and β are constant; with them varying the conservative form needs a source for their
-    x-dependence, and its discrete imbalance drives a flow through a tube at rest:
+    momentum equation is stepped with the pressure gradient instead of ∂B/∂x — B(A) = ∫A dP/dA
+    dA/ρ is the pressure force only where A₀ and β are constant; with them varying the
+    conservative form needs a source for their x-dependence, and its discrete imbalance drives
+    a flow through a tube at rest. With ∂(Q²/A)/∂x = u ∂Q/∂x + A ∂(u²/2)/∂x, Eq 8 is
+    ∂Q/∂t + u ∂Q/∂x + A ∂H/∂x = −K_R Q/A, H = P/ρ + u²/2:
 
-        Q*_{i+½} = ½(Q_i + Q_{i+1}) − Δt/(2Δx) [Q²/A]_i^{i+1} − Δt/(2ρΔx) Ā P|_i^{i+1} + …
-        Q_i ← Q_i − Δt/Δx [Q²/A*]_{i−½}^{i+½} − Δt/(ρΔx) Ā* P*|_{i−½}^{i+½} + …
+        Q*_{i+½} = ½(Q_i + Q_{i+1}) − Δt/(2Δx) (ū Q|_i^{i+1} + Ā H|_i^{i+1}) + …
+        Q_i ← Q_i − Δt/Δx (ū* Q*|_{i−½}^{i+½} + Ā* H*|_{i−½}^{i+½}) + …
 
-    (Ā the mean of the two areas, P* the tube law at the half node with the mean A₀ and the
-    harmonic mean β: at rest, P uniform, the law-0 half-node pressure is exactly the nodes'),
-    so a uniform pressure drives no flow. The uniform case keeps the conservative form, its
-    arithmetic unchanged."""
+    (ū, Ā the means of the two nodes', H* from the tube law at the half node with the mean A₀
+    and the harmonic mean β: at rest, P uniform, the law-0 half-node pressure is exactly the
+    nodes'), so a uniform pressure drives no flow, and in steady flow H falls by the friction
+    alone — stepping [Q²/A] and Ā P| apart left a discrete Bernoulli deficit, a pump ∝ Q² in a
+    short steep nozzle (docs/model.md, tapered segments). The uniform case keeps the
+    conservative form, its arithmetic unchanged."""
     qd = 0.25 * dt * kr
     fd = 0.5 * dt * kr
     ir = 1.0 / rho
     a1 = a[0]
     q1 = q[0]
     i1, f1, s1 = _node_flux(law, cbn[0], a1, q1)
-    p1 = pressure(law, a1, a0[0], b[0], 0.0) if taper else 0.0
+    h1 = pressure(law, a1, a0[0], b[0], 0.0) * ir + 0.5 * s1 * s1 if taper else 0.0
     inv[0] = i1
-    qm = fm = sm = am = pm = 0.0             # Q*, F*₂, Q*/A*, A*, P* at the previous half node
+    qm = fm = sm = am = hm = 0.0             # Q*, F*₂, Q*/A*, A*, H* at the previous half node
     for i in range(a.shape[0] - 1):
         r = dt * idx[i]
         hr = 0.5 * r
@@ -103,17 +111,18 @@ def _lw_sweep(a, q, inv, idx, cbn, a0, b, taper, dt, kr, rho, law):
         inv[i + 1] = i2
         ah = 0.5 * (a1 + a2) - hr * (q2 - q1)
         if taper:
-            p2 = pressure(law, a2, a0[i + 1], b[i + 1], 0.0)
-            qh = (0.5 * (q1 + q2) - hr * (q2 * q2 * i2 - q1 * q1 * i1)
-                  - hr * ir * 0.5 * (a1 + a2) * (p2 - p1) - qd * (s1 + s2))
+            h2 = pressure(law, a2, a0[i + 1], b[i + 1], 0.0) * ir + 0.5 * s2 * s2
+            qh = (0.5 * (q1 + q2) - hr * (0.5 * (s1 + s2) * (q2 - q1) + 0.5 * (a1 + a2) * (h2 - h1))
+                  - qd * (s1 + s2))
             bh = 2.0 / (1.0 / b[i] + 1.0 / b[i + 1])
-            ph = pressure(law, ah, 0.5 * (a0[i] + a0[i + 1]), bh, 0.0)
-            fh, sh = qh * qh / ah, qh / ah
+            sh = qh / ah
+            hh = pressure(law, ah, 0.5 * (a0[i] + a0[i + 1]), bh, 0.0) * ir + 0.5 * sh * sh
+            fh = 0.0
             if i > 0:
                 a[i] = a1 - r * (qh - qm)
-                q[i] = q1 + (-r * (fh - fm) - r * ir * 0.5 * (am + ah) * (ph - pm)
+                q[i] = q1 + (-r * (0.5 * (sm + sh) * (qh - qm) + 0.5 * (am + ah) * (hh - hm))
                              - fd * (sm + sh))
-            am, pm, p1 = ah, ph, p2
+            am, hm, h1 = ah, hh, h2
         else:
             qh = 0.5 * (q1 + q2) - hr * (f2 - f1) - qd * (s1 + s2)
             _, fh, sh = _node_flux(law, cbn[i], ah, qh)
@@ -141,16 +150,33 @@ def _trace(a_e, q_e, i0, s0, a_n, q_n, i1, sign, dt, r, law, par, e, j, rho, kr)
     the inlet: W₂ = u − Φ; +1 at the outlet: W₁ = u + Φ), plus the friction acting along the
     characteristic, dW/dt = −K_R u/A. r = Δt/Δx. par[:, e, j]: the tube-law parameters of the
     end node and its neighbour (rows :data:`END`). Where a taper gives the neighbour other ones,
-    state is mapped to the end's tube at the same pressure and flow (the area its pressure has
-    under the end node's law, u = Q over that area): Φ and u = Q/A depend on x through A₀
-    and β, and a tube at rest, or in steady flow, must trace the end's own W."""
+    its state is mapped to the end's tube at the same total pressure P + ρu²/2 and flow (Newton
+    on the end's law from the area at the same static pressure; d/dA = ρ(c² − u²)/A > 0 on
+    the subcritical branch): Φ and u = Q/A depend on x through A₀ and β, and a tube at rest,
+    or in steady (inviscid) flow, which keeps Q and P + ρu²/2 along the taper, must trace the
+    end's own W. At the same static pressure instead, a steady nozzle's end traced an invariant
+    off by the Bernoulli drop over one cell: a pump ∝ Q²."""
     u0 = q_e * i0
     u1 = q_n * i1
     a0, b, kc, sq0 = par[E_A0, e, j], par[E_B, e, j], par[E_KC, e, j], par[E_SQ0, e, j]
     c0, f0 = _c_phi(law, a_e, s0, a0, b, rho, kc, sq0)
     a0n, bn = par[N_A0, e, j], par[N_B, e, j]
     if a0n != a0 or bn != b:
-        a_n = area(law, pressure(law, a_n, a0n, bn, 0.0), a0, b, 0.0)
+        p_n = pressure(law, a_n, a0n, bn, 0.0)
+        h = p_n + 0.5 * rho * u1 * u1
+        x = area(law, p_n, a0, b, 0.0)
+        for it in range(TRACE_MAP_MAX):
+            ix = 1.0 / x
+            uu = q_n * ix
+            res = pressure(law, x, a0, b, 0.0) + 0.5 * rho * uu * uu - h
+            d_res = dpda(law, x, a0, b) - rho * uu * uu * ix
+            if abs(res) < TRACE_MAP_TOL * (abs(h) + 1.0) or not d_res > 0.0:
+                break
+            x_new = x - res / d_res
+            if not x_new > 0.0:
+                break
+            x = x_new
+        a_n = x
         i1 = 1.0 / a_n
         u1 = q_n * i1
     _, f1 = _c_phi(law, a_n, math.sqrt(a_n), a0, b, rho, kc, sq0)

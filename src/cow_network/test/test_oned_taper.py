@@ -75,6 +75,28 @@ def test_steady_flow_through_a_taper(law):
     assert q * r_eq1 == pytest.approx(dp, rel=2e-2)        # the convective term: 1.1 %
 
 
+@pytest.mark.parametrize("dp,tol", [(5.0, 0.01), (20.0, 0.03)])
+def test_steady_flow_through_a_short_steep_nozzle(dp, tol):
+    """A 3.8 mm segment narrowing from 0.63 to 0.31 mm in four cells (4.8°, below
+    oned.taper_max_angle_deg), where the convective ρQ²/2 (1/A_out² − 1/A_in²) is 48–71 % of
+    the drop: the steady flow balances the drop (to 0.2 and 2.4 %). Before the tapered ends
+    traced their invariant at the neighbour's total pressure, and the sweep stepped the
+    momentum with the gradient of P/ρ + u²/2, the balance was 1.20 and 1.31 of the drop: a
+    spurious pump ∝ Q² that made a coupled network of such segments run away in cycle 1."""
+    r_in, r_out, length = 0.63e-3, 0.31e-3, 3.8e-3
+    r = 0.5 * (r_in + r_out)
+    s = OneDSolver([length], [r], [E], [0.1 * r], RHO, MU, "paper", dx_max=1e-3, min_cells=2,
+                   cfl=0.9, tapers=[[(0.0, r_in), (length, r_out)]])
+    assert s.n[0] == 5
+    cyc = settle(s, 12000.0 + dp * MMHG_PA / 2, 12000.0 - dp * MMHG_PA / 2, 20, period=0.2)
+    q = cyc.q_mid[0, -1]
+    assert np.allclose(cyc.q_in[0], q, rtol=1e-6) and np.allclose(cyc.q_out[0], q, rtol=1e-6)
+    a_in, a_out = s.A[s.lo[0]], s.A[s.lo[0] + s.n[0] - 1]
+    kinetic = 0.5 * RHO * q * q * (1 / a_out ** 2 - 1 / a_in ** 2)
+    assert kinetic > 0.4 * dp * MMHG_PA
+    assert q * cyc.r_eff[0] + kinetic == pytest.approx(dp * MMHG_PA, rel=tol)
+
+
 def test_a_taper_of_equal_radii_is_the_uniform_segment():
     """A 'taper' of equal radii takes the pressure-gradient path of the sweep; it is the
     conservative path's uniform segment up to rounding of the same discretisation."""
