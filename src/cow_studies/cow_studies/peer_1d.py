@@ -30,9 +30,18 @@ What is matched (svOneDSolver's input, CGS units):
   0), the initial state A = A₀, Q = 0.
 
 svOneDSolver runs a fixed number of cycles (``--cycles``) at a fixed step (``--dt``, 0.5 ms: 1 ms
-is 0.7 % of the pulse pressure from 0.25 ms, 0.5 ms 0.25 %; 0.1 ms diverges with its
-stabilisation); its last cycle is compared, and its change from the one before is reported.
-cowsim runs until its estimated distance from the periodic state is below 10⁻⁶.
+is 0.7 % of the pulse pressure from 0.25 ms, 0.5 ms 0.25 %; on the Circle of Willis 0.25 ms
+diverges with its stabilisation); its last cycle is compared, and its change from the one
+before is reported. cowsim runs until its estimated distance from the periodic state is below
+10⁻⁶.
+
+svOneDSolver's own step error is of the size of the differences: its time stepping is first
+order (the common carotid's differences from 0.25 ms: 0.7 % at 1 ms, 0.25 % at 0.5 ms, ratio
+2.8 against 3 for first order and 5 for second). ``--extrapolate`` runs it a second time at
+2Δt and also compares cowsim with the first-order (Richardson) extrapolation to Δt → 0,
+P₀ ≈ 2 P(Δt) − P(2Δt), the same for Q; the peer's own change from 2Δt to Δt is reported. A run
+whose directory already holds the same input file and its outputs (``wall_s`` beside them) is
+reused, not run again: the peer takes 10–40 minutes a case.
 """
 from __future__ import annotations
 
@@ -175,11 +184,35 @@ def sv_input(case, dt, cycles, save_every, dx=1e-3, exponent=2.0) -> tuple:
     return "\n".join(lines), seg_id
 
 
+def _reusable(out_dir, path, text, case) -> float | None:
+    """The recorded wall time of an earlier run in ``out_dir`` of the same input file whose
+    outputs are all there, else None."""
+    try:
+        with open(path) as f:
+            same = f.read() == text
+        with open(os.path.join(out_dir, "wall_s")) as f:
+            wall = float(f.read())
+    except (OSError, ValueError):
+        return None
+    n_seg = len(case.vessels)
+    done = all(os.path.exists(os.path.join(out_dir, f"{case.name}_S{k}_{kind}.dat"))
+               for k in range(n_seg) for kind in ("pressure", "flow"))
+    return wall if same and done else None
+
+
 def run_sv(binary, case, out_dir, dt, cycles, save_every, dx=1e-3):
-    """Write the input, run svOneDSolver in ``out_dir``, return (its seg ids, wall s)."""
+    """Write the input, run svOneDSolver in ``out_dir`` (or reuse an earlier run of the same
+    input there), return (its seg ids, wall s)."""
     os.makedirs(out_dir, exist_ok=True)
     text, seg_id = sv_input(case, dt, cycles, save_every, dx)
     path = os.path.join(out_dir, f"{case.name}.in")
+    wall = _reusable(out_dir, path, text, case)
+    if wall is not None:
+        sys.stderr.write(f"[peer_1d] {out_dir}: the same input was run already; reused\n")
+        return seg_id, wall
+    stamp = os.path.join(out_dir, "wall_s")
+    if os.path.exists(stamp):                   # written again when this run completes
+        os.remove(stamp)
     with open(path, "w") as f:
         f.write(text)
     t0 = time.perf_counter()
@@ -192,6 +225,8 @@ def run_sv(binary, case, out_dir, dt, cycles, save_every, dx=1e-3):
         tail = proc.stdout.strip().splitlines()[-1:] or ["(no output)"]
         raise ConfigError(f"svOneDSolver {binary}: exit {proc.returncode} on {path}: "
                           f"{tail[0]}")
+    with open(stamp, "w") as f:
+        f.write(f"{wall!r}\n")
     return seg_id, wall
 
 
@@ -219,17 +254,27 @@ def resample(y, n):
     return np.interp(x, np.arange(m + 1), np.append(y, y[0]))
 
 
+def _pct(a, b, scale) -> float:
+    """max |a − b| as a percentage of scale."""
+    return 100.0 * float(np.max(np.abs(a - b))) / scale
+
+
 def compare(name, binary, out_dir, dt=5e-4, cycles=12, save_every=2, dx=1e-3, sv_dx=2e-3,
-            nt=1000, progress=None):
-    """Run one case in both solvers; the rows of the table (module docstring)."""
+            nt=1000, progress=None, extrapolate=False):
+    """Run one case in both solvers (and svOneDSolver again at 2Δt with ``extrapolate``); the
+    rows of the table (module docstring)."""
     path = case_path(name)
     case = load_case(path)
     t0 = time.perf_counter()
     ours = run_case(path, nt=nt, dx_max=dx, progress=progress)
     ours_wall = time.perf_counter() - t0
-    seg_id, sv_wall = run_sv(binary, case, os.path.join(out_dir, name), dt, cycles,
-                             save_every, sv_dx)
-    per_cycle = int(round(case.period / dt / save_every))
+    runs = [(os.path.join(out_dir, name), dt, save_every)]
+    if extrapolate:                   # the same output interval at twice the step
+        runs.append((os.path.join(out_dir, f"{name}_2dt"), 2.0 * dt, max(1, save_every // 2)))
+    walls = []
+    for run_dir, step, every in runs:
+        seg_id, wall = run_sv(binary, case, run_dir, step, cycles, every, sv_dx)
+        walls.append(wall)
     labels = [str(v["label"]) for v in case.vessels]
     rows, changes = [], []
     for site in SITES.get(name, labels[:5]):
@@ -237,24 +282,45 @@ def compare(name, binary, out_dir, dt=5e-4, cycles=12, save_every=2, dx=1e-3, sv
             raise ConfigError(f"peer_1d: case {name}: no vessel {site!r}")
         i = labels.index(site)
         j = ours.segments.index(site)
-        p_sv, q_sv, change = read_sv_site(os.path.join(out_dir, name), case, seg_id[i],
-                                          float(ours.mid_fraction[j]), per_cycle)
-        changes.append(change)
-        p_sv, q_sv = resample(p_sv, nt), resample(q_sv, nt)
+        sv = []
+        for run_dir, step, every in runs:
+            p_sv, q_sv, change = read_sv_site(run_dir, case, seg_id[i],
+                                              float(ours.mid_fraction[j]),
+                                              int(round(case.period / step / every)))
+            if not sv:
+                changes.append(change)
+            sv.append((resample(p_sv, nt), resample(q_sv, nt)))
+        (p_sv, q_sv) = sv[0]
         p, q = ours.mid_pressure_mmhg[j], ours.mid_flow_ml_s[j]
+        pulse, span = float(np.ptp(p_sv)), float(np.ptp(q_sv))
         dp, dq = float(np.max(np.abs(p - p_sv))), float(np.max(np.abs(q - q_sv)))
-        rows.append({"vessel": site, "P_mean": [float(p.mean()), float(p_sv.mean())],
-                     "P_max": [float(p.max()), float(p_sv.max())],
-                     "P_min": [float(p.min()), float(p_sv.min())],
-                     "Q_mean": [float(q.mean()), float(q_sv.mean())],
-                     "Q_max": [float(q.max()), float(q_sv.max())],
-                     "dP_max_mmHg": dp, "dP_pct_pulse": 100.0 * dp / float(np.ptp(p_sv)),
-                     "dQ_max_ml_s": dq, "dQ_pct_range": 100.0 * dq / float(np.ptp(q_sv))})
+        row = {"vessel": site, "P_mean": [float(p.mean()), float(p_sv.mean())],
+               "P_max": [float(p.max()), float(p_sv.max())],
+               "P_min": [float(p.min()), float(p_sv.min())],
+               "Q_mean": [float(q.mean()), float(q_sv.mean())],
+               "Q_max": [float(q.max()), float(q_sv.max())],
+               "dP_max_mmHg": dp, "dP_pct_pulse": 100.0 * dp / pulse,
+               "dQ_max_ml_s": dq, "dQ_pct_range": 100.0 * dq / span}
+        if extrapolate:
+            (p2, q2) = sv[1]
+            row.update({"sv_step_dP_pct_pulse": _pct(p_sv, p2, pulse),
+                        "sv_step_dQ_pct_range": _pct(q_sv, q2, span),
+                        "dP_pct_pulse_extrapolated": _pct(p, 2.0 * p_sv - p2, pulse),
+                        "dQ_pct_range_extrapolated": _pct(q, 2.0 * q_sv - q2, span)})
+        rows.append(row)
     return {"case": name, "cells": ours.cells, "cowsim_cycles": ours.cycles,
             "cowsim_wall_s": ours_wall, "cowsim_kernel_s": ours.wall_s,
-            "svonedsolver_cycles": cycles, "svonedsolver_wall_s": sv_wall,
+            "svonedsolver_cycles": cycles, "svonedsolver_wall_s": walls[0],
             "svonedsolver_dt_s": dt, "svonedsolver_last_change": max(changes),
-            "speedup": sv_wall / ours_wall, "rows": rows}
+            "svonedsolver_2dt_wall_s": walls[1] if extrapolate else None,
+            "speedup": walls[0] / ours_wall, "rows": rows}
+
+
+#: the columns of an extrapolated comparison (``--extrapolate``)
+_EXTRA = ("sv_step_dP_pct_pulse", "sv_step_dQ_pct_range", "dP_pct_pulse_extrapolated",
+          "dQ_pct_range_extrapolated")
+_EXTRA_HEAD = (" svOneDSolver Δt vs 2Δt: ΔP | ΔQ | against its Δt → 0 extrapolation: ΔP | "
+               "ΔQ |")
 
 
 def table(results, alpha) -> str:
@@ -264,19 +330,22 @@ def table(results, alpha) -> str:
            "cowsim α = 1. Pressures mmHg, flows mL/s, at each vessel's middle; "
            "'cowsim / svOneDSolver'.", ""]
     for r in results:
+        extra = r["rows"] and _EXTRA[0] in r["rows"][0]
         out += [f"## {r['case']}: {r['cells']} cells; cowsim {r['cowsim_cycles']} cycles in "
                 f"{r['cowsim_wall_s']:.1f} s, svOneDSolver {r['svonedsolver_cycles']} cycles "
                 f"(dt {r['svonedsolver_dt_s']:g} s, last-cycle change "
                 f"{r['svonedsolver_last_change']:.1e}) in {r['svonedsolver_wall_s']:.0f} s: "
                 f"{r['speedup']:.0f}× ", "",
                 "| vessel | P mean | P max | P min | Q mean | Q max | max ΔP (% of pulse) | "
-                "max ΔQ (% of range) |", "|---|---|---|---|---|---|---|---|"]
+                "max ΔQ (% of range) |" + (_EXTRA_HEAD if extra else ""),
+                "|---|---|---|---|---|---|---|---|" + ("---|" * 4 if extra else "")]
         for row in r["rows"]:
-            pair = lambda k: f"{row[k][0]:.2f} / {row[k][1]:.2f}"
+            pair = lambda k: f"{row[k][0]:.2f} / {row[k][1]:.2f}"  # noqa: E731
             out.append(f"| {row['vessel']} | {pair('P_mean')} | {pair('P_max')} | "
                        f"{pair('P_min')} | {pair('Q_mean')} | {pair('Q_max')} | "
                        f"{row['dP_max_mmHg']:.2f} ({row['dP_pct_pulse']:.1f} %) | "
-                       f"{row['dQ_max_ml_s']:.2f} ({row['dQ_pct_range']:.1f} %) |")
+                       f"{row['dQ_max_ml_s']:.2f} ({row['dQ_pct_range']:.1f} %) |"
+                       + ("".join(f" {row[k]:.2f} % |" for k in _EXTRA) if extra else ""))
         out.append("")
     return "\n".join(out)
 
@@ -311,6 +380,9 @@ def main(argv=None):
     ap.add_argument("--dt", type=float, default=5e-4, help="svOneDSolver's time step, s")
     ap.add_argument("--sv-dx", type=float, default=2e-3, help="svOneDSolver's element, m")
     ap.add_argument("--cycles", type=int, default=12, help="svOneDSolver's cycles")
+    ap.add_argument("--extrapolate", action="store_true",
+                    help="run svOneDSolver at 2 dt too and compare with its dt → 0 "
+                         "extrapolation (first order)")
     a = ap.parse_args(argv)
     try:
         if a.build:
@@ -323,7 +395,7 @@ def main(argv=None):
         for name in a.case:
             sys.stderr.write(f"[peer_1d] {name} …\n")
             results.append(compare(name, a.svonedsolver, a.out, a.dt, a.cycles,
-                                   sv_dx=a.sv_dx))
+                                   sv_dx=a.sv_dx, extrapolate=a.extrapolate))
     except ConfigError as exc:
         sys.stderr.write(f"cow: error: {exc}\n")
         return 2

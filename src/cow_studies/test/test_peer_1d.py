@@ -84,3 +84,44 @@ def test_a_site_is_read_at_the_fraction_of_its_length(tmp_path):
     p, qq, change = P.read_sv_site(str(tmp_path), case, 0, 0.5, 4)
     assert np.allclose(p, 105.0 + np.arange(4, 8)) and np.allclose(qq, 5.5)
     assert change == pytest.approx(4 / 112, rel=1e-12)
+
+
+def test_an_earlier_run_of_the_same_input_is_reused(tmp_path):
+    """The peer takes 10–40 minutes a case: a directory that holds the same input file, every
+    segment's outputs and the recorded wall time is reused; another input runs the binary."""
+    case = load_case(case_path("cca"))
+    text, _ = P.sv_input(case, 5e-4, 3, 2, dx=2e-3)
+    run = tmp_path / "cca"
+    run.mkdir()
+    (run / f"{case.name}.in").write_text(text)
+    for k in range(len(case.vessels)):
+        for kind in ("pressure", "flow"):
+            (run / f"{case.name}_S{k}_{kind}.dat").write_text("0\n")
+    (run / "wall_s").write_text("123.5\n")
+    failing = tmp_path / "OneDSolver"                # a binary that would fail if it ran
+    failing.write_text("#!/bin/sh\necho 'not run'\nexit 3\n")
+    failing.chmod(0o755)
+    assert P.run_sv(str(failing), case, str(run), 5e-4, 3, 2, 2e-3)[1] == 123.5
+    with pytest.raises(ConfigError, match="exit 3"):           # another step: run again
+        P.run_sv(str(failing), case, str(run), 1e-3, 3, 1, 2e-3)
+    # that run wrote its input and did not complete: neither input's outputs are there
+    for dt, every in ((1e-3, 1), (5e-4, 2)):
+        with pytest.raises(ConfigError, match="exit 3"):
+            P.run_sv(str(failing), case, str(run), dt, 3, every, 2e-3)
+
+
+def test_the_extrapolated_columns_are_tabled():
+    row = {"vessel": "v", **{k: [1.0, 1.0] for k in ("P_mean", "P_max", "P_min", "Q_mean",
+                                                    "Q_max")},
+           "dP_max_mmHg": 0.5, "dP_pct_pulse": 1.5, "dQ_max_ml_s": 0.1, "dQ_pct_range": 2.5,
+           "sv_step_dP_pct_pulse": 0.4, "sv_step_dQ_pct_range": 0.6,
+           "dP_pct_pulse_extrapolated": 0.9, "dQ_pct_range_extrapolated": 1.1}
+    res = {"case": "c", "cells": 10, "cowsim_cycles": 3, "cowsim_wall_s": 1.0,
+           "svonedsolver_cycles": 12, "svonedsolver_dt_s": 5e-4,
+           "svonedsolver_last_change": 1e-4, "svonedsolver_wall_s": 100.0, "speedup": 100.0,
+           "rows": [row]}
+    text = P.table([res], "1")
+    line = [x for x in text.splitlines() if x.startswith("| v |")][0]
+    assert line.endswith("| 0.40 % | 0.60 % | 0.90 % | 1.10 % |")
+    head = [x for x in text.splitlines() if x.startswith("| vessel")][0]
+    assert head.count("|") == line.count("|")
