@@ -4,6 +4,7 @@ communicating arteries shorter than one cell or 0.3 mm in radius, the Circle's c
 reversed, every 1D segment shortened, thinned and tapered at random. Closed-loop heart, CAM on, 1D on at Δx ≤ 2 mm (half the default's cells: the
 suite's time; the anatomies are what is tested); what the coupled network lumps it says before
 the run starts."""
+import numpy as np
 import pytest
 
 import cowsim
@@ -97,3 +98,22 @@ def test_a_shrunk_anatomy_runs_in_both_couplings(capsys):
     wf = net.summary["waveforms"]
     assert wf["RCCA"]["transit_time_s"] < wf["RMCA"]["transit_time_s"]
     assert wf["RMCA"]["pi"] > 0.2
+
+
+def test_a_stenosis_that_nearly_cuts_off_a_territory_converges():
+    """An 81 % stenosis on a shrunk anatomy's 0.34 mm PCA branch (the throat 0.065 mm): one
+    outlet behind it draws under a hundredth of the median outlet's flow. The CAM's first linearised bed law takes
+    that outlet below P_v with a slight backflow for two network solves; the run stopped there
+    ('venous pressure P_v = 5 mmHg is not below the outlet pressure −12.18 mmHg') until such a
+    state had to persist (cow_cam.autoregulation.UNPERFUSED_STEPS). Now it converges, every
+    outlet perfused from the network."""
+    doc = generated.reversed_centerlines(generated.shrunk(330852, 2.84))
+    res = cowsim.simulate("baseline", network=doc, oned={"mode": "segments", "dx_max_mm": 2.0},
+                          stenosis=[{"segment": "RPb", "severity_pct": 81, "length_mm": 1.5}],
+                          inversion={"enabled": False}, quiet=True)
+    assert res.status == "converged", res.message
+    q, p = res.record.outlet_flow, res.record.outlet_pressure
+    assert 0.0 < q.min() < 1e-2 * np.median(q)          # the nearly cut-off outlet
+    assert p.min() > 5.0                                  # every outlet above P_v
+    assert min(t["mean_flow_ml_s"] for t in res.summary["territories"].values()) > 0.1
+    assert res.summary["mass_residual"] < 1e-9

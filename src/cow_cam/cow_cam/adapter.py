@@ -79,7 +79,7 @@ class CamAdapter(Adapter):
             raise ContractError("cam: update before init")
         state = need(inputs, T.OUTLET_STATE.name, "cam", "update")
         it = self.iteration
-        self.auto.check_state(state.values[:, 0], state.values[:, 1])
+        it.check_state(state.values[:, 0], state.values[:, 1])
         upd = it.step(state.values[:, 0])
         return self._bed_law(upd, {"k": it.k, "residual": it.residual,
                                    "converged": it.converged, "theta": it.theta,

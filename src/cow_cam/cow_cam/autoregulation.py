@@ -162,19 +162,11 @@ class Autoregulation:
             raise ConfigError(f"cam: territory {beds.territory[j]}: C_a0 = 0 leaves Eq 5 "
                               f"without a root (outlet {j}); it must be > 0")
 
-    def check_state(self, q, p_outlet):
-        """The network's outlet state must leave room for the bed: an outlet with an outlet
-        pressure not above the venous pressure P_v and no forward flow cannot be perfused (a
-        one-line NumericalError names the territory: a state the run reached, not its input). A pressure below P_v with forward flow is a
-        passing state of the Newton linearisation (the law of the last step evaluated far from
-        its point, e.g. after an occlusion) and is left to the next step."""
-        bad = np.flatnonzero(~(np.asarray(p_outlet) > self.beds.P_v)
-                             & ~(np.asarray(q) > 0) & ~self.cut_off)
-        if bad.size:
-            j = int(bad[0])
-            raise NumericalError(f"cam: territory {self.beds.territory[j]}: venous pressure "
-                              f"P_v = {self.beds.P_v[j]:g} mmHg is not below the outlet pressure "
-                              f"{float(p_outlet[j]):.4g} mmHg (outlet {j})")
+    def unperfused(self, q, p_outlet) -> np.ndarray:
+        """The live outlets whose state leaves no room for the bed: an outlet pressure not above
+        the venous pressure P_v and no forward flow (a mask)."""
+        return (~(np.asarray(p_outlet) > self.beds.P_v) & ~(np.asarray(q) > 0)
+                & ~self.cut_off)
 
     def fixed(self, q) -> CamUpdate:
         """The baseline bed R_sa,0 + R_v (no autoregulation)."""
@@ -212,6 +204,11 @@ class Autoregulation:
 _CAM = CamOptions()
 
 
+#: network solves in a row an outlet may be without pressure head and forward flow before the
+#: CAM gives up on it (Eq6Iteration.check_state)
+UNPERFUSED_STEPS = 5
+
+
 class Eq6Iteration:
     """The outlet-pressure iteration of Eq 6, one step per network solve.
 
@@ -242,6 +239,26 @@ class Eq6Iteration:
                      auto.fixed(np.zeros_like(self.q) if first_at_zero_flow else self.q))
         self.residual = np.inf
         self.converged = False
+        self.unperfused_for = np.zeros(len(self.q), np.int64)
+
+    def check_state(self, q_network, p_outlet):
+        """The network's outlet state must leave room for the bed (Autoregulation.unperfused).
+        An outlet without it for ``UNPERFUSED_STEPS`` network solves in a row cannot be
+        perfused: a one-line NumericalError names the territory (a state the run reached, not
+        its input). Fewer is a passing state of the Newton linearisation — the law of the last
+        step evaluated far from its point, e.g. after an occlusion, or behind a stenosis that
+        leaves an outlet under a hundredth of the median outlet's flow (it drew −3·10⁻⁴ mL/s
+        at −12 mmHg for two solves, then converged to +6·10⁻⁴ mL/s at 12 mmHg) — which the
+        trust region keeps away from the linearisation point, and is left to the next step."""
+        bad = self.auto.unperfused(q_network, p_outlet)
+        self.unperfused_for = np.where(bad, self.unperfused_for + 1, 0)
+        if np.any(self.unperfused_for >= UNPERFUSED_STEPS):
+            j = int(np.argmax(self.unperfused_for))
+            b = self.auto.beds
+            raise NumericalError(f"cam: territory {b.territory[j]}: venous pressure "
+                                 f"P_v = {b.P_v[j]:g} mmHg is not below the outlet pressure "
+                                 f"{float(p_outlet[j]):.4g} mmHg and no blood flows in (outlet "
+                                 f"{j}, {UNPERFUSED_STEPS} network solves in a row)")
 
     def initial(self) -> CamUpdate:
         """Bed law of iteration 0, linearised at the set-points Q_0."""

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from cow_cam import autoregulation as AR
 from cow_cam.autoregulation import (Autoregulation, Eq6Iteration, compliance, eq5_residual,
                                     solve_outlet_pressure)
 from cow_cam.territories import TABLE_A2, outlet_beds, split_weights, territory_parameters
@@ -243,13 +244,21 @@ def test_cut_off_outlets_keep_a_fixed_bed_and_do_not_slow_the_others(beds):
     q = q0.copy()
     q[0] = -1e-17                                      # round-off of a part at rest
     q[1:] *= 1.02                                      # the live outlets within the trust region
-    auto.check_state(q, np.r_[beds.P_v[0], np.full(5, 80.0)])    # no error for the cut outlet
+    for _ in range(2 * AR.UNPERFUSED_STEPS):                      # no error for the cut outlet
+        it.check_state(q, np.r_[beds.P_v[0], np.full(5, 80.0)])
     upd = it.step(q)
     assert it.theta == 1.0                             # not damped by the cut-off outlet
     assert upd.q[0] == 0.0 and np.all(upd.q[1:] == q[1:])
     same = Eq6Iteration(Autoregulation(beds, q0), tolerance=1e-10).step(np.r_[q0[0], q[1:]])
     assert np.array_equal(upd.p_out[1:], same.p_out[1:])     # live outlets: Eq 5 as before
-    # a live outlet with neither pressure head nor forward flow is still an error, of the
-    # run's state (a failure of the model's numbers, not of its input)
-    with pytest.raises(NumericalError, match="venous pressure"):
-        auto.check_state(np.r_[0.0, 0.0, q0[2:]], np.r_[5.0, 4.0, np.full(4, 80.0)])
+    # a live outlet with neither pressure head nor forward flow is a passing state of the
+    # linearisation for a few network solves (it recovers: the count starts again), and an
+    # error of the run's state (not of its input) when it persists
+    dead = (np.r_[0.0, 0.0, q0[2:]], np.r_[5.0, 4.0, np.full(4, 80.0)])
+    for _ in range(AR.UNPERFUSED_STEPS - 1):
+        it.check_state(*dead)
+    it.check_state(q0, np.full(6, 80.0))
+    for _ in range(AR.UNPERFUSED_STEPS - 1):
+        it.check_state(*dead)
+    with pytest.raises(NumericalError, match="venous pressure .* no blood flows in"):
+        it.check_state(*dead)
