@@ -117,3 +117,18 @@ def test_a_stenosis_that_nearly_cuts_off_a_territory_converges():
     assert p.min() > 5.0                                  # every outlet above P_v
     assert min(t["mean_flow_ml_s"] for t in res.summary["territories"].values()) > 0.1
     assert res.summary["mass_residual"] < 1e-9
+
+
+def test_static_junctions_that_run_away_say_what_to_change():
+    """Static-pressure continuity creates kinetic energy where a branch enters a thinner end
+    (docs/validation.md, "Junctions"); on a shrunk anatomy (the draw below, the same that total
+    pressure runs to convergence in the fuzz of docs/validation.md) it runs away within the
+    first milliseconds. The failure is one line that names the node and the option to change."""
+    doc = generated.shrunk(903511, 2.76)
+    res = cowsim.simulate("baseline", network=doc,
+                          oned={"mode": "network", "junction": "static", "dx_max_mm": 2.0},
+                          inversion={"enabled": False}, quiet=True)
+    assert res.status == "failed"
+    assert "\n" not in res.message
+    assert "1D network: node '" in res.message and "in cycle 1" in res.message
+    assert res.message.endswith("oned.junction total conserves it")

@@ -55,6 +55,13 @@ from cow_network.tube_law import compliance, shift_areas, wave_speed
 COMPLIANCE_SI = ML_M3 / MMHG_PA
 
 
+#: the failure message's advice with static-pressure junctions: static continuity creates
+#: kinetic energy where a branch enters a thinner end (docs/validation.md, "Junctions"), and on
+#: networks of thin, short segments it ran away in cycle 1 where total pressure converged
+STATIC_HINT = ("; oned.junction static creates energy where a branch enters a thinner end: "
+               "oned.junction total conserves it")
+
+
 def network_model(seg) -> str:
     """A segment's model in the coupled network: the file's ``network_model``, else its
     ``model``."""
@@ -441,14 +448,15 @@ class OneDNetwork:
         wall = time.perf_counter() - t0
         if status[0] != K.OK:
             self.cycles += 1
+            hint = STATIC_HINT if self.opts.junction == "static" else ""
             if status[0] == K.BAD_AREA:
                 raise NumericalError(f"1D network: segment '{sv.names[status[1]]}': "
                                      f"non-positive area or non-finite flow in cycle "
-                                     f"{self.cycles}")
+                                     f"{self.cycles}{hint}")
             node = self.node_ids[status[1]]
             raise NumericalError(f"1D network: node '{node}': no pressure satisfies its "
                                  f"junction's mass balance (Newton, {self.describe(status[1])}) "
-                                 f"in cycle {self.cycles}")
+                                 f"in cycle {self.cycles}{hint}")
         self.cycles += 1
         seg_s[:, 0::2] *= 1e6                  # m² → mm²
         seg_s[:, 1::2] /= ML_M3                # m³/s → mL/s
