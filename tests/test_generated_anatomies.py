@@ -1,9 +1,9 @@
 """Any anatomy that validates runs the full model in both 1D modes (issue 30.3): the default
 network tapered by up to 3× along every 1D segment (widening and narrowing along the flow),
 communicating arteries shorter than one cell or 0.3 mm in radius, the Circle's centerlines
-reversed, every 1D segment shortened, thinned and tapered at random. Closed-loop heart, CAM on, 1D on at Δx ≤ 2 mm (half the default's cells: the
-suite's time; the anatomies are what is tested); what the coupled network lumps it says before
-the run starts."""
+reversed, every 1D segment shortened, thinned and tapered at random. Closed-loop heart, CAM on,
+1D on at Δx ≤ 2 mm (half the default's cells: the suite's time; the anatomies are what is
+tested); what the coupled network lumps it says before the run starts."""
 import numpy as np
 import pytest
 
@@ -102,8 +102,9 @@ def test_a_shrunk_anatomy_runs_in_both_couplings(capsys):
 
 def test_a_stenosis_that_nearly_cuts_off_a_territory_converges():
     """An 81 % stenosis on a shrunk anatomy's 0.34 mm PCA branch (the throat 0.065 mm): one
-    outlet behind it draws under a hundredth of the median outlet's flow. The CAM's first linearised bed law takes
-    that outlet below P_v with a slight backflow for two network solves; the run stopped there
+    outlet behind it draws under a hundredth of the median outlet's flow. The CAM's first
+    linearised bed law takes that outlet below P_v with a slight backflow for two network
+    solves; the run stopped there
     ('venous pressure P_v = 5 mmHg is not below the outlet pressure −12.18 mmHg') until such a
     state had to persist (cow_cam.autoregulation.UNPERFUSED_STEPS). Now it converges, every
     outlet perfused from the network."""
