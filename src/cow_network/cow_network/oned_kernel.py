@@ -112,12 +112,13 @@ def _lw_sweep(a, q, inv, idx, cbn, a0, b, taper, dt, kr, rho, law):
         ah = 0.5 * (a1 + a2) - hr * (q2 - q1)
         if taper:
             h2 = pressure(law, a2, a0[i + 1], b[i + 1], 0.0) * ir + 0.5 * s2 * s2
-            qh = (0.5 * (q1 + q2) - hr * (0.5 * (s1 + s2) * (q2 - q1) + 0.5 * (a1 + a2) * (h2 - h1))
+            qh = (0.5 * (q1 + q2)
+                  - hr * (0.5 * (s1 + s2) * (q2 - q1) + 0.5 * (a1 + a2) * (h2 - h1))
                   - qd * (s1 + s2))
             bh = 2.0 / (1.0 / b[i] + 1.0 / b[i + 1])
             sh = qh / ah
             hh = pressure(law, ah, 0.5 * (a0[i] + a0[i + 1]), bh, 0.0) * ir + 0.5 * sh * sh
-            fh = 0.0
+            fh = 0.0                         # (F*₂: the uniform form's only)
             if i > 0:
                 a[i] = a1 - r * (qh - qm)
                 q[i] = q1 + (-r * (0.5 * (sm + sh) * (qh - qm) + 0.5 * (am + ah) * (hh - hm))
