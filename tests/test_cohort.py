@@ -309,23 +309,25 @@ def test_failing_subjects_are_rows_and_studies_give_rows_per_level(tmp_path):
 
 
 def test_a_failed_level_keeps_the_converged_ones_and_is_classified(tmp_path):
-    """Issue 32.6: no ACoA and no left PCoA, a 90 % left ICA stenosis — the CAM's Eq 5 has no
-    root for the left ACA's beds (a failure of the model's numbers). The subject's 0, 50 and
-    70 % levels are kept as converged rows, the 90 % row says why, its failure is
-    'numerical' (not a configuration error), and cohort.json counts the kinds; the estimate
-    of the cohort's time is printed before it starts."""
+    """Issue 32.6: no ACoA and no left PCoA, a 99 % left ICA stenosis — the left anterior
+    circulation is all but cut off and the CAM's Eq 6 does not converge in its 100 iterations
+    (a failure of the model's numbers; at 90 % it converges, the left ACA and MCA at 0.09 and
+    0.14 mL/s, since the CAM no longer stops at the linearisation's first outlet below P_v).
+    The subject's 0, 50 and 90 % levels are kept as converged rows, the 99 % row says why,
+    its failure is 'numerical' (not a configuration error), and cohort.json counts the kinds;
+    the estimate of the cohort's time is printed before it starts."""
     import io
 
     s = spec(subjects=2, variants={"no_ACoA_no_LPCoA": 1.0}, radius_cov={},
-             studies=[{"stenosis": {"segment": "LICA", "levels": [0, 50, 70, 90]}}])
+             studies=[{"stenosis": {"segment": "LICA", "levels": [0, 50, 90, 99]}}])
     err = io.StringIO()
     meta = run_cohort(s, str(tmp_path / "f"), workers=1, dashboard=None, stream=err)
     df = table(tmp_path / "f")
-    assert list(df["level"]) == [0.0, 50.0, 70.0, 90.0] * 2
-    ok, bad = df[df["level"] < 90], df[df["level"] == 90]
+    assert list(df["level"]) == [0.0, 50.0, 90.0, 99.0] * 2
+    ok, bad = df[df["level"] < 99], df[df["level"] == 99]
     assert (ok["status"] == "converged").all() and ok["q_LICA_ml_s"].notna().all()
     assert (bad["status"] == "failed").all() and (bad["failure"] == "numerical").all()
-    assert bad["message"].str.contains("cam: territory LACA: venous pressure").all()
+    assert bad["message"].str.contains("CAM did not converge in 100 iterations").all()
     assert not bad["message"].str.contains("ConfigError").any()
     assert bad["q_LICA_ml_s"].isna().all()
     assert meta["counts"]["failures_by_kind"] == {"input": 0, "numerical": 2, "contract": 0,
