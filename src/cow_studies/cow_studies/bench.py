@@ -881,6 +881,13 @@ def _peer_rows(out_dir) -> list:
     for r in doc["results"]:
         dp = max(x["dP_pct_pulse"] for x in r["rows"])
         dq = max(x["dQ_pct_range"] for x in r["rows"])
+        ext = ""
+        if "dP_pct_pulse_extrapolated" in r["rows"][0]:     # peer_1d --extrapolate
+            ext = (f"; against svOneDSolver's Δt → 0 extrapolation "
+                   f"{max(x['dP_pct_pulse_extrapolated'] for x in r['rows']):.2f} % and "
+                   f"{max(x['dQ_pct_range_extrapolated'] for x in r['rows']):.2f} % (its own "
+                   f"change from 2Δt: up to "
+                   f"{max(x['sv_step_dP_pct_pulse'] for x in r['rows']):.2f} % of the pulse)")
         rows.append(f"| {r['case']} ({r['cells']} cells) in cowsim's coupled network and in "
                     f"svOneDSolver (`python -m cow_studies.peer_1d`; {m.get('cpu', '?')}, "
                     f"{m.get('date', '?')}): wall time (cowsim to its periodic state, 10⁻⁶; "
@@ -888,7 +895,7 @@ def _peer_rows(out_dir) -> list:
                     f"the named sites | {r['cowsim_wall_s']:.1f} s "
                     f"({r['cowsim_cycles']} cycles) vs {r['svonedsolver_wall_s']:.0f} s "
                     f"({r['svonedsolver_cycles']} cycles) → {r['speedup']:.0f}×; "
-                    f"{dp:.2f} % of the pulse pressure, {dq:.2f} % of the flow's range | "
+                    f"{dp:.2f} % of the pulse pressure, {dq:.2f} % of the flow's range{ext} | "
                     f"{'≥ 100× at ≤ 1 %' if r['case'] == 'adan56' else '—'} |")
     return rows
 
