@@ -106,11 +106,13 @@ def stale_kernels(scen=None, drop=False) -> list:
 def compile_notice(scen, stream):
     """One line before a run whose numba kernels are not cached yet (their one-off
     compilation is a silent pause of a minute otherwise); nothing with NUMBA_CACHE_DIR set
-    (numba's cache is elsewhere) or when everything is cached."""
+    (numba's cache is elsewhere) or when everything is cached. A stale cache is deleted
+    (:func:`stale_kernels`) whether or not the line is written: ``stream`` None is a quiet run,
+    which must not load the machine code of an older callee either."""
     if os.environ.get("NUMBA_CACHE_DIR"):
         return None
     todo = [m.split(".")[-1] for m in stale_kernels(scen, drop=True)]
-    if not todo:
+    if not todo or stream is None:
         return None
     line = (f"cowsim: compiling the numba kernels once ({', '.join(todo)}; under a minute, "
             f"cached for later runs)")
@@ -198,7 +200,7 @@ def run_inprocess(scenario, out_dir=None, quiet=True, figures=True, on_progress=
     if not quiet:
         for note in prepared.notes:
             progress.stream.write(f"cow: note: {note}\n")
-        compile_notice(scen, progress.stream)
+    compile_notice(scen, None if quiet else progress.stream)
     try:
         machine = RunMachine(plan, transport.store).drive(transport, progress)
         _done(progress)
@@ -372,8 +374,7 @@ class RosRun:
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)    # stop_signals instead
         self.ros_started = True
         self.executor = SingleThreadedExecutor()
-        if not self.quiet:
-            compile_notice(self.scen, self.progress.stream)
+        compile_notice(self.scen, None if self.quiet else self.progress.stream)
         if self.single_process:
             self.local_nodes = _local_nodes([n for n in self.nodes if n not in self.remote],
                                             self.mcap_path)

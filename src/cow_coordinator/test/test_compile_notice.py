@@ -67,6 +67,12 @@ def test_the_notice_names_the_kernels_a_run_needs(monkeypatch):
     assert compile_notice(zerod, io.StringIO()) is None     # nothing to compile
     monkeypatch.setattr(R, "cache_is_stale", lambda source, depends=(): False)
     assert compile_notice(load_scenario("baseline"), io.StringIO()) is None
+    # a quiet run (no stream) writes nothing but still drops a stale cache: numba would load
+    # the machine code of an older callee (the network kernel inlines the 1D one's sweep)
+    monkeypatch.setattr(R, "cache_is_stale", lambda source, depends=(): True)
+    dropped.clear()
+    assert compile_notice(load_scenario("baseline", oned={"mode": "network"}), None) is None
+    assert "network_kernel.py" in [os.path.basename(f) for f in dropped]
 
 
 def test_make_test_compiles_every_stale_kernel_once(monkeypatch):

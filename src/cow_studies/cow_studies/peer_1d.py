@@ -269,7 +269,7 @@ def compare(name, binary, out_dir, dt=5e-4, cycles=12, save_every=2, dx=1e-3, sv
     ours = run_case(path, nt=nt, dx_max=dx, progress=progress)
     ours_wall = time.perf_counter() - t0
     runs = [(os.path.join(out_dir, name), dt, save_every)]
-    if extrapolate:                   # the same output interval at twice the step
+    if extrapolate:                   # twice the step; the same output interval (even save_every)
         runs.append((os.path.join(out_dir, f"{name}_2dt"), 2.0 * dt, max(1, save_every // 2)))
     walls = []
     for run_dir, step, every in runs:
