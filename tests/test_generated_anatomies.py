@@ -107,9 +107,11 @@ def test_a_stenosis_that_nearly_cuts_off_a_territory_converges():
     solves; the run stopped there
     ('venous pressure P_v = 5 mmHg is not below the outlet pressure −12.18 mmHg') until such a
     state had to persist (cow_cam.autoregulation.UNPERFUSED_STEPS). Now it converges, every
-    outlet perfused from the network."""
+    outlet perfused from the network. The CAM's iteration is the same with 1D on or off (the
+    transient is the 0D mean solve's); the test runs 1D off, 1 s instead of 22 (with 1D on,
+    both couplings converge: docs/validation.md)."""
     doc = generated.reversed_centerlines(generated.shrunk(330852, 2.84))
-    res = cowsim.simulate("baseline", network=doc, oned={"mode": "segments", "dx_max_mm": 2.0},
+    res = cowsim.simulate("baseline", network=doc, oned={"enabled": False},
                           stenosis=[{"segment": "RPb", "severity_pct": 81, "length_mm": 1.5}],
                           inversion={"enabled": False}, quiet=True)
     assert res.status == "converged", res.message
