@@ -229,7 +229,8 @@ def _free_port():
 async def _foxglove_client(port, subprotocol, wanted, alive=lambda: True, timeout=240, need=1):
     """Connect offering only ``subprotocol``, subscribe to the ``wanted`` topics ({id:
     topic}) as they are advertised, and return (channels by topic, {subscription id: payload
-    of its first message}) once ``need`` subscriptions have had a message."""
+    of its first message}) once ``need`` subscriptions have had a message; an AssertionError
+    that says what came (ops, channels, subscriptions) if that takes over ``timeout`` s."""
     import asyncio
 
     import websockets
@@ -243,13 +244,17 @@ async def _foxglove_client(port, subprotocol, wanted, alive=lambda: True, timeou
         except OSError:
             await asyncio.sleep(0.2)
     assert ws.subprotocol == subprotocol
-    channels, subscribed, got = {}, set(), {}
+    channels, subscribed, got, ops = {}, set(), {}, {}
     deadline = time.time() + timeout                  # generous: the machine may be loaded
     async with ws:
-        while time.time() < deadline:
-            msg = await asyncio.wait_for(ws.recv(), timeout=timeout)
+        while True:
+            try:
+                msg = await asyncio.wait_for(ws.recv(), timeout=max(deadline - time.time(), 0))
+            except TimeoutError:
+                break
             if isinstance(msg, str):
                 body = json.loads(msg)
+                ops[body.get("op")] = ops.get(body.get("op"), 0) + 1
                 if body.get("op") == "advertise":
                     for ch in body["channels"]:
                         channels[ch["topic"]] = ch
@@ -264,7 +269,21 @@ async def _foxglove_client(port, subprotocol, wanted, alive=lambda: True, timeou
                 got.setdefault(sub_id, msg[13:])
                 if len(got) >= need:
                     return channels, got
-    raise AssertionError(f"only {len(got)} of {need} subscriptions had a message")
+    raise AssertionError(f"only {len(got)} of {need} subscriptions had a message in {timeout} s "
+                         f"(text messages {ops}, {len(channels)} channels advertised, "
+                         f"subscribed {sorted(subscribed)} of {sorted(wanted)})")
+
+
+def _ended(proc, signum=signal.SIGINT, timeout=30):
+    """Stop ``proc`` (``signum``, then SIGKILL after ``timeout`` s) and return what it printed
+    (stdout, stderr)."""
+    if proc.poll() is None:
+        proc.send_signal(signum)
+    try:
+        return proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        return proc.communicate()
 
 
 @pytest.mark.parametrize("subprotocol", ["foxglove.websocket.v1", "foxglove.sdk.v1"])
@@ -284,24 +303,40 @@ def test_foxglove_websocket_client(live_run, subprotocol):
     bridge = subprocess.Popen([COW, "foxglove", "--port", str(port), "--duration", "600"],
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     wanted = {7: "/cow/network/outlet_state", 8: "/cow/network/status"}
+    failure = None
     try:
         channels, got = asyncio.run(
             _foxglove_client(port, subprotocol, wanted, lambda: bridge.poll() is None))
-        (sub_id, payload), = got.items()
-        ch = channels["/cow/network/outlet_state"]
-        assert ch["encoding"] == "cdr" and ch["schemaEncoding"] == "ros2msg"
-        assert ch["schemaName"] == "std_msgs/msg/Float64MultiArray"
-        assert channels["/cow/network/status"]["schemaName"] == "std_msgs/msg/String"
-        if sub_id == 7:
-            dec = arrays.from_msg("/cow/network/outlet_state",
-                                  deserialize_message(payload, Float64MultiArray))
-            assert dec.values.shape[1] == 2 and np.all(dec.values[:, 0] > 0)
-        else:
-            beat = json.loads(deserialize_message(payload, String).data)
-            assert beat["node"] == "network" and beat["pid"] > 0
+    except Exception as exc:  # noqa: BLE001 — reported below with what the bridge said
+        failure = exc
     finally:
-        bridge.send_signal(signal.SIGINT)
-        out, err = bridge.communicate(timeout=30)
+        out, err = _ended(bridge)
+    if failure is not None:             # a failure says where it stopped
+        run, run_out = live_run
+        from cow_interfaces.runs import running
+        state = (f"running (registered on domains {[r['domain_id'] for r in running()]})"
+                 if run.poll() is None else f"exited {run.returncode}")
+        logs = os.path.join(run_out, "logs")
+        tails = {}
+        for name in sorted(os.listdir(logs)) if os.path.isdir(logs) else ():
+            with open(os.path.join(logs, name), errors="replace") as f:
+                tails[name] = f.read()[-400:]
+        raise AssertionError(
+            f"{type(failure).__name__}: {failure}; bridge (exit {bridge.returncode}) stdout "
+            f"{out!r} stderr {err[-2000:]!r}; the run {state}, the ends of its logs "
+            f"{tails}") from failure
+    (sub_id, payload), = got.items()
+    ch = channels["/cow/network/outlet_state"]
+    assert ch["encoding"] == "cdr" and ch["schemaEncoding"] == "ros2msg"
+    assert ch["schemaName"] == "std_msgs/msg/Float64MultiArray"
+    assert channels["/cow/network/status"]["schemaName"] == "std_msgs/msg/String"
+    if sub_id == 7:
+        dec = arrays.from_msg("/cow/network/outlet_state",
+                              deserialize_message(payload, Float64MultiArray))
+        assert dec.values.shape[1] == 2 and np.all(dec.values[:, 0] > 0)
+    else:
+        beat = json.loads(deserialize_message(payload, String).data)
+        assert beat["node"] == "network" and beat["pid"] > 0
     assert "foxglove.sdk.v1 and foxglove.websocket.v1" in err
     assert bridge.returncode == 0 and "forwarded" in out
 
