@@ -2,7 +2,6 @@
 timing, recording a replay at full speed, component re-testing, live monitoring, Foxglove."""
 import json
 import os
-import shutil
 import signal
 import socket
 import subprocess
@@ -11,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from cowtest import COW, ROOT, cow, load_summary, record_figure
+from cowtest import COW, ROOT, cow, record_figure
 from cow_bag.mcap_io import bag_info, deserialize, read_messages
 from cow_interfaces import arrays
 

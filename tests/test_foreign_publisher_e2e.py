@@ -91,7 +91,7 @@ def test_foreign_bad_messages_are_rejected_and_the_run_completes(tmp_path):
                               "--domain", str(did)], env=env, capture_output=True, text=True,
                              timeout=600)
         intruder.kill()
-        sent = intruder.communicate()[0]
+        intruder.communicate()
     assert run.returncode == 0, run.stderr
     a, b = load_summary(clean), load_summary(out)
     for key in PHYSICS:

@@ -13,7 +13,7 @@ import numpy as np
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+from std_msgs.msg import MultiArrayDimension, String
 
 from cowtest import ROOT, record_figure
 from cow_coordinator.run import prepare

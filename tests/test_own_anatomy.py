@@ -1,6 +1,5 @@
 """Bringing your own anatomy (issue 16): VTK centerlines and CSV pairs imported into network
 files that validate and run as they are; bad input named in one line, no partial output."""
-import csv
 import json
 import os
 

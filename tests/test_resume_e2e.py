@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from cowtest import COW, ROOT, alive, cow, load_summary, node_pid, record_figure
+from cowtest import COW, ROOT, cow, load_summary, node_pid, record_figure
 from cow_bag.mcap_io import bag_info
 
 # one worker runs the module: its module-scoped runs are made once

@@ -4,7 +4,6 @@ ROS 2 packaging conventions (setup.cfg script directories, entry points) and the
 import ast
 import configparser
 import os
-import re
 import runpy
 
 import pytest

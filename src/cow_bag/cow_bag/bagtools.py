@@ -11,7 +11,7 @@ import numpy as np
 
 from cow_bag.mcap_io import bag_info, deserialize, read_messages
 from cow_interfaces import arrays, jsonmsg
-from cow_interfaces.errors import ConfigError, ContractError, CowError
+from cow_interfaces.errors import ConfigError, ContractError
 from cow_interfaces.topics import ARRAY_TOPICS, topic_spec
 
 

@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import sys
 
-import numpy as np
-
 from cow_interfaces.cliargs import domain_id, port
-from cow_interfaces.errors import ConfigError
 
 
 def _domain_arg(p):
@@ -60,7 +57,6 @@ def node(args):
     if args.ncmd2 == "list":
         from cow_bag import monitor
         return monitor.node_list(args.domain)
-    import os
     import subprocess
 
     from cow_interfaces.dds import ros_env

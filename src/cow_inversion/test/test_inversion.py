@@ -2,9 +2,7 @@
 import numpy as np
 import pytest
 
-from cow_inversion.attribution import sink_source_flows, territory_attribution, theta
-from cow_inversion.ensemble import run_ensemble, statistics
-from cow_inversion.options import EnsembleOptions
+from cow_inversion.attribution import sink_source_flows, theta
 from cow_inversion.paths import PathLimitError, count_paths, enumerate_paths
 from cow_inversion.solve import PathFlowProblem
 from cow_inversion.system import build_system
