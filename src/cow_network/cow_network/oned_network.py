@@ -338,6 +338,13 @@ class OneDNetwork:
         self.g_tap = np.array(g_tap, np.int64)
 
     # ---- state -----------------------------------------------------------------------------
+    def at_rest(self, p_mmhg):
+        """The network at rest: every node at ``p_mmhg``, no flow anywhere, every Windkessel
+        charged to it (:meth:`initialize` with uniform pressure and no flow)."""
+        net = self.net
+        self.initialize(np.full(len(net.nodes), float(p_mmhg)), np.zeros(len(net.segments)),
+                        np.zeros(len(net.sinks)), np.zeros(len(net.sinks)))
+
     def initialize(self, node_pressure_mmhg, segment_flow_ml_s, outlet_flow_ml_s, r1_mmhg):
         """The state of the cycle-mean 0D solution: node pressures, each 1D segment at the
         mean pressure of its ends with its mean flow (the tube law's P_0 there with
@@ -506,8 +513,6 @@ def warm_up():
 
     model = NetworkModel(load_network(default_network_path()), [])
     nw = OneDNetwork(model, oned_options({"mode": "network"}))
-    n_out = len(nw.out_node)
-    nw.initialize(np.full(len(model.net.nodes), 90.0), np.zeros(len(model.net.segments)),
-                  np.zeros(n_out), nw.z_c)
-    ones = np.ones(n_out)
+    nw.at_rest(90.0)
+    ones = np.ones(len(nw.out_node))
     nw.run_cycle(0.005, np.full(5, 90.0), nw.z_c, 0.01 * ones, 10.0 * ones, 10.0 * ones)

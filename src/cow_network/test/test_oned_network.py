@@ -32,8 +32,7 @@ def run(nw, cycles=2, nt=100):
     beds = outlet_beds([k.territory for k in net.sinks],
                        [net.terminal_segment(k.node).radius for k in net.sinks])
     p_ao = PrescribedHeart(None, 1.0, nt).p_ao
-    nw.initialize(np.full(len(net.nodes), 90.0), np.zeros(len(net.segments)),
-                  np.zeros(len(net.sinks)), nw.z_c)
+    nw.at_rest(90.0)
     r2 = beds.R_bed0 - nw.z_c
     for _ in range(cycles):
         cyc = nw.run_cycle(1.0, p_ao, nw.z_c, np.full(len(net.sinks), 0.01), r2, beds.P_v)
@@ -134,10 +133,8 @@ def test_rest_stays_at_rest():
     """Uniform pressure everywhere (root, beds' P_v), no flow: the network stays there."""
     nw = network("total")
     net = nw.net
-    n_out = len(net.sinks)
-    nw.initialize(np.full(len(net.nodes), 80.0), np.zeros(len(net.segments)),
-                  np.zeros(n_out), nw.z_c)
-    ones = np.ones(n_out)
+    nw.at_rest(80.0)
+    ones = np.ones(len(net.sinks))
     cyc = nw.run_cycle(0.2, np.full(20, 80.0), nw.z_c, 0.01 * ones, 5.0 * ones, 80.0 * ones)
     assert np.max(np.abs(cyc.seg[:, 1::2])) < 1e-9
     assert np.max(np.abs(cyc.pressure_all - 80.0)) < 1e-9
@@ -228,8 +225,7 @@ def test_a_shift_of_the_means_moves_every_pressure_and_flow_by_it():
     its flow by the segment's ΔQ̄, the outlets' flows by theirs."""
     nw = network("total")
     net, sv = nw.net, nw.solver
-    nw.initialize(np.full(len(net.nodes), 90.0), np.zeros(len(net.segments)),
-                  np.zeros(len(net.sinks)), nw.z_c)
+    nw.at_rest(90.0)
     rng = np.random.default_rng(3)
     dp = rng.uniform(-5.0, 5.0, len(net.nodes))
     dq = rng.uniform(-1.0, 1.0, len(net.segments))

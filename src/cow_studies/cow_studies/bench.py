@@ -194,8 +194,7 @@ def _network_setup(net, period, nt=100, dx_mm=1.0):
     b = outlet_beds([k.territory for k in net.sinks],
                     [net.terminal_segment(k.node).radius for k in net.sinks])
     p = PrescribedHeart(None, 1.0, nt).p_ao
-    nw.initialize(np.full(len(net.nodes), 90.0), np.zeros(len(net.segments)),
-                  np.zeros(len(net.sinks)), nw.z_c)
+    nw.at_rest(90.0)
     c = np.full(len(net.sinks), 0.01)
     r2 = np.maximum(b.R_bed0 - nw.z_c, 0.1 * b.R_bed0)
     return nw, lambda: nw.run_cycle(period, p, nw.z_c, c, r2, b.P_v)
