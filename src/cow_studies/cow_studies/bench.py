@@ -875,9 +875,9 @@ def _peer_rows(out_dir) -> list:
         return []
     with open(path) as f:
         doc = json.load(f)
-    m = doc.get("measured", {})
     rows = []
     for r in doc["results"]:
+        m = r.get("measured") or doc.get("measured", {})
         dp = max(x["dP_pct_pulse"] for x in r["rows"])
         dq = max(x["dQ_pct_range"] for x in r["rows"])
         ext = ""
@@ -887,6 +887,10 @@ def _peer_rows(out_dir) -> list:
                    f"{max(x['dQ_pct_range_extrapolated'] for x in r['rows']):.2f} % (its own "
                    f"change from 2Δt: up to "
                    f"{max(x['sv_step_dP_pct_pulse'] for x in r['rows']):.2f} % of the pulse)")
+        if "refined_dP_pct_pulse" in r["rows"][0]:          # peer_1d --refine
+            key = ("refined_dP_pct_pulse_extrapolated" if ext else "refined_dP_pct_pulse")
+            ext += (f"; cowsim at Δx/2 ({r['refined_cells']} cells): "
+                    f"{max(x[key] for x in r['rows']):.2f} % of the pulse")
         rows.append(f"| {r['case']} ({r['cells']} cells) in cowsim's coupled network and in "
                     f"svOneDSolver (`python -m cow_studies.peer_1d`; {m.get('cpu', '?')}, "
                     f"{m.get('date', '?')}): wall time (cowsim to its periodic state, 10⁻⁶; "

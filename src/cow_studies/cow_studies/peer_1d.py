@@ -232,8 +232,16 @@ def run_sv(binary, case, out_dir, dt, cycles, save_every, dx=1e-3):
 
 def read_sv_site(out_dir, case, seg, x_frac, per_cycle):
     """(P mmHg, Q mL/s) over svOneDSolver's last cycle at the fraction x_frac of segment
-    ``seg``'s length (linear between its element nodes), and the relative change of P from the
-    cycle before."""
+    ``seg``'s length (linear between its element nodes), at the phases i/per_cycle of the
+    cycle, and the relative change of P from the cycle before.
+
+    svOneDSolver's text output has one row per element node and one column per saved step,
+    the initial state first: column k is t = k·(save interval) (cvOneDBFSolver: TotalSolution[0]
+    is the initial solution, TotalSolution[q] step q·stepSize). The last cycle at phases 0 …
+    (per_cycle − 1)/per_cycle is therefore the per_cycle columns before the last one; taking the
+    last per_cycle columns instead put the peer one save interval early (1 ms here: on the common
+    carotid alone, 0.72 % of the pulse of a difference of which 0.07 % is left without the
+    shift)."""
     def load(kind):
         a = np.loadtxt(os.path.join(out_dir, f"{case.name}_S{seg}_{kind}.dat"), ndmin=2)
         pos = x_frac * (a.shape[0] - 1)
@@ -242,9 +250,12 @@ def read_sv_site(out_dir, case, seg, x_frac, per_cycle):
         return (1.0 - w) * a[k] + w * a[k + 1]
     p = load("pressure") / DYN / MMHG_PA
     q = load("flow")
-    last, before = p[-per_cycle:], p[-2 * per_cycle:-per_cycle]
+    if p.shape[0] < 2 * per_cycle + 1:
+        raise ConfigError(f"peer_1d: {out_dir}: {p.shape[0]} saved steps, fewer than two "
+                          f"cycles of {per_cycle} after the initial state")
+    last, before = p[-per_cycle - 1:-1], p[-2 * per_cycle - 1:-per_cycle - 1]
     change = float(np.max(np.abs(last - before)) / np.max(np.abs(last)))
-    return last, q[-per_cycle:], change
+    return last, q[-per_cycle - 1:-1], change
 
 
 def resample(y, n):
@@ -259,27 +270,16 @@ def _pct(a, b, scale) -> float:
     return 100.0 * float(np.max(np.abs(a - b))) / scale
 
 
-def compare(name, binary, out_dir, dt=5e-4, cycles=12, save_every=2, dx=1e-3, sv_dx=2e-3,
-            nt=1000, progress=None, extrapolate=False):
-    """Run one case in both solvers (and svOneDSolver again at 2Δt with ``extrapolate``); the
-    rows of the table (module docstring)."""
-    path = case_path(name)
-    case = load_case(path)
-    t0 = time.perf_counter()
-    ours = run_case(path, nt=nt, dx_max=dx, progress=progress)
-    ours_wall = time.perf_counter() - t0
-    runs = [(os.path.join(out_dir, name), dt, save_every)]
-    if extrapolate:                   # twice the step; the same output interval (even save_every)
-        runs.append((os.path.join(out_dir, f"{name}_2dt"), 2.0 * dt, max(1, save_every // 2)))
-    walls = []
-    for run_dir, step, every in runs:
-        seg_id, wall = run_sv(binary, case, run_dir, step, cycles, every, sv_dx)
-        walls.append(wall)
+def _site_rows(ours, case, seg_id, runs, sites, nt, extrapolate, prefix=""):
+    """Per named site: cowsim's result ``ours`` against the peer's ``runs`` (at Δt, and at 2Δt
+    with ``extrapolate``), the peer read at the same fraction of the segment as cowsim's middle
+    node. Returns (rows, the peer's last-cycle changes); ``prefix`` names the difference
+    columns of a refined grid (:func:`compare`)."""
     labels = [str(v["label"]) for v in case.vessels]
     rows, changes = [], []
-    for site in SITES.get(name, labels[:5]):
+    for site in sites:
         if site not in labels:
-            raise ConfigError(f"peer_1d: case {name}: no vessel {site!r}")
+            raise ConfigError(f"peer_1d: case {case.name}: no vessel {site!r}")
         i = labels.index(site)
         j = ours.segments.index(site)
         sv = []
@@ -294,26 +294,66 @@ def compare(name, binary, out_dir, dt=5e-4, cycles=12, save_every=2, dx=1e-3, sv
         p, q = ours.mid_pressure_mmhg[j], ours.mid_flow_ml_s[j]
         pulse, span = float(np.ptp(p_sv)), float(np.ptp(q_sv))
         dp, dq = float(np.max(np.abs(p - p_sv))), float(np.max(np.abs(q - q_sv)))
-        row = {"vessel": site, "P_mean": [float(p.mean()), float(p_sv.mean())],
-               "P_max": [float(p.max()), float(p_sv.max())],
-               "P_min": [float(p.min()), float(p_sv.min())],
-               "Q_mean": [float(q.mean()), float(q_sv.mean())],
-               "Q_max": [float(q.max()), float(q_sv.max())],
-               "dP_max_mmHg": dp, "dP_pct_pulse": 100.0 * dp / pulse,
-               "dQ_max_ml_s": dq, "dQ_pct_range": 100.0 * dq / span}
+        row = {f"{prefix}dP_pct_pulse": 100.0 * dp / pulse,
+               f"{prefix}dQ_pct_range": 100.0 * dq / span}
+        if not prefix:
+            row = {"vessel": site, "P_mean": [float(p.mean()), float(p_sv.mean())],
+                   "P_max": [float(p.max()), float(p_sv.max())],
+                   "P_min": [float(p.min()), float(p_sv.min())],
+                   "Q_mean": [float(q.mean()), float(q_sv.mean())],
+                   "Q_max": [float(q.max()), float(q_sv.max())],
+                   "dP_max_mmHg": dp, **row, "dQ_max_ml_s": dq}
         if extrapolate:
             (p2, q2) = sv[1]
-            row.update({"sv_step_dP_pct_pulse": _pct(p_sv, p2, pulse),
-                        "sv_step_dQ_pct_range": _pct(q_sv, q2, span),
-                        "dP_pct_pulse_extrapolated": _pct(p, 2.0 * p_sv - p2, pulse),
-                        "dQ_pct_range_extrapolated": _pct(q, 2.0 * q_sv - q2, span)})
+            if not prefix:
+                row.update({"sv_step_dP_pct_pulse": _pct(p_sv, p2, pulse),
+                            "sv_step_dQ_pct_range": _pct(q_sv, q2, span)})
+            row.update({f"{prefix}dP_pct_pulse_extrapolated": _pct(p, 2.0 * p_sv - p2, pulse),
+                        f"{prefix}dQ_pct_range_extrapolated": _pct(q, 2.0 * q_sv - q2, span)})
         rows.append(row)
-    return {"case": name, "cells": ours.cells, "cowsim_cycles": ours.cycles,
-            "cowsim_wall_s": ours_wall, "cowsim_kernel_s": ours.wall_s,
-            "svonedsolver_cycles": cycles, "svonedsolver_wall_s": walls[0],
-            "svonedsolver_dt_s": dt, "svonedsolver_last_change": max(changes),
-            "svonedsolver_2dt_wall_s": walls[1] if extrapolate else None,
-            "speedup": walls[0] / ours_wall, "rows": rows}
+    return rows, changes
+
+
+def compare(name, binary, out_dir, dt=5e-4, cycles=12, save_every=2, dx=1e-3, sv_dx=2e-3,
+            nt=1000, progress=None, extrapolate=False, refine=False):
+    """Run one case in both solvers (svOneDSolver again at 2Δt with ``extrapolate``, cowsim
+    again at Δx/2 with ``refine``: its differences in the ``refined_`` columns, the peer read
+    at the refined grid's middle nodes); the rows of the table (module docstring)."""
+    path = name if name.endswith((".yaml", ".yml")) else case_path(name)
+    case = load_case(path)
+    name = name if path != name else case.name
+    t0 = time.perf_counter()
+    ours = run_case(path, nt=nt, dx_max=dx, progress=progress)
+    ours_wall = time.perf_counter() - t0
+    runs = [(os.path.join(out_dir, name), dt, save_every)]
+    if extrapolate:                   # twice the step; the same output interval (even save_every)
+        runs.append((os.path.join(out_dir, f"{name}_2dt"), 2.0 * dt, max(1, save_every // 2)))
+    walls = []
+    for run_dir, step, every in runs:
+        seg_id, wall = run_sv(binary, case, run_dir, step, cycles, every, sv_dx)
+        walls.append(wall)
+    labels = [str(v["label"]) for v in case.vessels]
+    sites = SITES.get(name, labels[:5])
+    rows, changes = _site_rows(ours, case, seg_id, runs, sites, nt, extrapolate)
+    out = {"case": name, "cells": ours.cells, "cowsim_cycles": ours.cycles,
+           "cowsim_wall_s": ours_wall, "cowsim_kernel_s": ours.wall_s,
+           "svonedsolver_cycles": cycles, "svonedsolver_wall_s": walls[0],
+           "svonedsolver_dt_s": dt, "svonedsolver_last_change": max(changes),
+           "svonedsolver_2dt_wall_s": walls[1] if extrapolate else None,
+           "speedup": walls[0] / ours_wall, "rows": rows}
+    if refine:
+        t0 = time.perf_counter()
+        fine = run_case(path, nt=nt, dx_max=0.5 * dx, progress=progress)
+        out.update({"refined_cells": fine.cells, "refined_cowsim_wall_s":
+                    time.perf_counter() - t0})
+        for row, extra in zip(rows, _site_rows(fine, case, seg_id, runs, sites, nt,
+                                               extrapolate, REFINED)[0]):
+            row.update(extra)
+    return out
+
+
+#: the prefix of the columns of cowsim at Δx/2 (``--refine``)
+REFINED = "refined_"
 
 
 #: the columns of an extrapolated comparison (``--extrapolate``)
@@ -321,6 +361,12 @@ _EXTRA = ("sv_step_dP_pct_pulse", "sv_step_dQ_pct_range", "dP_pct_pulse_extrapol
           "dQ_pct_range_extrapolated")
 _EXTRA_HEAD = (" svOneDSolver Δt vs 2Δt: ΔP | ΔQ | against its Δt → 0 extrapolation: ΔP | "
                "ΔQ |")
+#: the columns of cowsim at Δx/2 (``--refine``) and their heads
+_REFINED_HEAD = {f"{REFINED}dP_pct_pulse": " cowsim Δx/2: ΔP |",
+                 f"{REFINED}dQ_pct_range": " ΔQ |",
+                 f"{REFINED}dP_pct_pulse_extrapolated": " against the Δt → 0 extrapolation: ΔP |",
+                 f"{REFINED}dQ_pct_range_extrapolated": " ΔQ |"}
+_REFINED = tuple(_REFINED_HEAD)
 
 
 def table(results, alpha) -> str:
@@ -330,24 +376,53 @@ def table(results, alpha) -> str:
            "cowsim α = 1. Pressures mmHg, flows mL/s, at each vessel's middle; "
            "'cowsim / svOneDSolver'.", ""]
     for r in results:
-        extra = r["rows"] and _EXTRA[0] in r["rows"][0]
+        first = r["rows"][0] if r["rows"] else {}
+        extra = _EXTRA[0] in first
+        fine = [k for k in _REFINED if k in first]
         out += [f"## {r['case']}: {r['cells']} cells; cowsim {r['cowsim_cycles']} cycles in "
                 f"{r['cowsim_wall_s']:.1f} s, svOneDSolver {r['svonedsolver_cycles']} cycles "
                 f"(dt {r['svonedsolver_dt_s']:g} s, last-cycle change "
                 f"{r['svonedsolver_last_change']:.1e}) in {r['svonedsolver_wall_s']:.0f} s: "
-                f"{r['speedup']:.0f}× ", "",
-                "| vessel | P mean | P max | P min | Q mean | Q max | max ΔP (% of pulse) | "
-                "max ΔQ (% of range) |" + (_EXTRA_HEAD if extra else ""),
-                "|---|---|---|---|---|---|---|---|" + ("---|" * 4 if extra else "")]
+                f"{r['speedup']:.0f}× ", ""]
+        if fine:
+            out += [f"cowsim at Δx/2 ({r['refined_cells']} cells, "
+                    f"{r['refined_cowsim_wall_s']:.1f} s): its differences in the last "
+                    f"columns, the peer read at that grid's middle nodes.", ""]
+        out += ["| vessel | P mean | P max | P min | Q mean | Q max | max ΔP (% of pulse) | "
+                "max ΔQ (% of range) |" + (_EXTRA_HEAD if extra else "")
+                + "".join(_REFINED_HEAD[k] for k in fine),
+                "|---|---|---|---|---|---|---|---|" + ("---|" * 4 if extra else "")
+                + "---|" * len(fine)]
         for row in r["rows"]:
             pair = lambda k: f"{row[k][0]:.2f} / {row[k][1]:.2f}"  # noqa: E731
             out.append(f"| {row['vessel']} | {pair('P_mean')} | {pair('P_max')} | "
                        f"{pair('P_min')} | {pair('Q_mean')} | {pair('Q_max')} | "
                        f"{row['dP_max_mmHg']:.2f} ({row['dP_pct_pulse']:.1f} %) | "
                        f"{row['dQ_max_ml_s']:.2f} ({row['dQ_pct_range']:.1f} %) |"
-                       + ("".join(f" {row[k]:.2f} % |" for k in _EXTRA) if extra else ""))
+                       + ("".join(f" {row[k]:.2f} % |" for k in _EXTRA) if extra else "")
+                       + "".join(f" {row[k]:.2f} % |" for k in fine))
         out.append("")
     return "\n".join(out)
+
+
+def merged(path, results, alpha) -> list:
+    """``results`` after the earlier ones in ``path`` (peer_1d.json) of the cases not run
+    this time, when that file compared with the same α (a run of one case keeps the others'
+    record; each result carries the machine and date it was measured on)."""
+    try:
+        with open(path) as f:
+            doc = json.load(f)
+    except (OSError, ValueError):
+        return results
+    if doc.get("svonedsolver_alpha") != alpha:
+        return results
+    run = {r["case"] for r in results}
+    kept = []
+    for r in doc.get("results", []):
+        if r.get("case") not in run:
+            r.setdefault("measured", doc.get("measured"))
+            kept.append(r)
+    return kept + results
 
 
 def build(source_dir, alpha=True, sparse="csparse") -> str:
@@ -375,7 +450,8 @@ def main(argv=None):
                     help="--build: leave svOneDSolver's α = 4/3; run: the binary has it")
     ap.add_argument("--sparse", default="csparse", choices=("skyline", "superlu", "csparse"),
                     help="--build: svOneDSolver's sparse solver")
-    ap.add_argument("--case", nargs="+", default=["cow", "adan56"])
+    ap.add_argument("--case", nargs="+", default=["cow", "adan56"],
+                    help="vendored cases (cow, adan56, cca, ibif) or openBF case files (.yaml)")
     ap.add_argument("--out", default="benchmarks/results/peer_1d")
     ap.add_argument("--dt", type=float, default=5e-4, help="svOneDSolver's time step, s")
     ap.add_argument("--sv-dx", type=float, default=2e-3, help="svOneDSolver's element, m")
@@ -383,6 +459,8 @@ def main(argv=None):
     ap.add_argument("--extrapolate", action="store_true",
                     help="run svOneDSolver at 2 dt too and compare with its dt → 0 "
                          "extrapolation (first order)")
+    ap.add_argument("--refine", action="store_true",
+                    help="run cowsim at Δx/2 too and compare it with the same peer runs")
     a = ap.parse_args(argv)
     try:
         if a.build:
@@ -395,15 +473,20 @@ def main(argv=None):
         for name in a.case:
             sys.stderr.write(f"[peer_1d] {name} …\n")
             results.append(compare(name, a.svonedsolver, a.out, a.dt, a.cycles,
-                                   sv_dx=a.sv_dx, extrapolate=a.extrapolate))
+                                   sv_dx=a.sv_dx, extrapolate=a.extrapolate,
+                                   refine=a.refine))
     except ConfigError as exc:
         sys.stderr.write(f"cow: error: {exc}\n")
         return 2
     os.makedirs(a.out, exist_ok=True)
     alpha = "4/3 (as built)" if a.alpha_as_built else "1 (patched)"
     from cow_studies.bench import machine
+    stamp = machine()
+    for r in results:
+        r["measured"] = stamp
+    results = merged(os.path.join(a.out, "peer_1d.json"), results, alpha)
     with open(os.path.join(a.out, "peer_1d.json"), "w") as f:
-        json.dump({"svonedsolver_alpha": alpha, "measured": machine(), "results": results}, f,
+        json.dump({"svonedsolver_alpha": alpha, "measured": stamp, "results": results}, f,
                   indent=1)
     text = table(results, alpha)
     with open(os.path.join(a.out, "peer_1d.md"), "w") as f:

@@ -1,6 +1,7 @@
 """The svOneDSolver side by side (cow_studies.peer_1d) without the peer's binary: its input file
 states the same case (vessels, joints, tube law, Windkessels, inflow), the patches apply to a
 source tree and refuse another version, a result file is read at a segment's middle."""
+import json
 import math
 import os
 
@@ -73,17 +74,35 @@ def test_the_patches_apply_once_and_refuse_another_version(tmp_path):
 
 
 def test_a_site_is_read_at_the_fraction_of_its_length(tmp_path):
-    """svOneDSolver's text output: one row per element node, one column per saved step."""
+    """svOneDSolver's text output: one row per element node, one column per saved step, the
+    initial state (t = 0) first. Two cycles of 4 saved steps: 9 columns, t = 0 … 8; the last
+    cycle at phases 0, 1/4, 2/4, 3/4 is t = 4 … 7 (t = 8 is the phase 0 of a next cycle)."""
     case = load_case(case_path("cca"))
-    steps = 8
+    steps = 9
     nodes = np.linspace(0.0, 1.0, 5)[:, None]
     p_dyn = (100.0 + 10 * nodes + np.arange(steps)[None, :]) * 133.322387415 * 10
-    q = 5.0 + nodes + 0.0 * np.arange(steps)[None, :]
+    q = 5.0 + nodes + np.arange(steps)[None, :] ** 2
     np.savetxt(tmp_path / f"{case.name}_S0_pressure.dat", p_dyn)
     np.savetxt(tmp_path / f"{case.name}_S0_flow.dat", q)
     p, qq, change = P.read_sv_site(str(tmp_path), case, 0, 0.5, 4)
-    assert np.allclose(p, 105.0 + np.arange(4, 8)) and np.allclose(qq, 5.5)
+    assert np.allclose(p, 105.0 + np.arange(4, 8)) and np.allclose(qq, 5.5 + np.arange(4, 8) ** 2)
     assert change == pytest.approx(4 / 112, rel=1e-12)
+    with pytest.raises(ConfigError, match="9 saved steps, fewer than two cycles of 5"):
+        P.read_sv_site(str(tmp_path), case, 0, 0.5, 5)
+
+
+def test_the_peer_is_read_at_the_phases_of_its_saved_steps(tmp_path):
+    """A waveform svOneDSolver saved every 2 steps of 0.5 ms over 3 cycles of 10 ms (column k
+    at t = k ms), read back at the phases i/10 of the cycle, is the waveform at t = i ms."""
+    case = load_case(case_path("cca"))
+    t = np.arange(31) * 1e-3
+    wave = lambda t: 100.0 + 10.0 * np.sin(2.0 * np.pi * t / 0.01)   # noqa: E731
+    np.savetxt(tmp_path / f"{case.name}_S0_pressure.dat",
+               np.tile(wave(t) * P.MMHG_PA * P.DYN, (2, 1)))
+    np.savetxt(tmp_path / f"{case.name}_S0_flow.dat", np.tile(t, (2, 1)))
+    p, q, change = P.read_sv_site(str(tmp_path), case, 0, 0.5, 10)
+    assert np.allclose(p, wave(np.arange(10) * 1e-3), rtol=0, atol=1e-9)
+    assert np.allclose(q, 0.02 + np.arange(10) * 1e-3) and change < 1e-12
 
 
 def test_an_earlier_run_of_the_same_input_is_reused(tmp_path):
@@ -125,3 +144,89 @@ def test_the_extrapolated_columns_are_tabled():
     assert line.endswith("| 0.40 % | 0.60 % | 0.90 % | 1.10 % |")
     head = [x for x in text.splitlines() if x.startswith("| vessel")][0]
     assert head.count("|") == line.count("|")
+
+
+def test_refine_compares_cowsim_at_half_the_cell_with_the_same_peer_runs(tmp_path):
+    """``--refine``: cowsim again at Δx/2 against the same (here reused) peer runs, the peer
+    read at the fine grid's middle nodes; its columns are the differences of that run and
+    appear in the table. The peer's outputs are a waveform uniform along the segment, so the
+    expected differences follow from cowsim's own runs at Δx and Δx/2."""
+    from cow_network.openbf import run_case
+
+    case = load_case(case_path("cca"))
+    dt, every, dx = 5e-4, 2, 2e-3
+    per_cycle = int(round(case.period / dt / every))
+    phase = np.arange(3 * per_cycle + 1) / per_cycle * 2.0 * np.pi   # t = 0 … 3T, saved
+    p_mmhg = 95.0 + 20.0 * np.sin(phase)
+    runs = []
+    for sub, step, ev, shift in (("cca", dt, every, 0.0), ("cca_2dt", 2 * dt, every // 2, 1.0)):
+        run = tmp_path / sub
+        run.mkdir()
+        text, _ = P.sv_input(case, step, 3, ev, dx=2e-3)
+        (run / f"{case.name}.in").write_text(text)
+        n = int(round(case.period / step / ev))
+        ph = np.arange(3 * n + 1) / n * 2.0 * np.pi
+        for k in range(len(case.vessels)):
+            np.savetxt(run / f"{case.name}_S{k}_pressure.dat",
+                       np.tile((95.0 + shift + 20.0 * np.sin(ph)) * P.MMHG_PA * P.DYN, (3, 1)))
+            np.savetxt(run / f"{case.name}_S{k}_flow.dat", np.tile(5.0 + np.cos(ph), (3, 1)))
+        (run / "wall_s").write_text("10.0\n")
+        runs.append(run)
+    binary = tmp_path / "OneDSolver"                   # never run: both runs are reused
+    binary.write_text("#!/bin/sh\nexit 3\n")
+    binary.chmod(0o755)
+    res = P.compare("cca", str(binary), str(tmp_path), dt, 3, every, dx=dx, extrapolate=True,
+                    refine=True)
+    fine = run_case(case_path("cca"), dx_max=0.5 * dx)
+    assert res["refined_cells"] == fine.cells > res["cells"]
+    row = res["rows"][0]
+    j = fine.segments.index(row["vessel"])
+    peer = P.resample(p_mmhg[-per_cycle - 1:-1], 1000)          # the last cycle, t = 2T … 3T⁻
+    expect = 100.0 * np.max(np.abs(fine.mid_pressure_mmhg[j] - peer)) / np.ptp(peer)
+    assert row["refined_dP_pct_pulse"] == pytest.approx(expect, rel=1e-9)
+    # the extrapolation 2P(Δt) − P(2Δt) is the Δt waveform 1 mmHg lower
+    expect = 100.0 * np.max(np.abs(fine.mid_pressure_mmhg[j] - (peer - 1.0))) / np.ptp(peer)
+    assert row["refined_dP_pct_pulse_extrapolated"] == pytest.approx(expect, rel=1e-9)
+    assert row["dP_pct_pulse"] != row["refined_dP_pct_pulse"]           # another grid
+    text = P.table([res], "1")
+    assert f"cowsim at Δx/2 ({fine.cells} cells" in text
+    line = [x for x in text.splitlines() if x.startswith(f"| {row['vessel']} |")][0]
+    assert line.endswith(f" {row['refined_dQ_pct_range_extrapolated']:.2f} % |")
+    assert line.count("|") == 1 + 8 + 4 + 4
+
+
+def test_a_run_of_one_case_keeps_the_others_record(tmp_path):
+    """peer_1d.json after a run of some cases: the earlier results of the other cases stay
+    (with the machine and date of their own run), those of the cases run are replaced; an
+    earlier file of another α is not mixed in."""
+    path = tmp_path / "peer_1d.json"
+    old = {"svonedsolver_alpha": "1 (patched)", "measured": {"date": "then"},
+           "results": [{"case": "cow", "rows": [1]}, {"case": "adan56", "rows": [2]}]}
+    path.write_text(json.dumps(old))
+    new = [{"case": "cow", "rows": [3], "measured": {"date": "now"}}]
+    out = P.merged(str(path), new, "1 (patched)")
+    assert out == [{"case": "adan56", "rows": [2], "measured": {"date": "then"}}, new[0]]
+    assert P.merged(str(path), new, "4/3 (as built)") == new
+    assert P.merged(str(tmp_path / "none.json"), new, "1 (patched)") == new
+
+
+def test_the_benchmark_table_quotes_each_case_with_its_own_date(tmp_path):
+    """`cow bench`'s rows of peer_1d.json: each case with the machine and date of its own run,
+    the extrapolated and the refined comparison when recorded."""
+    from cow_studies.bench import _peer_rows
+
+    row = {"dP_pct_pulse": 1.5, "dQ_pct_range": 2.5, "sv_step_dP_pct_pulse": 0.4,
+           "dP_pct_pulse_extrapolated": 0.9, "dQ_pct_range_extrapolated": 1.1,
+           "refined_dP_pct_pulse": 1.4, "refined_dP_pct_pulse_extrapolated": 0.7}
+    res = {"cells": 10, "cowsim_wall_s": 1.0, "cowsim_cycles": 3, "svonedsolver_wall_s": 100.0,
+           "svonedsolver_cycles": 12, "speedup": 100.0, "refined_cells": 20}
+    doc = {"measured": {"cpu": "X", "date": "late"},
+           "results": [{**res, "case": "cow", "rows": [row],
+                        "measured": {"cpu": "Y", "date": "early"}},
+                       {**res, "case": "adan56", "rows": [{k: row[k] for k in list(row)[:2]}]}]}
+    (tmp_path / "peer_1d").mkdir()
+    (tmp_path / "peer_1d" / "peer_1d.json").write_text(json.dumps(doc))
+    cow, adan = _peer_rows(str(tmp_path))
+    assert "Y, early" in cow and "extrapolation 0.90 %" in cow
+    assert "cowsim at Δx/2 (20 cells): 0.70 % of the pulse" in cow
+    assert "X, late" in adan and "Δx/2" not in adan and "≥ 100×" in adan
