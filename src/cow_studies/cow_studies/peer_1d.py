@@ -4,12 +4,17 @@ case (the Alastruey 2007 Circle of Willis, ADAN56) written as svOneDSolver's inp
 
     python -m cow_studies.peer_1d --build SRC            # patch (PATCHES) and build SRC/build
     python -m cow_studies.peer_1d --svonedsolver SRC/build/bin/OneDSolver [--case cow adan56]
+        [--extrapolate] [--refine] [--cycles N]
 
-writes ``peer_1d.json`` and ``peer_1d.md`` in ``--out`` (docs/validation.md quotes them): per
-case and named vessel, the cycle-mean, maximum and minimum pressure and flow at the vessel's
-middle in both solvers, the largest pressure difference over the cycle (mmHg, and as a share
-of the pulse pressure) and the largest flow difference (mL/s, and as a share of the flow's
-range), and both solvers' wall times to the periodic state.
+``--case`` takes the vendored cases (the Circle of Willis ``cow``, ``adan56``, and the single
+common carotid ``cca`` and aortic bifurcation ``ibif`` that separate a vessel with its
+Windkessel and one junction from a network) or openBF case files. It writes ``peer_1d.json``
+(a run of some cases keeps the others' earlier results) and ``peer_1d.md`` in ``--out``
+(docs/validation.md quotes them): per case and named vessel, the cycle-mean, maximum and
+minimum pressure and flow at the vessel's middle in both solvers, the largest pressure
+difference over the cycle (mmHg, and as a share of the pulse pressure) and the largest flow
+difference (mL/s, and as a share of the flow's range), and both solvers' wall times to the
+periodic state.
 
 What is matched (svOneDSolver's input, CGS units):
 
@@ -240,8 +245,8 @@ def read_sv_site(out_dir, case, seg, x_frac, per_cycle):
     is the initial solution, TotalSolution[q] step q·stepSize). The last cycle at phases 0 …
     (per_cycle − 1)/per_cycle is therefore the per_cycle columns before the last one; taking the
     last per_cycle columns instead put the peer one save interval early (1 ms here: on the common
-    carotid alone, 0.72 % of the pulse of a difference of which 0.07 % is left without the
-    shift)."""
+    carotid alone, a difference of 0.72 % of the pulse against the peer's Δt → 0 extrapolation;
+    read at the right phases, 0.03 %)."""
     def load(kind):
         a = np.loadtxt(os.path.join(out_dir, f"{case.name}_S{seg}_{kind}.dat"), ndmin=2)
         pos = x_frac * (a.shape[0] - 1)
