@@ -146,20 +146,33 @@ def test_the_extrapolated_columns_are_tabled():
     assert head.count("|") == line.count("|")
 
 
-def test_refine_compares_cowsim_at_half_the_cell_with_the_same_peer_runs(tmp_path):
+@pytest.mark.parametrize("given", ["name", "file"])
+def test_refine_compares_cowsim_at_half_the_cell_with_the_same_peer_runs(tmp_path, given):
     """``--refine``: cowsim again at Δx/2 against the same (here reused) peer runs, the peer
     read at the fine grid's middle nodes; its columns are the differences of that run and
     appear in the table. The peer's outputs are a waveform uniform along the segment, so the
-    expected differences follow from cowsim's own runs at Δx and Δx/2."""
+    expected differences follow from cowsim's own runs at Δx and Δx/2. The case by its name
+    or as an openBF file of another project name (``--case FILE``: its runs under that name)."""
+    import shutil
+
     from cow_network.openbf import run_case
 
-    case = load_case(case_path("cca"))
+    src = case_path("cca")
+    if given == "file":
+        (tmp_path / "mine").mkdir()
+        with open(src) as f:
+            text = f.read().replace("project_name: cca", "project_name: my_carotid")
+        (tmp_path / "mine" / "my_carotid.yaml").write_text(text)
+        shutil.copy(os.path.join(os.path.dirname(src), "cca_inlet.dat"), tmp_path / "mine")
+        src = str(tmp_path / "mine" / "my_carotid.yaml")
+    case = load_case(src)
     dt, every, dx = 5e-4, 2, 2e-3
     per_cycle = int(round(case.period / dt / every))
     phase = np.arange(3 * per_cycle + 1) / per_cycle * 2.0 * np.pi   # t = 0 … 3T, saved
     p_mmhg = 95.0 + 20.0 * np.sin(phase)
     runs = []
-    for sub, step, ev, shift in (("cca", dt, every, 0.0), ("cca_2dt", 2 * dt, every // 2, 1.0)):
+    for sub, step, ev, shift in ((case.name, dt, every, 0.0),
+                                 (f"{case.name}_2dt", 2 * dt, every // 2, 1.0)):
         run = tmp_path / sub
         run.mkdir()
         text, _ = P.sv_input(case, step, 3, ev, dx=2e-3)
@@ -175,9 +188,10 @@ def test_refine_compares_cowsim_at_half_the_cell_with_the_same_peer_runs(tmp_pat
     binary = tmp_path / "OneDSolver"                   # never run: both runs are reused
     binary.write_text("#!/bin/sh\nexit 3\n")
     binary.chmod(0o755)
-    res = P.compare("cca", str(binary), str(tmp_path), dt, 3, every, dx=dx, extrapolate=True,
-                    refine=True)
-    fine = run_case(case_path("cca"), dx_max=0.5 * dx)
+    res = P.compare("cca" if given == "name" else src, str(binary), str(tmp_path), dt, 3,
+                    every, dx=dx, extrapolate=True, refine=True)
+    assert res["case"] == case.name
+    fine = run_case(src, dx_max=0.5 * dx)
     assert res["refined_cells"] == fine.cells > res["cells"]
     row = res["rows"][0]
     j = fine.segments.index(row["vessel"])
