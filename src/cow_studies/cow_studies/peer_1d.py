@@ -235,7 +235,7 @@ def run_sv(binary, case, out_dir, dt, cycles, save_every, dx=1e-3):
     return seg_id, wall
 
 
-def read_sv_site(out_dir, case, seg, x_frac, per_cycle):
+def read_sv_site(out_dir, case, seg, x_frac, per_cycle, cache=None):
     """(P mmHg, Q mL/s) over svOneDSolver's last cycle at the fraction x_frac of segment
     ``seg``'s length (linear between its element nodes), at the phases i/per_cycle of the
     cycle, and the relative change of P from the cycle before.
@@ -246,9 +246,15 @@ def read_sv_site(out_dir, case, seg, x_frac, per_cycle):
     (per_cycle − 1)/per_cycle is therefore the per_cycle columns before the last one; taking the
     last per_cycle columns instead put the peer one save interval early (1 ms here: on the common
     carotid alone, a difference of 0.72 % of the pulse against the peer's Δt → 0 extrapolation;
-    read at the right phases, 0.03 %)."""
+    read at the right phases, 0.03 %). ``cache``: a dict of the files already loaded (by path),
+    so that a second grid's sites (``--refine``) do not parse the peer's text again."""
     def load(kind):
-        a = np.loadtxt(os.path.join(out_dir, f"{case.name}_S{seg}_{kind}.dat"), ndmin=2)
+        path = os.path.join(out_dir, f"{case.name}_S{seg}_{kind}.dat")
+        a = cache.get(path) if cache is not None else None
+        if a is None:
+            a = np.loadtxt(path, ndmin=2)
+            if cache is not None:
+                cache[path] = a
         pos = x_frac * (a.shape[0] - 1)
         k = min(int(pos), a.shape[0] - 2)
         w = pos - k
@@ -275,11 +281,10 @@ def _pct(a, b, scale) -> float:
     return 100.0 * float(np.max(np.abs(a - b))) / scale
 
 
-def _site_rows(ours, case, seg_id, runs, sites, nt, extrapolate, prefix=""):
+def _site_rows(ours, case, seg_id, runs, sites, nt, extrapolate, cache=None):
     """Per named site: cowsim's result ``ours`` against the peer's ``runs`` (at Δt, and at 2Δt
     with ``extrapolate``), the peer read at the same fraction of the segment as cowsim's middle
-    node. Returns (rows, the peer's last-cycle changes); ``prefix`` names the difference
-    columns of a refined grid (:func:`compare`)."""
+    node (``cache``: :func:`read_sv_site`). Returns (rows, the peer's last-cycle changes)."""
     labels = [str(v["label"]) for v in case.vessels]
     rows, changes = [], []
     for site in sites:
@@ -291,7 +296,7 @@ def _site_rows(ours, case, seg_id, runs, sites, nt, extrapolate, prefix=""):
         for run_dir, step, every in runs:
             p_sv, q_sv, change = read_sv_site(run_dir, case, seg_id[i],
                                               float(ours.mid_fraction[j]),
-                                              int(round(case.period / step / every)))
+                                              int(round(case.period / step / every)), cache)
             if not sv:
                 changes.append(change)
             sv.append((resample(p_sv, nt), resample(q_sv, nt)))
@@ -299,22 +304,19 @@ def _site_rows(ours, case, seg_id, runs, sites, nt, extrapolate, prefix=""):
         p, q = ours.mid_pressure_mmhg[j], ours.mid_flow_ml_s[j]
         pulse, span = float(np.ptp(p_sv)), float(np.ptp(q_sv))
         dp, dq = float(np.max(np.abs(p - p_sv))), float(np.max(np.abs(q - q_sv)))
-        row = {f"{prefix}dP_pct_pulse": 100.0 * dp / pulse,
-               f"{prefix}dQ_pct_range": 100.0 * dq / span}
-        if not prefix:
-            row = {"vessel": site, "P_mean": [float(p.mean()), float(p_sv.mean())],
-                   "P_max": [float(p.max()), float(p_sv.max())],
-                   "P_min": [float(p.min()), float(p_sv.min())],
-                   "Q_mean": [float(q.mean()), float(q_sv.mean())],
-                   "Q_max": [float(q.max()), float(q_sv.max())],
-                   "dP_max_mmHg": dp, **row, "dQ_max_ml_s": dq}
+        row = {"vessel": site, "P_mean": [float(p.mean()), float(p_sv.mean())],
+               "P_max": [float(p.max()), float(p_sv.max())],
+               "P_min": [float(p.min()), float(p_sv.min())],
+               "Q_mean": [float(q.mean()), float(q_sv.mean())],
+               "Q_max": [float(q.max()), float(q_sv.max())],
+               "dP_max_mmHg": dp, "dP_pct_pulse": 100.0 * dp / pulse,
+               "dQ_max_ml_s": dq, "dQ_pct_range": 100.0 * dq / span}
         if extrapolate:
             (p2, q2) = sv[1]
-            if not prefix:
-                row.update({"sv_step_dP_pct_pulse": _pct(p_sv, p2, pulse),
-                            "sv_step_dQ_pct_range": _pct(q_sv, q2, span)})
-            row.update({f"{prefix}dP_pct_pulse_extrapolated": _pct(p, 2.0 * p_sv - p2, pulse),
-                        f"{prefix}dQ_pct_range_extrapolated": _pct(q, 2.0 * q_sv - q2, span)})
+            row.update({"sv_step_dP_pct_pulse": _pct(p_sv, p2, pulse),
+                        "sv_step_dQ_pct_range": _pct(q_sv, q2, span),
+                        "dP_pct_pulse_extrapolated": _pct(p, 2.0 * p_sv - p2, pulse),
+                        "dQ_pct_range_extrapolated": _pct(q, 2.0 * q_sv - q2, span)})
         rows.append(row)
     return rows, changes
 
@@ -339,7 +341,8 @@ def compare(name, binary, out_dir, dt=5e-4, cycles=12, save_every=2, dx=1e-3, sv
         walls.append(wall)
     labels = [str(v["label"]) for v in case.vessels]
     sites = SITES.get(name, labels[:5])
-    rows, changes = _site_rows(ours, case, seg_id, runs, sites, nt, extrapolate)
+    cache = {}                                   # the peer's files, parsed once
+    rows, changes = _site_rows(ours, case, seg_id, runs, sites, nt, extrapolate, cache)
     out = {"case": name, "cells": ours.cells, "cowsim_cycles": ours.cycles,
            "cowsim_wall_s": ours_wall, "cowsim_kernel_s": ours.wall_s,
            "svonedsolver_cycles": cycles, "svonedsolver_wall_s": walls[0],
@@ -351,9 +354,9 @@ def compare(name, binary, out_dir, dt=5e-4, cycles=12, save_every=2, dx=1e-3, sv
         fine = run_case(path, nt=nt, dx_max=0.5 * dx, progress=progress)
         out.update({"refined_cells": fine.cells, "refined_cowsim_wall_s":
                     time.perf_counter() - t0})
-        for row, extra in zip(rows, _site_rows(fine, case, seg_id, runs, sites, nt,
-                                               extrapolate, REFINED)[0]):
-            row.update(extra)
+        for row, other in zip(rows, _site_rows(fine, case, seg_id, runs, sites, nt,
+                                               extrapolate, cache)[0]):
+            row.update({REFINED + k: other[k] for k in _DIFFS if k in other})
     return out
 
 
@@ -366,11 +369,12 @@ _EXTRA = ("sv_step_dP_pct_pulse", "sv_step_dQ_pct_range", "dP_pct_pulse_extrapol
           "dQ_pct_range_extrapolated")
 _EXTRA_HEAD = (" svOneDSolver Δt vs 2Δt: ΔP | ΔQ | against its Δt → 0 extrapolation: ΔP | "
                "ΔQ |")
-#: the columns of cowsim at Δx/2 (``--refine``) and their heads
-_REFINED_HEAD = {f"{REFINED}dP_pct_pulse": " cowsim Δx/2: ΔP |",
-                 f"{REFINED}dQ_pct_range": " ΔQ |",
-                 f"{REFINED}dP_pct_pulse_extrapolated": " against the Δt → 0 extrapolation: ΔP |",
-                 f"{REFINED}dQ_pct_range_extrapolated": " ΔQ |"}
+#: the differences of a row that cowsim at Δx/2 (``--refine``) has too, under REFINED + name,
+#: and their heads
+_DIFFS = {"dP_pct_pulse": " cowsim Δx/2: ΔP |", "dQ_pct_range": " ΔQ |",
+          "dP_pct_pulse_extrapolated": " against the Δt → 0 extrapolation: ΔP |",
+          "dQ_pct_range_extrapolated": " ΔQ |"}
+_REFINED_HEAD = {REFINED + k: head for k, head in _DIFFS.items()}
 _REFINED = tuple(_REFINED_HEAD)
 
 
