@@ -35,9 +35,9 @@ def ica_waveform(path, mean_ml_s=4.2, n=50):
     return q
 
 
-@pytest.fixture(scope="module")
-def prescribed(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("inflow")
+def prescribed_run(tmp, **overrides):
+    """The default anatomy with every source prescribed (module docstring), its run directory
+    under ``tmp``; (Result, the ICA curve's samples)."""
     q_ica = ica_waveform(tmp / "ica.csv")
     doc = default_doc()
     coupling = [s["id"] for s in doc["segments"] if s.get("model") == "0d"]
@@ -50,29 +50,49 @@ def prescribed(tmp_path_factory):
                                                     "unit": "mL/min"}},
                       {"segment": "LVA", "inflow": {"kind": "pressure", "value": 92.0,
                                                     "unit": "mmHg", "R_proximal": 40.0}}]
-    res = cowsim.simulate("baseline", out=str(tmp / "run"), figures=False, network=doc)
+    res = cowsim.simulate("baseline", out=str(tmp / "run"), figures=False, network=doc,
+                          **overrides)
     return res.raise_for_status(), q_ica
 
 
+@pytest.fixture(scope="module")
+def prescribed(tmp_path_factory):
+    """The default 1D model, the coupled network."""
+    return prescribed_run(tmp_path_factory.mktemp("inflow"))
+
+
+def _curve(q_ica, nt):
+    """The ICA curve at the heart's nt samples of its 1 s cycle (the curve's 0.9 s
+    time-normalised to it)."""
+    return np.interp(np.arange(nt) / nt * 0.9, np.append(np.arange(50) / 50 * 0.9, 0.9),
+                     np.append(q_ica, q_ica[0]))
+
+
 def test_every_source_prescribed(prescribed):
+    """In the coupled network the prescribed curve is the flow at the ICA's inlet end; the
+    reported vessel flows are the 1D segments' middles over the last cycle, which differ from
+    their inlets' by the volume the segment stored over it (the cycle is periodic to
+    oned.periodic_tolerance: ~10⁻⁷ of an ICA's mean); the total cerebral flow is the CAM's
+    outlet state on the 0D surrogate, equal to the vessels' to the outer loop's tolerance
+    (docs/validation.md)."""
     res, q_ica = prescribed
     v = res.vessels["mean_flow_ml_s"]
     assert res.converged
-    assert v["RICA"] == pytest.approx(q_ica.mean(), rel=1e-9)
-    assert v["LICA"] == pytest.approx(q_ica.mean(), rel=1e-9)
-    assert v["RVA"] == pytest.approx(1.5, rel=1e-9)
+    assert v["RICA"] == pytest.approx(q_ica.mean(), rel=1e-6)
+    assert v["LICA"] == pytest.approx(q_ica.mean(), rel=1e-6)
+    assert v["RVA"] == pytest.approx(1.5, rel=1e-6)
     assert 0 < v["LVA"] < (92.0 - 5.0) / 40.0           # behind R_p, against the circle
-    # the ICA's pulsatile flow is the measured curve, time-normalised to the heart's 1 s cycle
-    flow, _ = res.waveforms.segment("RICA")
-    nt = len(flow)
-    expect = np.interp(np.arange(nt) / nt * 0.9, np.append(np.arange(50) / 50 * 0.9, 0.9),
-                       np.append(q_ica, q_ica[0]))
-    np.testing.assert_allclose(flow, expect, rtol=1e-6)
+    # the ICA's inlet flow is the measured curve, time-normalised to the heart's 1 s cycle;
+    # at its middle the wave has moved on
+    inlet = res.waveforms.oned_waveform("RICA")["Q"]
+    expect = _curve(q_ica, len(inlet["inlet"]))
+    np.testing.assert_allclose(inlet["inlet"], expect, rtol=1e-6)
+    assert np.max(np.abs(inlet["middle"] - expect)) > 1e-3 * np.ptp(expect)
     s = res.summary
-    assert s["total_cerebral_flow_ml_s"] == pytest.approx(sum(v[k] for k in
-                                                          ("RICA", "LICA", "RVA", "LVA")))
+    assert s["total_cerebral_flow_ml_s"] == pytest.approx(
+        sum(v[k] for k in ("RICA", "LICA", "RVA", "LVA")), rel=1e-3)
     assert s["heart"]["cerebral_inflow_ml_s"] == 0.0      # the heart feeds no source
-    assert s["mass_residual"] < 1e-9
+    assert s["mass_residual"] < 1e-6
     inlet = s["boundary_conditions"]["inlet"]
     assert inlet["aortic_node"] is None
     assert {k: c["kind"] for k, c in inlet["inflow"].items()} == {
@@ -82,6 +102,23 @@ def test_every_source_prescribed(prescribed):
     # the CAM still acts: the territories are fed what the inlets bring
     terr = res.territories["mean_flow_ml_s"]
     assert terr.sum() == pytest.approx(s["total_cerebral_flow_ml_s"], rel=1e-6)
+
+
+def test_every_source_prescribed_per_segment(tmp_path):
+    """The per-segment mode (``oned.mode: segments``): the 0D network carries the prescribed
+    curves exactly, the inlet segment's flow at every sample and every mean."""
+    res, q_ica = prescribed_run(tmp_path, oned={"mode": "segments"})
+    v = res.vessels["mean_flow_ml_s"]
+    assert v["RICA"] == pytest.approx(q_ica.mean(), rel=1e-9)
+    assert v["LICA"] == pytest.approx(q_ica.mean(), rel=1e-9)
+    assert v["RVA"] == pytest.approx(1.5, rel=1e-9)
+    assert 0 < v["LVA"] < (92.0 - 5.0) / 40.0
+    flow, _ = res.waveforms.segment("RICA")
+    np.testing.assert_allclose(flow, _curve(q_ica, len(flow)), rtol=1e-6)
+    s = res.summary
+    assert s["total_cerebral_flow_ml_s"] == pytest.approx(sum(v[k] for k in
+                                                          ("RICA", "LICA", "RVA", "LVA")))
+    assert s["mass_residual"] < 1e-9
 
 
 def test_the_run_directory_reruns_and_records_the_waveforms(prescribed):

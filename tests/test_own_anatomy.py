@@ -65,8 +65,12 @@ def test_the_imported_network_runs_as_it_is(imported):
     assert full.converged and full.summary["model"]["oned"], full.message
     s = full.summary
     assert set(s["zarrinkoob"]["rows"]) >= {"RICA", "LICA", "RVA", "LVA", "RMCA", "LMCA"}
+    # the vessels' flows are the coupled network's (the default) over its last cycle, the
+    # total the CAM's outlet state on the 0D surrogate with Eq 9's relaxed resistances: equal
+    # to the outer loop's tolerance (J_n < 0.01; docs/validation.md)
     inflow = sum(s["vessels"][v]["mean_flow_ml_s"] for v in ("RICA", "LICA", "RVA", "LVA"))
-    assert inflow == pytest.approx(s["total_cerebral_flow_ml_s"], rel=1e-9)
+    assert inflow == pytest.approx(s["total_cerebral_flow_ml_s"], rel=2e-3)
+    assert s["mass_residual"] < 1e-6
     assert all(v["mean_flow_ml_s"] > 0 for v in s["territories"].values())
     assert abs(sum(s["attribution"]["RMCA"].values()) - 1) < 1e-9
     # the 1D correction changes the 0D flows little (Eq 9 on a resistive network)

@@ -122,8 +122,10 @@ def test_the_1d_midpoint_waveforms_carry_the_0d_flow_and_give_the_velocities():
     """Issue 18: with 1D on, each 1D segment's middle node Q(t), A(t) over the last 1D cycle
     (/cow/network/oned_waveforms): its cycle-mean flow is the converged 0D flow of the segment
     (the coupling's fixed point, to its J tolerance), its area near the reference πr², and
-    the summary's velocities are Q/A there."""
-    r = cowsim.simulate("baseline")
+    the summary's velocities are Q/A there. In the per-segment mode, where the 0D cycle drives
+    each 1D segment (the coupled network's waveforms are its own: tests of
+    src/cow_network/test/test_oned_network.py and docs/validation.md)."""
+    r = cowsim.simulate("baseline", oned={"mode": "segments"})
     assert r.converged, r.message
     w, topo = r.waveforms, r.record.topology
     oned = [s for s in topo["segments"] if s["model"] == "1d"]

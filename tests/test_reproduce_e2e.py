@@ -170,8 +170,10 @@ def test_both_1d_couplings_side_by_side(report):
         assert rows[mode]["Zarrinkoob fractions within (with CAM)"] == f"{passed}/{total}"
         base = load_summary(os.path.join(out, sub, "runs", "baseline"))
         assert float(rows[mode]["MCA PI"]) == round(base["waveforms"]["RMCA"]["pi"], 2)
-    net = load_scenario_of(os.path.join(out, "network", "runs", "baseline"))
-    assert net["oned"]["mode"] == "network"
+    for mode, sub in (("segments", ""), ("network", "network")):      # each named, whatever
+        for name in RUNS:                                                 # the default
+            assert load_scenario_of(os.path.join(out, sub, "runs", name))["oned"]["mode"] == \
+                mode, (mode, name)
     # the coupled network's pulsatility is in the normal TCD range, the per-segment mode's not
     assert float(rows["segments"]["MCA PI"]) < 0.6 < float(rows["network"]["MCA PI"]) < 1.1
     assert rows["network"]["plateau with CAM (mmHg)"] == "not run"          # --quick

@@ -95,8 +95,9 @@ def test_baseline_multiprocess_summary(baseline_runs):
     assert out in proc.stdout and "Zarrinkoob comparison" in proc.stdout
 
 
-def test_mass_conservation_from_recorded_flows(baseline_runs):
-    out, _ = baseline_runs
+def _recorded_balance(out):
+    """From a run's recording: each node's Σ Q_in − Σ Q_out at every sample, the recorded
+    segment flows, the topology and the nodes that are neither the aorta nor an outlet."""
     topo, flow = None, None
     for topic, typ, _, data in read_messages(os.path.join(out, "run.mcap")):
         msg = deserialize(typ, data)
@@ -112,11 +113,26 @@ def test_mass_conservation_from_recorded_flows(baseline_runs):
         bal[idx[seg["to"]]] += q[i]
     ends = {idx[topo["aortic_node"]]} | {idx[k["node"]] for k in topo["sinks"]}
     inner = [i for i in range(len(idx)) if i not in ends]
-    assert np.max(np.abs(bal[inner])) / np.max(np.abs(q)) < 1e-10
-    # what enters at the aorta leaves through the outlets, at every sample
-    sink_in = sum(bal[idx[k["node"]]] for k in topo["sinks"])
-    assert np.allclose(-bal[idx[topo["aortic_node"]]], sink_in, rtol=1e-10)
-    assert load_summary(out)["mass_residual"] < 1e-10
+    return bal, q, topo, idx, inner
+
+
+def test_mass_conservation_from_recorded_flows(baseline_runs):
+    """The default, the coupled 1D network: its recorded flows are the network's cycle (the 1D
+    segments' at their middle), and a compliant segment stores volume within the cycle, so the
+    nodes balance in the cycle means (the per-segment mode's 0D cycle balances at every
+    sample: test_the_per_segment_mode_over_ros_gives_the_in_process_numbers)."""
+    out, _ = baseline_runs
+    bal, q, topo, idx, inner = _recorded_balance(out)
+    mean = bal.mean(axis=1)
+    assert np.max(np.abs(mean[inner])) / np.max(np.abs(q)) < 1e-8
+    assert np.max(np.abs(bal[inner])) / np.max(np.abs(q)) > 1e-3     # storage in the cycle
+    # what enters at the aorta leaves through the outlets, over the cycle
+    sink_in = sum(mean[idx[k["node"]]] for k in topo["sinks"])
+    assert -mean[idx[topo["aortic_node"]]] == pytest.approx(sink_in, rel=1e-6)
+    s = load_summary(out)
+    assert s["mass_residual"] == pytest.approx(np.max(np.abs(mean[inner])) /
+                                               np.max(np.abs(q.mean(axis=1))), rel=1e-6)
+    assert s["mass_residual"] < 1e-8
 
 
 def test_recorded_outlet_pressures_are_outlet_pressures(baseline_runs):
@@ -219,13 +235,14 @@ def test_ctrl_c_leaves_readable_mcap_and_no_processes(tmp_path):
     assert kids and not any(_alive(k) for k in kids)
 
 
-def test_the_coupled_network_over_ros_gives_the_in_process_numbers(tmp_path):
-    """``oned.mode: network`` with every node in its own process: the CAM publishes the beds'
-    compliances, the network the 1D waveforms (both recorded), and every number — summary,
-    waveforms — is the in-process run's, bit for bit."""
+def test_the_per_segment_mode_over_ros_gives_the_in_process_numbers(tmp_path):
+    """``oned.mode: segments`` (the paper's coupling; the default is the coupled network, run
+    over every transport by tests/test_shipped_scenarios_e2e.py) with every node in its own
+    process: every number — summary, waveforms — is the in-process run's, bit for bit, the 1D
+    waveforms are recorded; and its 0D cycle conserves mass at every node at every sample."""
     import cowsim
 
-    scen = os.path.join(ROOT, "tests", "data", "network_mode.yaml")
+    scen = os.path.join(ROOT, "tests", "data", "segments_mode.yaml")
     out = str(tmp_path / "ros")
     p = cow("run", scen, "--out", out, "--quiet", "--no-figures")
     assert p.returncode == 0, p.stderr
@@ -235,5 +252,9 @@ def test_the_coupled_network_over_ros_gives_the_in_process_numbers(tmp_path):
         assert ros.summary[key] == here.summary[key], key
     assert np.array_equal(ros.waveforms.oned, here.waveforms.oned)
     channels = bag_info(os.path.join(out, "run.mcap")).channels
-    assert channels["/cow/cam/outlet_compliance"].count > 0
     assert channels["/cow/network/oned_waveforms"].count > 0
+    bal, q, topo, idx, inner = _recorded_balance(out)
+    assert np.max(np.abs(bal[inner])) / np.max(np.abs(q)) < 1e-10
+    sink_in = sum(bal[idx[k["node"]]] for k in topo["sinks"])
+    assert np.allclose(-bal[idx[topo["aortic_node"]]], sink_in, rtol=1e-10)
+    assert ros.summary["mass_residual"] < 1e-10

@@ -59,19 +59,26 @@ def test_every_plotted_path_exists():
     assert {p.split(".")[-1] for p in paths if p.startswith(FLOWS_TOPIC)} == \
         labels & fields
     assert doc["configById"]["3D!network"]["topics"] == {TOPIC: {"visible": True}}
-    # P and U at the middle of the CCA (0D in the per-segment mode: not plotted), ICA, MCA, BA
-    assert waves == {(v, f) for v in ("RICA", "RMCA", "BA") for f in (0, 3)}
+    # P and U at the middle of the CCA (1D in the coupled network, the default), ICA, MCA, BA
+    assert waves == {(v, f) for v in ("RCCA", "RICA", "RMCA", "BA") for f in (0, 3)}
     assert doc["configById"]["Plot!oned_pressure"]["xAxisVal"] == "index"
 
 
-def test_a_network_mode_layout_plots_the_common_carotid():
+def test_the_layout_plots_the_common_carotid_only_where_it_is_1d():
     from cow_coordinator.scenario import load_scenario
 
-    topo = scenario_topology(load_scenario("baseline", oned={"mode": "network"}))
-    plotted = " ".join(_paths(layout(topo)))
-    rows = [s["label"] for s in topo["segments"] if s.get("oned")]
-    first = (rows.index("RCCA") * 3 + 1) * 4 * 100
-    assert f"/cow/network/oned_waveforms.data[{first}:{first + 99}]" in plotted
+    for mode, plotted_cca in (("network", True), ("segments", False)):
+        topo = scenario_topology(load_scenario("baseline", oned={"mode": mode}))
+        doc = layout(topo)
+        plotted = " ".join(_paths(doc))
+        rows = [s["label"] for s in topo["segments"] if s.get("oned")]
+        assert ("RCCA" in rows) == plotted_cca, mode     # 0D in the per-segment mode
+        if plotted_cca:
+            first = (rows.index("RCCA") * 3 + 1) * 4 * 100
+            assert f"/cow/network/oned_waveforms.data[{first}:{first + 99}]" in plotted
+        lines = [p["label"] for c in doc["configById"].values() for p in c.get("paths", [])
+                 if p["value"].startswith("/cow/network/oned_waveforms")]
+        assert ("RCCA" in lines) == plotted_cca, mode
 
 
 def test_the_layout_follows_the_anatomy():

@@ -58,10 +58,11 @@ def test_the_notice_names_the_kernels_a_run_needs(monkeypatch):
     monkeypatch.setattr(R, "drop_cache", dropped.append)    # not the tree's own cache
     monkeypatch.setattr(R, "cache_is_stale", lambda source, depends=(): True)
     out = io.StringIO()
-    line = compile_notice(load_scenario("baseline"), out)
+    segments = load_scenario("baseline", oned={"mode": "segments"})
+    line = compile_notice(segments, out)
     assert "oned_kernel" in line and "closed_loop" in line and out.getvalue() == line + "\n"
     assert [os.path.basename(f) for f in dropped] == ["oned_kernel.py", "closed_loop.py"]
-    net = compile_notice(load_scenario("baseline", oned={"mode": "network"}), io.StringIO())
+    net = compile_notice(load_scenario("baseline"), io.StringIO())     # the default: network
     assert "network_kernel" in net and "oned_kernel" in net      # the network's and its parts'
     zerod = load_scenario("baseline", oned={"enabled": False}, heart={"mode": "prescribed"})
     assert compile_notice(zerod, io.StringIO()) is None     # nothing to compile

@@ -120,9 +120,10 @@ class OneDOptions:
     reference: str = option("initial", "tube-law P_0: initial (the 0D pressure at the start) | "
                             "network (the file's reference_pressure)",
                             choices=("initial", "network"))
-    mode: str = option("segments", "segments (each 1D segment driven by its two 0D nodes, "
-                       "Eq 9 to the 0D network) | network (the 1D segments one network coupled "
-                       "at its junctions, Windkessel beds; docs/model.md)", choices=ONED_MODES)
+    mode: str = option("network", "network (the 1D segments one network coupled at its "
+                       "junctions, Windkessel beds; docs/model.md) | segments (each 1D segment "
+                       "driven by its two 0D nodes, Eq 9 to the 0D network: the paper's "
+                       "coupling, purely resistive beds)", choices=ONED_MODES)
     lumped_below_mm: float = option(2.0, "network: a 1D segment shorter than this is a lumped "
                                     "element (R + L) of the network", lo=0.0, hi=100.0,
                                     kind=float, unit="mm")

@@ -28,8 +28,9 @@ What is matched (svOneDSolver's input, CGS units):
   α = 4/3), cowsim α = 1; the second patch sets δ = 0 (``--alpha-as-built`` leaves it);
 * geometry: every vessel one segment of elements at most ``--sv-dx`` long (2 mm: its own
   error at 2 mm against 0.5 mm is 0.04 % of the pulse pressure in the common carotid case);
-  svOneDSolver tapers the area linearly along a segment, cowsim the radius (at the middle of
-  ADAN56's strongest taper, ratio 1.23, the two areas differ by 1 %);
+  both taper the radius linearly along a segment (svOneDSolver's LINEAR material takes its
+  reference area S₁(z) = πr(z)² with r linear between the segment's end areas,
+  cvOneDMaterialLinear::Getr1; only its initial state is linear in the area);
 * the junctions: one static pressure and conservation of mass in both;
 * the inflow table at the root (periodic), the Windkessels (svOneDSolver's RCR: R_p, C, R_d to
   0), the initial state A = A₀, Q = 0.

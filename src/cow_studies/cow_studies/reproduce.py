@@ -127,9 +127,9 @@ MODES = ("segments", "network")
 
 
 def _scenario(name, mode, **overrides):
-    """A shipped scenario in 1D mode ``mode`` (the file's own when it is the default's)."""
-    if mode != "segments":
-        overrides["oned"] = {"mode": mode}
+    """A shipped scenario in 1D mode ``mode`` (named whatever the default: a reproduction's
+    mode is the one it says; the scenario's other 1D options kept)."""
+    overrides["oned"] = {"mode": mode}
     return load_scenario(name, **overrides)
 
 
