@@ -27,7 +27,8 @@ What is matched (svOneDSolver's input, CGS units):
 * the convective term: svOneDSolver takes δ = 1/(γ + 1) = 1/3 (a momentum-flux coefficient
   α = 4/3), cowsim α = 1; the second patch sets δ = 0 (``--alpha-as-built`` leaves it);
 * geometry: every vessel one segment of elements at most ``--sv-dx`` long (2 mm: its own
-  error at 2 mm against 0.5 mm is 0.04 % of the pulse pressure in the common carotid case);
+  error at 2 mm against 0.5 mm is 0.04 % of the pulse pressure in the common carotid case, but
+  on the Circle of Willis 1 mm moves it by 0.3–0.7 % downstream of the aorta, docs/validation.md);
   both taper the radius linearly along a segment (svOneDSolver's LINEAR material takes its
   reference area S₁(z) = πr(z)² with r linear between the segment's end areas,
   cvOneDMaterialLinear::Getr1; only its initial state is linear in the area);
@@ -347,7 +348,8 @@ def compare(name, binary, out_dir, dt=5e-4, cycles=12, save_every=2, dx=1e-3, sv
     out = {"case": name, "cells": ours.cells, "cowsim_cycles": ours.cycles,
            "cowsim_wall_s": ours_wall, "cowsim_kernel_s": ours.wall_s,
            "svonedsolver_cycles": cycles, "svonedsolver_wall_s": walls[0],
-           "svonedsolver_dt_s": dt, "svonedsolver_last_change": max(changes),
+           "svonedsolver_dt_s": dt, "svonedsolver_dx_m": sv_dx,
+           "svonedsolver_last_change": max(changes),
            "svonedsolver_2dt_wall_s": walls[1] if extrapolate else None,
            "speedup": walls[0] / ours_wall, "rows": rows}
     if refine:
@@ -391,7 +393,8 @@ def table(results, alpha) -> str:
         fine = [k for k in _REFINED if k in first]
         out += [f"## {r['case']}: {r['cells']} cells; cowsim {r['cowsim_cycles']} cycles in "
                 f"{r['cowsim_wall_s']:.1f} s, svOneDSolver {r['svonedsolver_cycles']} cycles "
-                f"(dt {r['svonedsolver_dt_s']:g} s, last-cycle change "
+                f"(elements ≤ {1e3 * r.get('svonedsolver_dx_m', 2e-3):g} mm, "
+                f"dt {r['svonedsolver_dt_s']:g} s, last-cycle change "
                 f"{r['svonedsolver_last_change']:.1e}) in {r['svonedsolver_wall_s']:.0f} s: "
                 f"{r['speedup']:.0f}× ", ""]
         if fine:

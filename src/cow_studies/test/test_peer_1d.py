@@ -136,10 +136,11 @@ def test_the_extrapolated_columns_are_tabled():
            "sv_step_dP_pct_pulse": 0.4, "sv_step_dQ_pct_range": 0.6,
            "dP_pct_pulse_extrapolated": 0.9, "dQ_pct_range_extrapolated": 1.1}
     res = {"case": "c", "cells": 10, "cowsim_cycles": 3, "cowsim_wall_s": 1.0,
-           "svonedsolver_cycles": 12, "svonedsolver_dt_s": 5e-4,
+           "svonedsolver_cycles": 12, "svonedsolver_dt_s": 5e-4, "svonedsolver_dx_m": 1e-3,
            "svonedsolver_last_change": 1e-4, "svonedsolver_wall_s": 100.0, "speedup": 100.0,
            "rows": [row]}
     text = P.table([res], "1")
+    assert "(elements ≤ 1 mm, dt 0.0005 s" in text             # the peer's grid is stated
     line = [x for x in text.splitlines() if x.startswith("| v |")][0]
     assert line.endswith("| 0.40 % | 0.60 % | 0.90 % | 1.10 % |")
     head = [x for x in text.splitlines() if x.startswith("| vessel")][0]
@@ -203,6 +204,7 @@ def test_refine_compares_cowsim_at_half_the_cell_with_the_same_peer_runs(tmp_pat
     assert row["refined_dP_pct_pulse_extrapolated"] == pytest.approx(expect, rel=1e-9)
     assert row["dP_pct_pulse"] != row["refined_dP_pct_pulse"]           # another grid
     text = P.table([res], "1")
+    assert res["svonedsolver_dx_m"] == 2e-3 and "(elements ≤ 2 mm," in text
     assert f"cowsim at Δx/2 ({fine.cells} cells" in text
     line = [x for x in text.splitlines() if x.startswith(f"| {row['vessel']} |")][0]
     assert line.endswith(f" {row['refined_dQ_pct_range_extrapolated']:.2f} % |")
