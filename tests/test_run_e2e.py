@@ -83,6 +83,9 @@ def test_baseline_multiprocess_summary(baseline_runs):
         assert os.path.getsize(os.path.join(out, name)) > 100
     assert set(s["timing_s"]) >= {"total", "heart", "network_0d", "network_1d", "cam",
                                   "inversion", "transport"}
+    # the coupled network's cycles (the default) are the 1D model's time, not the 0D solve's
+    t = s["timing_s"]
+    assert t["network_1d"] > 0.5 * t["total"] and t["network_0d"] < 0.2 * t["network_1d"]
     # every node ran in its own process
     pids = s["processes"]
     names = ("coordinator", "heart", "network", "cam", "inversion", "recorder")

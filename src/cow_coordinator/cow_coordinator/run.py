@@ -547,10 +547,15 @@ def _record(scen, plan, machine, transport, source, baseline_flows, mode, did, n
         from cow_coordinator.inversion_results import collect
         inversion = collect(store, machine.inversion_rid, topo)
     tm = transport.timing
+    # the network node's 1D work: its solve_1d, and in the coupled network (oned.mode network)
+    # its solve_cycle too, which runs the network to a periodic cycle
+    oned = {"network.solve_1d"}
+    if scen.oned.enabled and scen.oned.mode == "network":
+        oned.add("network.solve_cycle")
     timing = {"total": total_s, "heart": tm.get("heart", 0.0),
               "network_0d": sum(v for k, v in tm.items() if k.startswith("network.")
-                                and k != "network.solve_1d"),
-              "network_1d": tm.get("network.solve_1d", 0.0), "cam": tm.get("cam", 0.0),
+                                and k not in oned),
+              "network_1d": sum(tm.get(k, 0.0) for k in oned), "cam": tm.get("cam", 0.0),
               "inversion": tm.get("inversion", 0.0), "transport": transport.transport_s}
     procs = {"coordinator": os.getpid()}
     for n in nodes:
