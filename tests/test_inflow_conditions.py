@@ -72,7 +72,7 @@ def test_every_source_prescribed(prescribed):
     """In the coupled network the prescribed curve is the flow at the ICA's inlet end; the
     reported vessel flows are the 1D segments' middles over the last cycle, which differ from
     their inlets' by the volume the segment stored over it (the cycle is periodic to
-    oned.periodic_tolerance: ~10⁻⁷ of an ICA's mean); the total cerebral flow is the CAM's
+    oned.periodic_tolerance: 4·10⁻⁸ of an ICA's mean, measured); the total cerebral flow is the CAM's
     outlet state on the 0D surrogate, equal to the vessels' to the outer loop's tolerance
     (docs/validation.md)."""
     res, q_ica = prescribed

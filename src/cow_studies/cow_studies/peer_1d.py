@@ -393,8 +393,9 @@ def table(results, alpha) -> str:
         fine = [k for k in _REFINED if k in first]
         out += [f"## {r['case']}: {r['cells']} cells; cowsim {r['cowsim_cycles']} cycles in "
                 f"{r['cowsim_wall_s']:.1f} s, svOneDSolver {r['svonedsolver_cycles']} cycles "
-                f"(elements ≤ {1e3 * r.get('svonedsolver_dx_m', 2e-3):g} mm, "
-                f"dt {r['svonedsolver_dt_s']:g} s, last-cycle change "
+                + (f"(elements ≤ {1e3 * r['svonedsolver_dx_m']:g} mm, "
+                   if "svonedsolver_dx_m" in r else "(")      # not recorded before 12-25
+                + f"dt {r['svonedsolver_dt_s']:g} s, last-cycle change "
                 f"{r['svonedsolver_last_change']:.1e}) in {r['svonedsolver_wall_s']:.0f} s: "
                 f"{r['speedup']:.0f}× ", ""]
         if fine:
