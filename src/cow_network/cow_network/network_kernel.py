@@ -36,10 +36,11 @@ import numpy as np
 from numba import njit
 
 from cow_network.oned_kernel import (BAD_AREA, BAD_BC, CHECK_EVERY, END, _bad_nodes,
-                                     _lw_sweep, _max_speed, _r_eff, _trace)
+                                     _c_phi, _lw_sweep, _max_speed, _node_speeds,
+                                     _r_eff, _trace, _traced)
 from cow_network.tube_law import area, dpda, phi, wave_speed
 
-E_A0, E_B, E_CMP, E_KC, E_SQ0 = END[0], END[1], END[2], END[3], END[4]
+E_A0, E_B, E_CMP, E_KC, E_SQ0, N_A0, N_B = END
 #: Pa: a Newton correction below this is the last, taken along the linear model: Newton
 #: converges quadratically here (the junction balance is smooth in P, the first guess
 #: extrapolated from the last three steps: one iteration a step), so the pressure error it
@@ -79,43 +80,62 @@ def _end_state(e, p, w, a0, b, cmp, kc, sq0, law, rho, p_ref):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _total_correction(e, p, ps, a, u, c, ap, rho):
+    """One Newton correction of an end's static pressure ps toward ps + ρu²/2 = p (the node's
+    total pressure) from the end's state (A, u, c, dA/dP) at ps: the residual r, δ = −r/s with
+    s = 1 ∓ u/c (du/dP = ∓1/(ρc)). Returns (kind, ps, A, u, 1/s): kind 0 — |r| below
+    ``TOTAL_TOL``, nothing moved; 1 — δ below ``TOTAL_LIN``, applied to first order (dA = δ
+    dA/dP, du = ∓δ/(ρc)): the last; 2 — a full step, ps moved: the state is to be evaluated at
+    it again. Branch-free (selects): the junctions' loop over their ends is SIMD."""
+    sgn = 1.0 if e == 1 else -1.0
+    ic = 1.0 / c
+    i_s = 1.0 / (1.0 - sgn * u * ic)
+    r = ps + 0.5 * rho * u * u - p
+    small = abs(r) < TOTAL_TOL
+    delta = -r * i_s
+    lin = abs(delta) < TOTAL_LIN and not small
+    kind = 0 if small else (1 if lin else 2)
+    u_new = u - sgn * delta * ic / rho if lin else u
+    a_new = a + delta * ap if lin else a
+    return kind, ps if small else ps + delta, a_new, u_new, i_s
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _end_outputs(e, p, ps, a, u, c, ap, i_s, tot):
+    """(flow into the node, d/dP of it, area, ρu²/2, d/dP of the area and of ρu²/2) of an end
+    in its final state (:func:`_end_law`)."""
+    if tot != 0.0:
+        return (a * u if e == 1 else -a * u), -c * ap, a, p - ps, ap * i_s, 1.0 - i_s
+    if e == 1:
+        return a * u, (u - c) * ap, a, 0.0, ap, 0.0
+    return -a * u, -(u + c) * ap, a, 0.0, ap, 0.0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _end_law(e, p, w, a0, b, cmp, kc, sq0, law, rho, p_ref, tot, kin):
     """(flow into the node, d/dP of it, area, ρu²/2, d/dP of the area and of ρu²/2) of a
     segment end (e = 1 its outlet, 0 its inlet) at node pressure p with its traced invariant w
     (:func:`_end_state`). tot = 0: p is the end's static pressure (static continuity); tot = 1:
     p is the node's total pressure H = P + ρu²/2 (total continuity), the end's static P from it
     by Newton on P + ρu(P)²/2 = H from P = H − kin (the kinetic pressure extrapolated from the
-    last steps), d/dP of it s = 1 ∓ u/c (du/dP = ∓1/(ρc)); a correction δ below ``TOTAL_LIN``
-    is the last and is applied to first order (dA = δ dA/dP, du = ∓δ/(ρc): what it leaves in H
-    is ~ ρδ²/(ρc)², 10⁻¹³ Pa for the extrapolated kinetic pressure's δ ~ 10⁻³ Pa). The flow's
+    last steps; :func:`_total_correction`), d/dP of it s = 1 ∓ u/c; a correction δ below
+    ``TOTAL_LIN`` is the last and is applied to first order (what it leaves in H is
+    ~ ρδ²/(ρc)², 10⁻¹³ Pa for the extrapolated kinetic pressure's δ ~ 10⁻³ Pa). The flow's
     derivative in H is −c dA/dP = −A/(ρc) at either end, the area's (dA/dP)/s, the kinetic
     pressure's 1 − 1/s. Scalars only: a call with arrays would count their references on every
     call."""
     ps = p - kin if tot != 0.0 else p
     a, u, c, ap = _end_state(e, ps, w, a0, b, cmp, kc, sq0, law, rho, p_ref)
+    i_s = 1.0
     if tot != 0.0:
-        sgn = 1.0 if e == 1 else -1.0
-        ic = 1.0 / c
-        i_s = 1.0 / (1.0 - sgn * u * ic)
         for it in range(TOTAL_MAX):
-            r = ps + 0.5 * rho * u * u - p
-            if abs(r) < TOTAL_TOL:
-                break
-            delta = -r * i_s
-            ps += delta
-            if abs(delta) < TOTAL_LIN:
-                u -= sgn * delta * ic / rho
-                a += delta * ap
+            kind, ps, a, u, i_s = _total_correction(e, p, ps, a, u, c, ap, rho)
+            if kind != 2:
                 break
             a, u, c, ap = _end_state(e, ps, w, a0, b, cmp, kc, sq0, law, rho, p_ref)
-            ic = 1.0 / c
-            i_s = 1.0 / (1.0 - sgn * u * ic)
-        if e == 1:
-            return a * u, -c * ap, a, p - ps, ap * i_s, 1.0 - i_s
-        return -a * u, -c * ap, a, p - ps, ap * i_s, 1.0 - i_s
-    if e == 1:
-        return a * u, (u - c) * ap, a, 0.0, ap, 0.0
-    return -a * u, -(u + c) * ap, a, 0.0, ap, 0.0
+            if it == TOTAL_MAX - 1:             # no more corrections: 1/s at the last state
+                i_s = 1.0 / (1.0 - (1.0 if e == 1 else -1.0) * u * (1.0 / c))
+    return _end_outputs(e, p, ps, a, u, c, ap, i_s, tot)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -151,36 +171,64 @@ def _balance(i, pn, traces, par, kin, law, rho, end_ptr, end_ids, out_of, out_g,
     return f, d
 
 
-@njit(cache=True, error_model="numpy")
-def _simple_laws(law, rho, nj, w, p, sgn, a0, b, cmp, kc, sq0, pref, tot, kin, q, d, area_out,
-                 da, dk):
-    """The ends of the junctions alone (a flat list, one row per end): at node pressures p
-    (gathered per end) and traced invariants w, each end's law (:func:`_end_law`; tot: a total
-    pressure, kin: the kinetic pressures, updated) — the flow into the node q = σ A u, its
-    derivative d in P, the end's area and the derivatives da, dk of it and of the kinetic
-    pressure in P (σ = +1 an outlet, −1 an inlet)."""
-    for j in range(nj):
-        qq, dd, a, kin[j], aa, kk = _end_law(1 if sgn[j] > 0.0 else 0, p[j], w[j], a0[j], b[j],
-                                         cmp[j], kc[j], sq0[j], law, rho, pref[j], tot[j],
-                                         kin[j])
-        q[j], d[j], area_out[j], da[j], dk[j] = qq, dd, a, aa, kk
+@njit(cache=True, inline="always", error_model="numpy")
+def _junction_laws(law, rho, sp, jw, jo):
+    """Every junction end's law (:func:`_end_law`) with at most one total-pressure correction,
+    branch-free (one SIMD loop; the same IEEE operations end by end): sp the ends' constants
+    (rows σ, A₀, β, cmp, √(β/ρ), √A₀, P_ref, total-pressure flag), jw their traced invariants
+    and node pressures (rows w, p), jo ← (rows) the flow into the node, its derivative in P, the
+    area, the kinetic pressure (its first guess in, kept where the end needs more), the
+    derivatives of the area and of the kinetic pressure, and 1 where one correction did not
+    suffice (:func:`_junction_ends` finishes those)."""
+    for j in range(jw.shape[1]):
+        e = 1 if sp[0, j] > 0.0 else 0
+        a0, b, cmp, kc, sq0, pref, tot = (sp[1, j], sp[2, j], sp[3, j], sp[4, j], sp[5, j],
+                                          sp[6, j], sp[7, j])
+        p, kin = jw[1, j], jo[3, j]
+        ps = p - kin if tot != 0.0 else p
+        a, u, c, ap = _end_state(e, ps, jw[0, j], a0, b, cmp, kc, sq0, law, rho, pref)
+        kind, ps1, a1, u1, i_s = _total_correction(e, p, ps, a, u, c, ap, rho)
+        more = tot != 0.0 and kind == 2
+        if tot != 0.0:
+            ps, a, u = ps1, a1, u1
+        q, d, area_, k_, da, dk = _end_outputs(e, p, ps, a, u, c, ap, i_s, tot)
+        jo[0, j], jo[1, j], jo[2, j] = q, d, area_
+        jo[3, j] = kin if more else k_
+        jo[4, j], jo[5, j], jo[6, j] = da, dk, 1.0 if more else 0.0
 
 
 @njit(cache=True, error_model="numpy")
-def _solve_simple(law, rho, ratio, pn, traces, s_nodes, s_ptr, s_end, sgn, a0, b, cmp, kc, sq0,
-                  pref, tot, kin, kin_old, out_of, out_g, out_pstar, qin, w, p, q, d,
-                  area_out, flow_out, da, dk, st):
+def _junction_ends(law, rho, sp, jw, jo):
+    """:func:`_junction_laws` with the tube law a constant of its loop (one copy per law),
+    then the ends that needed more than one correction by :func:`_end_law` in full."""
+    if law == 0:
+        _junction_laws(0, rho, sp, jw, jo)
+    else:
+        _junction_laws(1, rho, sp, jw, jo)
+    for j in range(jw.shape[1]):
+        if jo[6, j] != 0.0:
+            e = 1 if sp[0, j] > 0.0 else 0
+            (jo[0, j], jo[1, j], jo[2, j], jo[3, j], jo[4, j],
+             jo[5, j]) = _end_law(e, jw[1, j], jw[0, j], sp[1, j], sp[2, j], sp[3, j], sp[4, j],
+                                  sp[5, j], law, rho, sp[6, j], sp[7, j], jo[3, j])
+
+
+@njit(cache=True, error_model="numpy")
+def _solve_simple(law, rho, ratio, pn, traces, s_nodes, s_ptr, s_end, sp, jw, jo, kin_old,
+                  out_of, out_g, out_pstar, qin, flow_out, st):
     """Newton on the pressure of every junction of segment ends alone, all of them at once:
-    each iteration one flat pass over their ends (:func:`_simple_laws`), then per node its
-    balance and step. The last step (below ``NEWTON_TOL``) moves the ends along Newton's linear
-    model (q + dq/dP δ, A + dA/dP δ), whose node balances it closes exactly: no further pass.
-    Leaves the ends' areas and flows at the final pressures in area_out, flow_out. The kinetic
-    pressures' first guess (kin) is extrapolated from the last two steps (ratio: this step
-    over the last; kin_old: the last step's, shifted). Returns −1, or the node whose Newton
-    did not converge."""
+    each iteration one flat pass over their ends (:func:`_junction_ends`; sp, jw, jo as
+    there, jo's kinetic pressures kept from step to step), then per node its balance and step.
+    The last step (below ``NEWTON_TOL``) moves the ends along Newton's linear model
+    (q + dq/dP δ, A + dA/dP δ), whose node balances it closes exactly: no further pass. Leaves
+    the ends' areas (jo row 2) and flows (flow_out) at the final pressures. The kinetic
+    pressures' first guess is extrapolated from the last two steps (ratio: this step over the
+    last; kin_old: the last step's, shifted). Returns −1, or the node whose Newton did not
+    converge."""
     nj = s_end.shape[0]
+    q, d, area_out, kin, da, dk = jo[0], jo[1], jo[2], jo[3], jo[4], jo[5]
     for j in range(nj):
-        w[j] = traces[s_end[j]]
+        jw[0, j] = traces[s_end[j]]
         k_new = kin[j] + ratio * (kin[j] - kin_old[j])
         kin_old[j] = kin[j]
         kin[j] = k_new
@@ -188,9 +236,8 @@ def _solve_simple(law, rho, ratio, pn, traces, s_nodes, s_ptr, s_end, sgn, a0, b
         for g in range(s_nodes.shape[0]):
             pg = pn[s_nodes[g]]
             for j in range(s_ptr[g], s_ptr[g + 1]):
-                p[j] = pg
-        _simple_laws(law, rho, nj, w, p, sgn, a0, b, cmp, kc, sq0, pref, tot, kin, q, d,
-                     area_out, da, dk)
+                jw[1, j] = pg
+        _junction_ends(law, rho, sp, jw, jo)
         worst, worst_node = 0.0, -1
         for g in range(s_nodes.shape[0]):
             i = s_nodes[g]
@@ -213,7 +260,7 @@ def _solve_simple(law, rho, ratio, pn, traces, s_nodes, s_ptr, s_end, sgn, a0, b
                     q[j] += d[j] * st[g]
                     area_out[j] += da[j] * st[g]
                     kin[j] += dk[j] * st[g]
-                    flow_out[j] = sgn[j] * q[j]
+                    flow_out[j] = sp[0, j] * q[j]
             return -1
     return max(worst_node, 0)
 
@@ -405,14 +452,47 @@ def _sample(k, dts, A, Q, lo, n, dx, kr, rho, pn, el_q, out_q, seg_s, node_s, el
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _interior_and_traces(dt, A, Q, inv, idx, cbn, a0, b, lo, n, dx, g_lo, g_hi, g_tap, par,
-                         law, rho, kr, end_at, nb_at, e_old, q_mid0, traces):
-    """Steps 1–2: every end's and middle's state at t_n kept (e_old, q_mid0), the interior of
-    every marching group by the Lax–Wendroff sweep (which leaves 1/A at t_n in inv), then
-    every end's outgoing invariant traced back along its characteristic from the t_n state."""
+def _uniform_traces(law, eo, et, dt, kr, rho, traces):
+    """Every end's outgoing invariant (:func:`cow_network.oned_kernel._trace`) as if its
+    neighbour had the end's tube law — exact for every end of an untapered segment — from
+    eo (rows: A, Q of the end node, A, Q of its neighbour at t_n) and et (rows: σ, Δx, A₀, β,
+    √(β/ρ), √A₀); 1/A = 1/eo as the sweep computes it."""
+    for k in range(eo.shape[1]):
+        ae, qe, an, qn = eo[0, k], eo[1, k], eo[2, k], eo[3, k]
+        a0, b, kc, sq0 = et[2, k], et[3, k], et[4, k], et[5, k]
+        i0, i1 = 1.0 / ae, 1.0 / an
+        c0, f0 = _c_phi(law, ae, math.sqrt(ae), a0, b, rho, kc, sq0)
+        _, f1 = _c_phi(law, an, math.sqrt(an), a0, b, rho, kc, sq0)
+        traces[k] = _traced(qe * i0, c0, f0, i0, qn * i1, f1, i1, et[0, k], dt, dt / et[1, k],
+                            kr)
+
+
+@njit(cache=True, error_model="numpy")
+def _end_traces(law, eo, et, tapered, dt, kr, rho, par, traces):
+    """Step 2: every end's outgoing invariant traced back along its characteristic. The ends
+    in one branch-free loop per tube law (:func:`_uniform_traces`: SIMD instructions, the same
+    IEEE operations end by end), then those of tapered segments again, mapped to the end's
+    tube (:func:`cow_network.oned_kernel._trace`)."""
+    if law == 0:
+        _uniform_traces(0, eo, et, dt, kr, rho, traces)
+    else:
+        _uniform_traces(1, eo, et, dt, kr, rho, traces)
+    for m in range(tapered.shape[0]):
+        k = tapered[m]
+        ae, an = eo[0, k], eo[2, k]
+        traces[k] = _trace(ae, eo[1, k], 1.0 / ae, math.sqrt(ae), an, eo[3, k], 1.0 / an,
+                           et[0, k], dt, dt / et[1, k], law, par, k % 2, k // 2, rho, kr)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _interior_and_traces(dt, A, Q, inv, idx, cbn, a0, b, lo, n, g_lo, g_hi, g_tap, par,
+                         law, rho, kr, end_at, nb_at, eo, et, tapered, q_mid0, traces):
+    """Steps 1–2: every end's and middle's state at t_n kept (eo, q_mid0), the interior of
+    every marching group by the Lax–Wendroff sweep, then every end's outgoing invariant traced
+    back along its characteristic from the t_n state (:func:`_end_traces`)."""
     for kk_ in range(end_at.shape[0]):
-        e_old[kk_, 0], e_old[kk_, 1] = A[end_at[kk_]], Q[end_at[kk_]]
-        e_old[kk_, 2], e_old[kk_, 3] = A[nb_at[kk_]], Q[nb_at[kk_]]
+        eo[0, kk_], eo[1, kk_] = A[end_at[kk_]], Q[end_at[kk_]]
+        eo[2, kk_], eo[3, kk_] = A[nb_at[kk_]], Q[nb_at[kk_]]
     for s in range(lo.shape[0]):
         q_mid0[s] = Q[lo[s] + (n[s] - 1) // 2]
     for g in range(g_lo.shape[0]):
@@ -420,12 +500,7 @@ def _interior_and_traces(dt, A, Q, inv, idx, cbn, a0, b, lo, n, dx, g_lo, g_hi, 
                   idx[g_lo[g]:g_hi[g] + 1], cbn[g_lo[g]:g_hi[g] + 1],
                   a0[g_lo[g]:g_hi[g] + 1], b[g_lo[g]:g_hi[g] + 1], g_tap[g] != 0, dt, kr,
                   rho, law)
-    for kk_ in range(end_at.shape[0]):
-        s = kk_ // 2
-        sign = 1.0 if kk_ % 2 == 1 else -1.0
-        ae, qe, an, qn = e_old[kk_, 0], e_old[kk_, 1], e_old[kk_, 2], e_old[kk_, 3]
-        traces[kk_] = _trace(ae, qe, inv[end_at[kk_]], math.sqrt(ae), an, qn, inv[nb_at[kk_]],
-                             sign, dt, dt / dx[s], law, par, kk_ % 2, s, rho, kr)
+    _end_traces(law, eo, et, tapered, dt, kr, rho, par, traces)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -444,15 +519,15 @@ def _other_ends(pn, end_node, traces, ends_c, kin, simple_end, end_at, law, rho,
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _volumes(dt, Q, lo, n, e_old, q_mid0, pn, v_seg, p_int):
+def _volumes(dt, Q, lo, n, eo, q_mid0, pn, v_seg, p_int):
     """The step's volumes through every segment's inlet, middle and outlet (trapezoid rule)
     and ∫P dt of every node."""
     for s in range(lo.shape[0]):
         h = lo[s] + n[s] - 1
         mid = lo[s] + (n[s] - 1) // 2
-        v_seg[s, 0] += 0.5 * (e_old[2 * s, 1] + Q[lo[s]]) * dt
+        v_seg[s, 0] += 0.5 * (eo[1, 2 * s] + Q[lo[s]]) * dt
         v_seg[s, 1] += 0.5 * (q_mid0[s] + Q[mid]) * dt
-        v_seg[s, 2] += 0.5 * (e_old[2 * s + 1, 1] + Q[h]) * dt
+        v_seg[s, 2] += 0.5 * (eo[1, 2 * s + 1] + Q[h]) * dt
     for i in range(pn.shape[0]):
         p_int[i] += pn[i] * dt
 
@@ -483,7 +558,24 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
     ne = el_a.shape[0]
     no = out_node.shape[0]
     ends = 2 * ns
-    e_old = np.empty((ends, 4))                 # t_n: A, Q of the end node and its neighbour
+    eo = np.empty((4, ends))                    # t_n: A, Q of the end node and its neighbour
+    et = np.empty((6, ends))                    # per end: σ, Δx, A₀, β, √(β/ρ), √A₀
+    n_tap = 0                                   # the ends whose neighbour has another tube law
+    for kk_ in range(ends):
+        s, e = kk_ // 2, kk_ % 2
+        et[0, kk_], et[1, kk_] = (1.0 if e == 1 else -1.0), dx[s]
+        et[2, kk_], et[3, kk_] = par[E_A0, e, s], par[E_B, e, s]
+        et[4, kk_], et[5, kk_] = par[E_KC, e, s], par[E_SQ0, e, s]
+        if par[N_A0, e, s] != par[E_A0, e, s] or par[N_B, e, s] != par[E_B, e, s]:
+            n_tap += 1
+    tapered = np.empty(n_tap, np.int64)
+    n_tap = 0
+    for kk_ in range(ends):
+        s, e = kk_ // 2, kk_ % 2
+        if par[N_A0, e, s] != par[E_A0, e, s] or par[N_B, e, s] != par[E_B, e, s]:
+            tapered[n_tap] = kk_
+            n_tap += 1
+    speed = np.empty(A.shape[0])                # |u| + c per node (the CFL step's scan)
     traces = np.zeros(ends)
     out_of = np.full(nn, -1, np.int64)
     for j in range(no):
@@ -521,11 +613,13 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
     jac = np.zeros((msize, msize))
     res = np.zeros(msize)
     nj = s_end.shape[0]
-    w_s, p_s, q_s, d_s = np.empty(nj), np.empty(nj), np.empty(nj), np.empty(nj)
-    a_s, f_s, da_s, dk_s = np.empty(nj), np.empty(nj), np.empty(nj), np.empty(nj)
+    jw = np.empty((2, nj))                      # the junctions' ends: w, node pressure
+    jo = np.zeros((7, nj))                      # their laws (_junction_ends); row 3: their
+                                                # kinetic pressures ρu²/2 (the total-pressure
+                                                # Newton's first guess)
+    f_s = np.empty(nj)
     st_s = np.empty(s_nodes.shape[0])
-    kin_s = np.zeros(nj)                        # kinetic pressures ρu²/2 of the ends (the
-    kin = np.zeros(ends)                        # total-pressure Newton's first guess)
+    kin = np.zeros(ends)                        # the other ends' kinetic pressures
     kin_s_old = np.zeros(nj)                    # the junctions' of the step before (their
                                                 # extrapolation)
     simple_end = np.zeros(ends, np.bool_)
@@ -550,9 +644,10 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
         if t >= t_period - eps:
             break
         if nstep % CHECK_EVERY == 0:
+            _node_speeds(A, Q, a0, b, law, rho, speed)
             dt_cfl = 1e300
             for s in range(ns):
-                lam = _max_speed(A, Q, lo[s], lo[s] + n[s] - 1, law, a0, b, rho)
+                lam = _max_speed(speed, lo[s], lo[s] + n[s] - 1)
                 dt_cfl = min(dt_cfl, 0.95 * cfl * dx[s] / lam)
         t_next = k * dts if k < nt else t_period
         dt = min(dt_cfl, t_next - t)
@@ -565,20 +660,18 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
             dt_laws = dt
         _boundaries(w, k0, k1, pn, p_nodes, p_row, ptab, q_nodes, q_row, qtab, qin, out_pc,
                     out_a, out_b, out_pstar)
-        _interior_and_traces(dt, A, Q, inv, idx, cbn, a0, b, lo, n, dx, g_lo, g_hi, g_tap,
-                             par, law, rho, kr, end_at, nb_at, e_old, q_mid0, traces)
+        _interior_and_traces(dt, A, Q, inv, idx, cbn, a0, b, lo, n, g_lo, g_hi, g_tap,
+                             par, law, rho, kr, end_at, nb_at, eo, et, tapered, q_mid0, traces)
         _first_guess(dt, dt_old, dt_old2, all_nodes, pn, p_old, p_old2)
         dt_old2, dt_old = dt_old, dt
         ratio = dt / dt_old2 if nstep >= 2 else 0.0     # this step over the last
-        bad = _solve_simple(law, rho, ratio, pn, traces, s_nodes, s_ptr, s_end, s_par[0],
-                            s_par[1], s_par[2], s_par[3], s_par[4], s_par[5], s_par[6],
-                            s_par[7], kin_s, kin_s_old, out_of, out_g, out_pstar, qin, w_s,
-                            p_s, q_s, d_s, a_s, f_s, da_s, dk_s, st_s)
+        bad = _solve_simple(law, rho, ratio, pn, traces, s_nodes, s_ptr, s_end, s_par, jw, jo,
+                            kin_s_old, out_of, out_g, out_pstar, qin, f_s, st_s)
         if bad >= 0:
             status[0], status[1] = BAD_BC, bad
             return
         for j in range(nj):                     # their ends at t + Δt
-            A[end_at[s_end[j]]] = a_s[j]
+            A[end_at[s_end[j]]] = jo[2, j]
             Q[end_at[s_end[j]]] = f_s[j]
         bad = _solve_nodes(comp_ptr, comp_nodes, pos, pn, known, traces, ends_c, kin, law, rho,
                         end_ptr, end_ids, el_ptr, el_ids, el_a, el_b, el_r, el_lh, el_bq, el_q,
@@ -589,7 +682,7 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
         _other_ends(pn, end_node, traces, ends_c, kin, simple_end, end_at, law, rho, A, Q)
         _elements_and_outlets(dt, pn, el_a, el_b, el_r, el_lh, el_bq, el_q, v_el, out_node,
                               out_c, out_r1, out_reff, out_g, out_pstar, out_pc, out_q, v_out)
-        _volumes(dt, Q, lo, n, e_old, q_mid0, pn, v_seg, p_int)
+        _volumes(dt, Q, lo, n, eo, q_mid0, pn, v_seg, p_int)
         if nstep % CHECK_EVERY == 0:
             worst = _node_imbalance(pn, known, end_ptr, end_ids, el_ptr, el_ids, el_a, el_q,
                                     out_of, out_g, out_pstar, qin, Q, end_at)

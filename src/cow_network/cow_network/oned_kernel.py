@@ -181,6 +181,15 @@ def _trace(a_e, q_e, i0, s0, a_n, q_n, i1, sign, dt, r, law, par, e, j, rho, kr)
         i1 = 1.0 / a_n
         u1 = q_n * i1
     _, f1 = _c_phi(law, a_n, math.sqrt(a_n), a0, b, rho, kc, sq0)
+    return _traced(u0, c0, f0, i0, u1, f1, i1, sign, dt, r, kr)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _traced(u0, c0, f0, i0, u1, f1, i1, sign, dt, r, kr):
+    """The invariant W = u + sign·Φ at the foot of the characteristic λ = u0 + sign·c0 through
+    an end node, interpolated between the end node (u0, Φ = f0, 1/A = i0) and its neighbour
+    (u1, f1, i1) at t_n (r = Δt/Δx), with the friction along it, dW/dt = −K_R u/A
+    (:func:`_trace`)."""
     th = min(max(abs(u0 + sign * c0) * r, 0.0), 1.0)
     w = (1.0 - th) * (u0 + sign * f0) + th * (u1 + sign * f1)
     g = (1.0 - th) * u0 * i0 + th * u1 * i1
@@ -265,15 +274,33 @@ def _g(kind, a, w, target, r1, sa, sb, law, a0, b, rho, p_ref):
     return pressure(law, a, a0, b, p_ref) - target - dp
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _speeds(A, Q, a0, b, law, rho, lam):
+    """lam ← |u| + c = |Q/A| + c(A) at every node of the arrays (a0, b: per node)."""
+    for j in range(A.shape[0]):
+        lam[j] = abs(Q[j] / A[j]) + wave_speed(law, A[j], a0[j], b[j], rho)
+
+
 @njit(cache=True, error_model="numpy")
-def _max_speed(A, Q, lo, hi, law, a0, b, rho):
-    """max |u| + c over the nodes lo..hi (a0, b: per node)."""
-    lam = 0.0
+def _node_speeds(A, Q, a0, b, law, rho, lam):
+    """:func:`_speeds` with the tube law a constant of the loop (one copy per law): with no
+    branch in it the loop's divisions and square roots compile to SIMD instructions, the same
+    IEEE operations node by node, the same bits."""
+    if law == 0:
+        _speeds(A, Q, a0, b, 0, rho, lam)
+    else:
+        _speeds(A, Q, a0, b, 1, rho, lam)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _max_speed(lam, lo, hi):
+    """max |u| + c over the nodes lo..hi of the node speeds lam (:func:`_node_speeds`); a NaN
+    is never the maximum (the area check reports it)."""
+    v = 0.0
     for j in range(lo, hi + 1):
-        v = abs(Q[j] / A[j]) + wave_speed(law, A[j], a0[j], b[j], rho)
-        if v > lam:
-            lam = v
-    return lam
+        if lam[j] > v:
+            v = lam[j]
+    return v
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -408,6 +435,7 @@ def _march(segs, A, Q, inv, idx, cbn, a0, b, lo, n, dx, tap, p_ref, law, rho, kr
     tab = np.empty((m, 2, nt))      # inlet, outlet boundary values at the samples
     smp = np.empty((m, 6, nt))      # A, Q at the inlet, the middle and the outlet
     g_rint = np.zeros(m)            # Σ R_eff dt over the samples
+    speed = np.empty(na.shape[0])   # |u| + c per node (the CFL step's scan)
     pressure_ends = True            # every end a 0D pressure, no stenosis: _pressure_ends
     for j in range(m):
         s = segs[j]
@@ -456,10 +484,11 @@ def _march(segs, A, Q, inv, idx, cbn, a0, b, lo, n, dx, tap, p_ref, law, rho, kr
             break
         check = nstep % CHECK_EVERY == 0
         if check:
+            _node_speeds(na, nq, na0, nb, law, rho, speed)
             dt_cfl = 1e300
             for j in range(m):
                 s = segs[j]
-                lam = _max_speed(A, Q, lo[s], lo[s] + n[s] - 1, law, a0, b, rho)
+                lam = _max_speed(speed, lo[s] - first, lo[s] + n[s] - 1 - first)
                 dt_cfl = min(dt_cfl, 0.95 * cfl * dx[s] / lam)
         t_next = k * dts if k < nt else t_period
         dt = min(dt_cfl, t_next - t)

@@ -470,12 +470,19 @@ def main(argv=None):
     ap.add_argument("--dt", type=float, default=5e-4, help="svOneDSolver's time step, s")
     ap.add_argument("--sv-dx", type=float, default=2e-3, help="svOneDSolver's element, m")
     ap.add_argument("--cycles", type=int, default=12, help="svOneDSolver's cycles")
+    ap.add_argument("--save-every", type=int, default=2,
+                    help="svOneDSolver writes every this many steps (even with --extrapolate: "
+                         "its 2 dt run writes every half as many, at the same times)")
     ap.add_argument("--extrapolate", action="store_true",
                     help="run svOneDSolver at 2 dt too and compare with its dt → 0 "
                          "extrapolation (first order)")
     ap.add_argument("--refine", action="store_true",
                     help="run cowsim at Δx/2 too and compare it with the same peer runs")
     a = ap.parse_args(argv)
+    if a.save_every < 1 or (a.extrapolate and a.save_every % 2):
+        sys.stderr.write(f"cow: error: --save-every {a.save_every}: must be a positive "
+                         f"integer, even with --extrapolate\n")
+        return 2
     try:
         if a.build:
             print(build(a.build, not a.alpha_as_built, a.sparse))
@@ -487,7 +494,7 @@ def main(argv=None):
         for name in a.case:
             sys.stderr.write(f"[peer_1d] {name} …\n")
             results.append(compare(name, a.svonedsolver, a.out, a.dt, a.cycles,
-                                   sv_dx=a.sv_dx, extrapolate=a.extrapolate,
+                                   save_every=a.save_every, sv_dx=a.sv_dx, extrapolate=a.extrapolate,
                                    refine=a.refine))
     except ConfigError as exc:
         sys.stderr.write(f"cow: error: {exc}\n")
