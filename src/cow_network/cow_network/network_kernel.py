@@ -35,8 +35,8 @@ import math
 import numpy as np
 from numba import njit
 
-from cow_network.oned_kernel import (BAD_AREA, BAD_BC, CHECK_EVERY, END, _bad_nodes,
-                                     _c_phi, _lw_sweep, _max_speed, _node_speeds,
+from cow_network.oned_kernel import (BAD_AREA, BAD_BC, CHECK_EVERY, END, _all_good,
+                                     _bad_nodes, _c_phi, _lw_sweep, _max_speed, _node_speeds,
                                      _r_eff, _trace, _traced)
 from cow_network.tube_law import area, dpda, phi, wave_speed
 
@@ -214,11 +214,12 @@ def _junction_ends(law, rho, sp, jw, jo):
 
 
 @njit(cache=True, error_model="numpy")
-def _solve_simple(law, rho, ratio, pn, traces, s_nodes, s_ptr, s_end, sp, jw, jo, kin_old,
-                  out_of, out_g, out_pstar, qin, flow_out, st):
+def _solve_simple(law, rho, ratio, pn, traces, s_nodes, s_ptr, s_grp, s_end, sp, jw, jo,
+                  kin_old, out_of, out_g, out_pstar, qin, flow_out, st):
     """Newton on the pressure of every junction of segment ends alone, all of them at once:
     each iteration one flat pass over their ends (:func:`_junction_ends`; sp, jw, jo as
-    there, jo's kinetic pressures kept from step to step), then per node its balance and step.
+    there, jo's kinetic pressures kept from step to step; s_grp: each end's junction), then
+    per node its balance and step.
     The last step (below ``NEWTON_TOL``) moves the ends along Newton's linear model
     (q + dq/dP δ, A + dA/dP δ), whose node balances it closes exactly: no further pass. Leaves
     the ends' areas (jo row 2) and flows (flow_out) at the final pressures. The kinetic
@@ -255,12 +256,12 @@ def _solve_simple(law, rho, ratio, pn, traces, s_nodes, s_ptr, s_end, sp, jw, jo
             if not abs(step) <= worst:
                 worst, worst_node = abs(step), i
         if worst < NEWTON_TOL:
-            for g in range(s_nodes.shape[0]):   # the ends at the final pressures
-                for j in range(s_ptr[g], s_ptr[g + 1]):
-                    q[j] += d[j] * st[g]
-                    area_out[j] += da[j] * st[g]
-                    kin[j] += dk[j] * st[g]
-                    flow_out[j] = sp[0, j] * q[j]
+            for j in range(nj):                 # the ends at the final pressures
+                sg = st[s_grp[j]]
+                q[j] += d[j] * sg
+                area_out[j] += da[j] * sg
+                kin[j] += dk[j] * sg
+                flow_out[j] = sp[0, j] * q[j]
             return -1
     return max(worst_node, 0)
 
@@ -486,7 +487,8 @@ def _end_traces(law, eo, et, tapered, dt, kr, rho, par, traces):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _interior_and_traces(dt, A, Q, inv, idx, cbn, a0, b, lo, n, g_lo, g_hi, g_tap, par,
-                         law, rho, kr, end_at, nb_at, eo, et, tapered, q_mid0, traces):
+                         law, rho, kr, end_at, nb_at, eo, et, tapered, q_mid0, traces, f2w,
+                         sw):
     """Steps 1–2: every end's and middle's state at t_n kept (eo, q_mid0), the interior of
     every marching group by the Lax–Wendroff sweep, then every end's outgoing invariant traced
     back along its characteristic from the t_n state (:func:`_end_traces`)."""
@@ -499,7 +501,7 @@ def _interior_and_traces(dt, A, Q, inv, idx, cbn, a0, b, lo, n, g_lo, g_hi, g_ta
         _lw_sweep(A[g_lo[g]:g_hi[g] + 1], Q[g_lo[g]:g_hi[g] + 1], inv[g_lo[g]:g_hi[g] + 1],
                   idx[g_lo[g]:g_hi[g] + 1], cbn[g_lo[g]:g_hi[g] + 1],
                   a0[g_lo[g]:g_hi[g] + 1], b[g_lo[g]:g_hi[g] + 1], g_tap[g] != 0, dt, kr,
-                  rho, law)
+                  rho, law, f2w[g_lo[g]:g_hi[g] + 1], sw[g_lo[g]:g_hi[g] + 1])
     _end_traces(law, eo, et, tapered, dt, kr, rho, par, traces)
 
 
@@ -576,6 +578,7 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
             tapered[n_tap] = kk_
             n_tap += 1
     speed = np.empty(A.shape[0])                # |u| + c per node (the CFL step's scan)
+    f2w, sw = np.empty(A.shape[0]), np.empty(A.shape[0])   # the sweep's work arrays
     traces = np.zeros(ends)
     out_of = np.full(nn, -1, np.int64)
     for j in range(no):
@@ -625,10 +628,17 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
     simple_end = np.zeros(ends, np.bool_)
     for j in range(nj):
         simple_end[s_end[j]] = True
+    s_grp = np.empty(nj, np.int64)              # the junction of each of their ends
+    for g in range(s_nodes.shape[0]):
+        for j in range(s_ptr[g], s_ptr[g + 1]):
+            s_grp[j] = g
     all_nodes = np.concatenate((s_nodes, comp_nodes))
     for s in range(ns):
         end_at[2 * s], nb_at[2 * s] = lo[s], lo[s] + 1
         end_at[2 * s + 1], nb_at[2 * s + 1] = lo[s] + n[s] - 1, lo[s] + n[s] - 2
+    s_at = np.empty(nj, np.int64)               # the junctions' ends' nodes in the arrays
+    for j in range(nj):
+        s_at[j] = end_at[s_end[j]]
     dts = t_period / nt
     i_dts = nt / t_period
     eps = 1e-12 * t_period
@@ -661,18 +671,19 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
         _boundaries(w, k0, k1, pn, p_nodes, p_row, ptab, q_nodes, q_row, qtab, qin, out_pc,
                     out_a, out_b, out_pstar)
         _interior_and_traces(dt, A, Q, inv, idx, cbn, a0, b, lo, n, g_lo, g_hi, g_tap,
-                             par, law, rho, kr, end_at, nb_at, eo, et, tapered, q_mid0, traces)
+                             par, law, rho, kr, end_at, nb_at, eo, et, tapered, q_mid0, traces,
+                             f2w, sw)
         _first_guess(dt, dt_old, dt_old2, all_nodes, pn, p_old, p_old2)
         dt_old2, dt_old = dt_old, dt
         ratio = dt / dt_old2 if nstep >= 2 else 0.0     # this step over the last
-        bad = _solve_simple(law, rho, ratio, pn, traces, s_nodes, s_ptr, s_end, s_par, jw, jo,
-                            kin_s_old, out_of, out_g, out_pstar, qin, f_s, st_s)
+        bad = _solve_simple(law, rho, ratio, pn, traces, s_nodes, s_ptr, s_grp, s_end, s_par,
+                            jw, jo, kin_s_old, out_of, out_g, out_pstar, qin, f_s, st_s)
         if bad >= 0:
             status[0], status[1] = BAD_BC, bad
             return
         for j in range(nj):                     # their ends at t + Δt
-            A[end_at[s_end[j]]] = jo[2, j]
-            Q[end_at[s_end[j]]] = f_s[j]
+            A[s_at[j]] = jo[2, j]
+            Q[s_at[j]] = f_s[j]
         bad = _solve_nodes(comp_ptr, comp_nodes, pos, pn, known, traces, ends_c, kin, law, rho,
                         end_ptr, end_ids, el_ptr, el_ids, el_a, el_b, el_r, el_lh, el_bq, el_q,
                         out_of, out_g, out_pstar, qin, jac, res)
@@ -688,11 +699,12 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
                                     out_of, out_g, out_pstar, qin, Q, end_at)
             if worst > balance[0]:
                 balance[0] = worst
-            for s in range(ns):
-                if _bad_nodes(A, Q, lo[s], n[s]):
-                    status[0] = BAD_AREA
-                    status[1] = s
-                    return
+            if not _all_good(A, Q):
+                for s in range(ns):
+                    if _bad_nodes(A, Q, lo[s], n[s]):
+                        status[0] = BAD_AREA
+                        status[1] = s
+                        return
         t += dt
         nstep += 1
     steps[0] = nstep

@@ -61,8 +61,25 @@ def _node_flux(law, cb, a, q):
     return inv, q * q * inv + (cb * a * a if law == 0 else cb * a * math.sqrt(a)), q * inv
 
 
+@njit(cache=True, fastmath=FAST, inline="always", error_model="numpy")
+def _fluxes(law, cbn, a, q, inv, f2, s):
+    """inv ← 1/A, f2 ← F₂ = Q²/A + B(A), s ← Q/A at every node (:func:`_node_flux`)."""
+    for i in range(a.shape[0]):
+        inv[i], f2[i], s[i] = _node_flux(law, cbn[i], a[i], q[i])
+
+
 @njit(cache=True, fastmath=FAST, error_model="numpy")
-def _lw_sweep(a, q, inv, idx, cbn, a0, b, taper, dt, kr, rho, law):
+def _node_fluxes(law, cbn, a, q, inv, f2, s):
+    """:func:`_fluxes` with the tube law a constant of the loop (one copy per law): a SIMD
+    loop, the same IEEE operations node by node."""
+    if law == 0:
+        _fluxes(0, cbn, a, q, inv, f2, s)
+    else:
+        _fluxes(1, cbn, a, q, inv, f2, s)
+
+
+@njit(cache=True, fastmath=FAST, error_model="numpy")
+def _lw_sweep(a, q, inv, idx, cbn, a0, b, taper, dt, kr, rho, law, f2, s):
     """Two-step (Richtmyer) Lax–Wendroff update of the inner nodes 1 .. N-2 of node arrays
     a, q holding consecutive segments (views; idx = 1/Δx of each node's segment, 1/m; cbn its
     flux coefficient cb, B = cb A² (law 0) or cb A^{3/2} (law 1)), in one sweep:
@@ -92,46 +109,54 @@ def _lw_sweep(a, q, inv, idx, cbn, a0, b, taper, dt, kr, rho, law):
     nodes'), so a uniform pressure drives no flow, and in steady flow H falls by the friction
     alone — stepping [Q²/A] and Ā P| apart left a discrete Bernoulli deficit, a pump ∝ Q² in a
     short steep nozzle (docs/model.md, tapered segments). The uniform case keeps the
-    conservative form, its arithmetic unchanged."""
+    conservative form, its arithmetic unchanged; its nodes' fluxes come first, in a loop of
+    their own (:func:`_node_fluxes`, into the work arrays f2 and s), which compiles to SIMD
+    instructions."""
     qd = 0.25 * dt * kr
     fd = 0.5 * dt * kr
-    ir = 1.0 / rho
+    if not taper:
+        _node_fluxes(law, cbn, a, q, inv, f2, s)
+        qm = fm = sm = 0.0                   # Q*, F*₂, Q*/A* at the previous half node
+        for i in range(a.shape[0] - 1):
+            r = dt * idx[i]
+            hr = 0.5 * r
+            a1, a2, q1, q2 = a[i], a[i + 1], q[i], q[i + 1]
+            ah = 0.5 * (a1 + a2) - hr * (q2 - q1)
+            qh = 0.5 * (q1 + q2) - hr * (f2[i + 1] - f2[i]) - qd * (s[i] + s[i + 1])
+            _, fh, sh = _node_flux(law, cbn[i], ah, qh)
+            if i > 0:
+                a[i] = a1 - r * (qh - qm)
+                q[i] = q1 + (-r * (fh - fm) - fd * (sm + sh))
+            qm, fm, sm = qh, fh, sh
+        return
+    ir = 1.0 / rho                           # tapered: H = P/ρ + u²/2 at nodes, half nodes
     a1 = a[0]
     q1 = q[0]
-    i1, f1, s1 = _node_flux(law, cbn[0], a1, q1)
-    h1 = pressure(law, a1, a0[0], b[0], 0.0) * ir + 0.5 * s1 * s1 if taper else 0.0
+    i1, _, s1 = _node_flux(law, cbn[0], a1, q1)
+    h1 = pressure(law, a1, a0[0], b[0], 0.0) * ir + 0.5 * s1 * s1
     inv[0] = i1
-    qm = fm = sm = am = hm = 0.0             # Q*, F*₂, Q*/A*, A*, H* at the previous half node
+    qm = sm = am = hm = 0.0                  # Q*, Q*/A*, A*, H* at the previous half node
     for i in range(a.shape[0] - 1):
         r = dt * idx[i]
         hr = 0.5 * r
         a2 = a[i + 1]
         q2 = q[i + 1]
-        i2, f2, s2 = _node_flux(law, cbn[i + 1], a2, q2)
+        i2, _, s2 = _node_flux(law, cbn[i + 1], a2, q2)
         inv[i + 1] = i2
         ah = 0.5 * (a1 + a2) - hr * (q2 - q1)
-        if taper:
-            h2 = pressure(law, a2, a0[i + 1], b[i + 1], 0.0) * ir + 0.5 * s2 * s2
-            qh = (0.5 * (q1 + q2)
-                  - hr * (0.5 * (s1 + s2) * (q2 - q1) + 0.5 * (a1 + a2) * (h2 - h1))
-                  - qd * (s1 + s2))
-            bh = 2.0 / (1.0 / b[i] + 1.0 / b[i + 1])
-            sh = qh / ah
-            hh = pressure(law, ah, 0.5 * (a0[i] + a0[i + 1]), bh, 0.0) * ir + 0.5 * sh * sh
-            fh = 0.0                         # (F*₂: the uniform form's only)
-            if i > 0:
-                a[i] = a1 - r * (qh - qm)
-                q[i] = q1 + (-r * (0.5 * (sm + sh) * (qh - qm) + 0.5 * (am + ah) * (hh - hm))
-                             - fd * (sm + sh))
-            am, hm, h1 = ah, hh, h2
-        else:
-            qh = 0.5 * (q1 + q2) - hr * (f2 - f1) - qd * (s1 + s2)
-            _, fh, sh = _node_flux(law, cbn[i], ah, qh)
-            if i > 0:
-                a[i] = a1 - r * (qh - qm)
-                q[i] = q1 + (-r * (fh - fm) - fd * (sm + sh))
-        qm, fm, sm = qh, fh, sh
-        a1, q1, i1, f1, s1 = a2, q2, i2, f2, s2
+        h2 = pressure(law, a2, a0[i + 1], b[i + 1], 0.0) * ir + 0.5 * s2 * s2
+        qh = (0.5 * (q1 + q2)
+              - hr * (0.5 * (s1 + s2) * (q2 - q1) + 0.5 * (a1 + a2) * (h2 - h1))
+              - qd * (s1 + s2))
+        bh = 2.0 / (1.0 / b[i] + 1.0 / b[i + 1])
+        sh = qh / ah
+        hh = pressure(law, ah, 0.5 * (a0[i] + a0[i + 1]), bh, 0.0) * ir + 0.5 * sh * sh
+        if i > 0:
+            a[i] = a1 - r * (qh - qm)
+            q[i] = q1 + (-r * (0.5 * (sm + sh) * (qh - qm) + 0.5 * (am + ah) * (hh - hm))
+                         - fd * (sm + sh))
+        qm, sm, am, hm, h1 = qh, sh, ah, hh, h2
+        a1, q1, s1 = a2, q2, s2
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -436,6 +461,7 @@ def _march(segs, A, Q, inv, idx, cbn, a0, b, lo, n, dx, tap, p_ref, law, rho, kr
     smp = np.empty((m, 6, nt))      # A, Q at the inlet, the middle and the outlet
     g_rint = np.zeros(m)            # Σ R_eff dt over the samples
     speed = np.empty(na.shape[0])   # |u| + c per node (the CFL step's scan)
+    f2w, sw = np.empty(na.shape[0]), np.empty(na.shape[0])     # the sweep's work arrays
     pressure_ends = True            # every end a 0D pressure, no stenosis: _pressure_ends
     for j in range(m):
         s = segs[j]
@@ -497,7 +523,7 @@ def _march(segs, A, Q, inv, idx, cbn, a0, b, lo, n, dx, tap, p_ref, law, rho, kr
             for c in range(4):
                 e[2 * c, j], e[2 * c + 1, j] = na[ix[j, c]], nq[ix[j, c]]
             q_mid0[j] = nq[ix[j, 4]]
-        _lw_sweep(na, nq, ni, nx, nc, na0, nb, taper, dt, kr, rho, law)
+        _lw_sweep(na, nq, ni, nx, nc, na0, nb, taper, dt, kr, rho, law, f2w, sw)
         if pressure_ends:
             _pressure_ends(m, e, bnd, w, dt, g_idx, sq, par, g_pr, law, rho, kr, ends)
             for j in range(m):
@@ -525,7 +551,7 @@ def _march(segs, A, Q, inv, idx, cbn, a0, b, lo, n, dx, tap, p_ref, law, rho, kr
                 vol[1, j] += 0.5 * (e[5, j] + nq[ix[j, 2]]) * dt
         for j in range(m):
             vol[2, j] += 0.5 * (q_mid0[j] + nq[ix[j, 4]]) * dt
-        if check:
+        if check and not _all_good(na, nq):
             for j in range(m):
                 s = segs[j]
                 if _bad_nodes(A, Q, lo[s], n[s]):
@@ -546,6 +572,17 @@ def _march(segs, A, Q, inv, idx, cbn, a0, b, lo, n, dx, tap, p_ref, law, rho, kr
                 samples[s, f, c] = smp[j, f, c]
         if _bad_nodes(A, Q, lo[s], n[s]):
             status[s] = BAD_AREA
+
+
+@njit(cache=True, error_model="numpy")
+def _all_good(A, Q):
+    """Whether every node has a positive area and a finite flow: :func:`_bad_nodes` of all
+    segments at once, without an early exit (a SIMD loop; the rare failure is then located
+    segment by segment)."""
+    ok = True
+    for j in range(A.shape[0]):
+        ok = ok & (A[j] > 0.0) & (abs(Q[j]) < math.inf)
+    return ok
 
 
 @njit(cache=True, error_model="numpy")
