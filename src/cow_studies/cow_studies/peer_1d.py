@@ -4,7 +4,7 @@ case (the Alastruey 2007 Circle of Willis, ADAN56) written as svOneDSolver's inp
 
     python -m cow_studies.peer_1d --build SRC            # patch (PATCHES) and build SRC/build
     python -m cow_studies.peer_1d --svonedsolver SRC/build/bin/OneDSolver [--case cow adan56]
-        [--extrapolate] [--refine] [--cycles N]
+        [--extrapolate] [--refine] [--cycles N] [--dt S] [--sv-dx M] [--save-every N]
 
 ``--case`` takes the vendored cases (the Circle of Willis ``cow``, ``adan56``, and the single
 common carotid ``cca`` and aortic bifurcation ``ibif`` that separate a vessel with its

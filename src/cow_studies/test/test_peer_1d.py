@@ -246,3 +246,27 @@ def test_the_benchmark_table_quotes_each_case_with_its_own_date(tmp_path):
     assert "Y, early" in cow and "extrapolation 0.90 %" in cow
     assert "cowsim at Δx/2 (20 cells): 0.70 % of the pulse" in cow
     assert "X, late" in adan and "Δx/2" not in adan and "≥ 100×" in adan
+
+
+def test_the_output_interval_is_passed_on_and_checked(tmp_path, monkeypatch, capsys):
+    """``--save-every N`` reaches both peer runs (the 2Δt run writes every N/2 steps, at the
+    same times: an earlier Δt run's directory can serve as a later run's 2Δt one); an odd N
+    with ``--extrapolate`` is refused with a one-line error before anything runs."""
+    binary = tmp_path / "OneDSolver"
+    binary.write_text("#!/bin/sh\nexit 3\n")
+    binary.chmod(0o755)
+    seen = []
+
+    def compare(name, binary, out_dir, dt, cycles, save_every=2, **kw):
+        seen.append((name, dt, save_every, kw["sv_dx"], kw["extrapolate"]))
+        raise P.ConfigError("stop here")
+    monkeypatch.setattr(P, "compare", compare)
+    argv = ["--svonedsolver", str(binary), "--case", "cow", "--out", str(tmp_path / "o"),
+            "--dt", "2.5e-4", "--sv-dx", "1e-3", "--extrapolate"]
+    assert P.main(argv + ["--save-every", "4"]) == 2
+    assert seen == [("cow", 2.5e-4, 4, 1e-3, True)]
+    assert "stop here" in capsys.readouterr().err
+    assert P.main(argv + ["--save-every", "3"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and err.startswith("cow: error: --save-every 3:")
+    assert len(seen) == 1
