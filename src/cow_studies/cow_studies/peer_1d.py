@@ -37,8 +37,8 @@ What is matched (svOneDSolver's input, CGS units):
   0), the initial state A = A₀, Q = 0.
 
 svOneDSolver runs a fixed number of cycles (``--cycles``) at a fixed step (``--dt``, 0.5 ms: 1 ms
-is 0.7 % of the pulse pressure from 0.25 ms, 0.5 ms 0.25 %; on the Circle of Willis 0.25 ms
-diverges with its stabilisation); its last cycle is compared, and its change from the one
+is 0.7 % of the pulse pressure from 0.25 ms, 0.5 ms 0.25 %; on the Circle of Willis with 2 mm
+elements 0.25 ms diverges with its stabilisation, with 1 mm it runs); its last cycle is compared, and its change from the one
 before is reported. cowsim runs until its estimated distance from the periodic state is below
 10⁻⁶.
 
