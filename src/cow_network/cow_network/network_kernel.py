@@ -83,10 +83,11 @@ def _end_state(e, p, w, a0, b, cmp, kc, sq0, law, rho, p_ref):
 def _total_correction(e, p, ps, a, u, c, ap, rho):
     """One Newton correction of an end's static pressure ps toward ps + ρu²/2 = p (the node's
     total pressure) from the end's state (A, u, c, dA/dP) at ps: the residual r, δ = −r/s with
-    s = 1 ∓ u/c (du/dP = ∓1/(ρc)). Returns (kind, ps, A, u, 1/s): kind 0 — |r| below
-    ``TOTAL_TOL``, nothing moved; 1 — δ below ``TOTAL_LIN``, applied to first order (dA = δ
-    dA/dP, du = ∓δ/(ρc)): the last; 2 — a full step, ps moved: the state is to be evaluated at
-    it again. Branch-free (selects): the junctions' loop over their ends is SIMD."""
+    s = 1 ∓ u/c (du/dP = ∓1/(ρc)). Returns (small, lin, ps, A, u, 1/s): small — |r| below
+    ``TOTAL_TOL``, nothing moved; lin — δ below ``TOTAL_LIN``, applied to first order (dA = δ
+    dA/dP, du = ∓δ/(ρc)): the last; neither — a full step, ps moved: the state is to be
+    evaluated at it again. Values chosen by selects, no branch: the junctions' loop over their
+    ends compiles to SIMD instructions."""
     sgn = 1.0 if e == 1 else -1.0
     ic = 1.0 / c
     i_s = 1.0 / (1.0 - sgn * u * ic)
@@ -94,21 +95,20 @@ def _total_correction(e, p, ps, a, u, c, ap, rho):
     small = abs(r) < TOTAL_TOL
     delta = -r * i_s
     lin = abs(delta) < TOTAL_LIN and not small
-    kind = 0 if small else (1 if lin else 2)
     u_new = u - sgn * delta * ic / rho if lin else u
     a_new = a + delta * ap if lin else a
-    return kind, ps if small else ps + delta, a_new, u_new, i_s
+    return small, lin, ps if small else ps + delta, a_new, u_new, i_s
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _end_outputs(e, p, ps, a, u, c, ap, i_s, tot):
     """(flow into the node, d/dP of it, area, ρu²/2, d/dP of the area and of ρu²/2) of an end
-    in its final state (:func:`_end_law`)."""
-    if tot != 0.0:
-        return (a * u if e == 1 else -a * u), -c * ap, a, p - ps, ap * i_s, 1.0 - i_s
-    if e == 1:
-        return a * u, (u - c) * ap, a, 0.0, ap, 0.0
-    return -a * u, -(u + c) * ap, a, 0.0, ap, 0.0
+    in its final state (:func:`_end_law`), by selects."""
+    t = tot != 0.0
+    q = a * u if e == 1 else -a * u
+    d_static = (u - c) * ap if e == 1 else -(u + c) * ap
+    return (q, -c * ap if t else d_static, a, p - ps if t else 0.0, ap * i_s if t else ap,
+            1.0 - i_s if t else 0.0)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -129,8 +129,8 @@ def _end_law(e, p, w, a0, b, cmp, kc, sq0, law, rho, p_ref, tot, kin):
     i_s = 1.0
     if tot != 0.0:
         for it in range(TOTAL_MAX):
-            kind, ps, a, u, i_s = _total_correction(e, p, ps, a, u, c, ap, rho)
-            if kind != 2:
+            small, lin, ps, a, u, i_s = _total_correction(e, p, ps, a, u, c, ap, rho)
+            if small or lin:
                 break
             a, u, c, ap = _end_state(e, ps, w, a0, b, cmp, kc, sq0, law, rho, p_ref)
             if it == TOTAL_MAX - 1:             # no more corrections: 1/s at the last state
@@ -185,13 +185,13 @@ def _junction_laws(law, rho, sp, jw, jo):
         a0, b, cmp, kc, sq0, pref, tot = (sp[1, j], sp[2, j], sp[3, j], sp[4, j], sp[5, j],
                                           sp[6, j], sp[7, j])
         p, kin = jw[1, j], jo[3, j]
-        ps = p - kin if tot != 0.0 else p
+        t = tot != 0.0
+        ps = p - kin if t else p
         a, u, c, ap = _end_state(e, ps, jw[0, j], a0, b, cmp, kc, sq0, law, rho, pref)
-        kind, ps1, a1, u1, i_s = _total_correction(e, p, ps, a, u, c, ap, rho)
-        more = tot != 0.0 and kind == 2
-        if tot != 0.0:
-            ps, a, u = ps1, a1, u1
-        q, d, area_, k_, da, dk = _end_outputs(e, p, ps, a, u, c, ap, i_s, tot)
+        small, lin, ps1, a1, u1, i_s = _total_correction(e, p, ps, a, u, c, ap, rho)
+        more = t and not small and not lin
+        q, d, area_, k_, da, dk = _end_outputs(e, p, ps1 if t else ps, a1 if t else a,
+                                               u1 if t else u, c, ap, i_s, tot)
         jo[0, j], jo[1, j], jo[2, j] = q, d, area_
         jo[3, j] = kin if more else k_
         jo[4, j], jo[5, j], jo[6, j] = da, dk, 1.0 if more else 0.0
