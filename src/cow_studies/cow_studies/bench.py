@@ -200,12 +200,14 @@ def _network_setup(net, period, nt=100, dx_mm=1.0):
     return nw, lambda: nw.run_cycle(period, p, nw.z_c, c, r2, b.P_v)
 
 
-def bench_network(repeats=3, outlets=(10, 100, 1000, 10000, 40000), period=0.05):
+def bench_network(repeats=3, outlets=(10, 100, 1000, 10000, 40000), period=0.05,
+                  pairs=9):
     """The coupled 1D network (``oned.mode: network``, issue 30) on one core: the default
     network at Δx ≤ 1 mm against the per-segment mode in the same run (wall time per simulated
-    cycle, interleaved repeats); the full baseline's network cycles per outer iteration (warm
-    started); cost growth with cells on generated networks (segments ≥ 10 mm, ``period``
-    windows)."""
+    cycle, ``pairs`` interleaved repeats: this VM's speed drifts by tens of per cent within
+    minutes, so the ratio is the median of the pairs' ratios); the full baseline's network
+    cycles per outer iteration (warm started); cost growth with cells on generated networks
+    (segments ≥ 10 mm, ``period`` windows)."""
     import numba
 
     from cow_coordinator.api import simulate
@@ -220,7 +222,7 @@ def bench_network(repeats=3, outlets=(10, 100, 1000, 10000, 40000), period=0.05)
     model, pressure, coupling = _coupled_setup(net)
     network_cycle(), coupling.run_cycle(model, pressure, 1.0)     # compile, transient
     w_net, w_seg = [], []
-    for _ in range(repeats):
+    for _ in range(pairs):
         cyc = network_cycle()
         w_net.append(cyc.wall_s)
         w_seg.append(coupling.run_cycle(model, pressure, 1.0).wall_s)
@@ -230,7 +232,8 @@ def bench_network(repeats=3, outlets=(10, 100, 1000, 10000, 40000), period=0.05)
         "network_wall_s_per_cycle": statistics.median(w_net),
         "segments_wall_s_per_cycle": statistics.median(w_seg),
         "network_simulated_s_per_wall_s": 1.0 / statistics.median(w_net),
-        "ratio_network_to_segments": statistics.median(w_net) / statistics.median(w_seg),
+        "ratio_network_to_segments": statistics.median([a / b for a, b in zip(w_net, w_seg)]),
+        "ratio_of_medians": statistics.median(w_net) / statistics.median(w_seg),
         "network_steps_per_cycle": cyc.steps, "repeats_network_s": w_net,
         "repeats_segments_s": w_seg, "dx_max_mm": 1.0}}
     # cycles per outer iteration of the full model (heart, CAM, 1D network), warm started
@@ -766,12 +769,16 @@ def write(results: dict, out_dir: str):
     nwk = results.get("network")
     if nwk:
         d, b_ = nwk["default"], nwk["baseline"]
+        pairs = [a / b for a, b in zip(d["repeats_network_s"], d["repeats_segments_s"])]
+        how = (f"the median of {len(pairs)} interleaved pairs' ratios, "
+               f"{min(pairs):.2f}–{max(pairs):.2f}" if "ratio_of_medians" in d
+               else "the ratio of the medians")
         lines.append(f"| coupled 1D network (oned.mode network), default network "
                      f"({d['cells_network']} cells, Δx ≤ 1 mm), 1 core: simulated s per wall s"
                      f"; wall per cycle against the per-segment mode ({d['cells_segments']} "
                      f"cells) in the same run | {d['network_simulated_s_per_wall_s']:.2f}; "
                      f"{d['network_wall_s_per_cycle']:.3f} vs {d['segments_wall_s_per_cycle']:.3f}"
-                     f" s → {d['ratio_network_to_segments']:.2f}× | ≤ 1.5× |")
+                     f" s → {d['ratio_network_to_segments']:.2f}× ({how}) | ≤ 1.5× |")
         lines.append(f"| coupled network, full baseline ({b_['status']}, "
                      f"{b_['outer_iterations']} outer iterations): network cycles per outer "
                      f"iteration, warm started | {b_['cycles_per_outer_iteration']} | ≤ 4 |")
