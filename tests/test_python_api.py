@@ -25,7 +25,7 @@ def test_the_worked_example_runs(capsys):
     for code in blocks:
         exec(compile(code, "docs/python-api.md", "exec"), ns)      # noqa: S102
     out = capsys.readouterr().out
-    assert "complete, CAM on, 1D on, closed-loop heart, inversion on" in out
+    assert "complete, CAM on, 1D on (coupled network), closed-loop heart, inversion on" in out
     assert "reversed:" in out and "RPCoA_reversed" in out
 
 

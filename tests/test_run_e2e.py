@@ -96,6 +96,8 @@ def test_baseline_multiprocess_summary(baseline_runs):
         assert not _alive(pid), f"{name} (pid {pid}) still running"
     # the printed table names the output directory and the comparison
     assert out in proc.stdout and "Zarrinkoob comparison" in proc.stdout
+    # ... and the coupling the run used (the default)
+    assert "(complete, CAM on, 1D on (coupled network), heart model)" in proc.stdout
 
 
 def _recorded_balance(out):
@@ -249,6 +251,7 @@ def test_the_per_segment_mode_over_ros_gives_the_in_process_numbers(tmp_path):
     out = str(tmp_path / "ros")
     p = cow("run", scen, "--out", out, "--quiet", "--no-figures")
     assert p.returncode == 0, p.stderr
+    assert "1D on (per segment)" in p.stdout.splitlines()[0]
     ros = cowsim.load_result(out)
     here = cowsim.simulate(scen)
     for key in (*PHYSICS_KEYS, "waveforms", "mass_residual"):

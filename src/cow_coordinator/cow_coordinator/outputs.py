@@ -104,6 +104,7 @@ def summary(rec: RunRecord) -> dict:
             {s["label"]: s.get("inflow", {}).get("kind", "heart")
              for s in rec.topology["sources"]}), "heart": scen.heart.mode,
                   "cam": bool(scen.cam.enabled), "oned": bool(scen.oned.enabled),
+                  "oned_mode": scen.oned.mode if scen.oned.enabled else None,
                   "inversion": bool(scen.inversion.enabled)},
         "cam": bool(scen.cam.enabled),
         "oned": bool(scen.oned.enabled),

@@ -5,6 +5,8 @@ from __future__ import annotations
 import os
 import sys
 
+from cow_coordinator.scenario import oned_label
+
 
 def flow_table(summ) -> str:
     lines = []
@@ -46,8 +48,11 @@ def print_run(summ, out_dir, stream=None):
     stream = stream or sys.stdout
     out = os.path.abspath(out_dir)
     conv = "converged" if summ["converged"] else "NOT converged"
+    model = summ.get("model", {})          # a summary before 2026-12-25 names no coupling
+    oned = (oned_label(model["oned_mode"]) if "oned_mode" in model else
+            "on" if summ["oned"] else "off")
     stream.write(f"cowsim run '{summ['scenario']}' ({summ['condition']}, CAM "
-                 f"{'on' if summ['cam'] else 'off'}, 1D {'on' if summ['oned'] else 'off'}, heart "
+                 f"{'on' if summ['cam'] else 'off'}, 1D {oned}, heart "
                  f"{summ['heart_mode']}): {conv} after {summ['outer_iterations']} outer "
                  f"iteration(s), {summ['timing_s'].get('total', 0):.1f} s\n")
     stream.write(flow_table(summ) + "\n")

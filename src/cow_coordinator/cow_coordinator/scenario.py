@@ -52,6 +52,15 @@ class Timeouts:
                                 hi=600.0, kind=float, unit="s")
 
 
+def oned_label(mode) -> str:
+    """How a run's 1D part reads in its one-line description: its coupling (``oned.mode``) or
+    off (None)."""
+    if mode is None:
+        return "off"
+    return {"network": "on (coupled network)", "segments": "on (per segment)"}.get(mode,
+                                                                                 f"on ({mode})")
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A validated scenario. ``name`` and ``path`` (the file it came from, or the name given
@@ -121,8 +130,8 @@ class Scenario:
             heart = (f"{heart}, prescribed inflow at {at}" if len(own) < len(inflow) else
                      f"prescribed inflow at every source: {at} ({heart} not coupled)")
         return (f"{self.condition}, CAM {'on' if self.cam.enabled else 'off'}, 1D "
-                f"{'on' if self.oned.enabled else 'off'}, {heart}, inversion "
-                f"{'on' if self.inversion.enabled else 'off'}")
+                f"{oned_label(self.oned.mode if self.oned.enabled else None)}, {heart}, "
+                f"inversion {'on' if self.inversion.enabled else 'off'}")
 
     def replace(self, **overrides) -> "Scenario":
         """A validated copy with ``overrides`` (see :func:`apply_overrides`); an error in them

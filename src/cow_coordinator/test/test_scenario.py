@@ -33,8 +33,11 @@ def test_documented_block_loads_as_the_default_scenario():
 def test_the_default_is_the_full_model():
     s = build({}, "<empty>")
     assert s.heart.mode == "model" and s.cam.enabled and s.oned.enabled and s.inversion.enabled
-    assert s.model_description() == ("complete, CAM on, 1D on, closed-loop heart, "
-                                     "inversion on")
+    assert s.model_description() == ("complete, CAM on, 1D on (coupled network), closed-loop "
+                                     "heart, inversion on")
+    seg = s.replace(oned={"mode": "segments"})
+    assert "1D on (per segment)," in seg.model_description()
+    assert "1D off," in s.replace(oned={"enabled": False}).model_description()
 
 
 def test_unknown_removed_and_bad_fields_are_one_line_errors():
