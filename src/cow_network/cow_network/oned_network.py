@@ -406,8 +406,10 @@ class OneDNetwork:
     SOLVER_STATE = ("A", "Q", "p_ref")
 
     def state(self) -> dict:
-        return {**{k: getattr(self, k) for k in self.STATE},
-                **{f"solver_{k}": getattr(self.solver, k) for k in self.SOLVER_STATE}}
+        """A copy of the state (the kernel changes the live arrays in place)."""
+        return {**{k: np.copy(v) if isinstance(v := getattr(self, k), np.ndarray) else v
+                   for k in self.STATE},
+                **{f"solver_{k}": np.copy(getattr(self.solver, k)) for k in self.SOLVER_STATE}}
 
     def restore(self, state: dict):
         for k in self.STATE:

@@ -320,10 +320,14 @@ def test_a_restored_coupling_continues_bit_for_bit(tmp_path):
     back = NetworkCoupling(twin, opts)
     path = checkpoint.save(str(tmp_path / "network.npz"), nc.state())
     back.restore(checkpoint.load(path))
+    held = nc.network.state()                   # a state kept in memory is a copy: the
+    kept = {k: np.copy(v) for k, v in held.items()}     # cycles below leave it as it was
     law = b.law(1.15)
     out = [c.cycle(m, b.p_ao, law, b.mean(m, law), 1.0) for c, m in ((nc, model), (back, twin))]
     assert np.array_equal(out[0].pressure, out[1].pressure)
     assert np.array_equal(out[0].flow, out[1].flow)
+    assert not np.array_equal(nc.network.pn, kept["pn"])
+    assert all(np.array_equal(held[k], kept[k]) for k in kept)
 
 
 def test_a_zero_percent_stenosis_is_no_element():
