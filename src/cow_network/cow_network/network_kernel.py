@@ -562,21 +562,14 @@ def run_network(A, Q, inv, idx, cbn, a0, b, lo, n, dx, p_ref, g_lo, g_hi, g_tap,
     ends = 2 * ns
     eo = np.empty((4, ends))                    # t_n: A, Q of the end node and its neighbour
     et = np.empty((6, ends))                    # per end: σ, Δx, A₀, β, √(β/ρ), √A₀
-    n_tap = 0                                   # the ends whose neighbour has another tube law
+    is_tap = np.zeros(ends, np.bool_)          # the ends whose neighbour has another tube law
     for kk_ in range(ends):
         s, e = kk_ // 2, kk_ % 2
         et[0, kk_], et[1, kk_] = (1.0 if e == 1 else -1.0), dx[s]
         et[2, kk_], et[3, kk_] = par[E_A0, e, s], par[E_B, e, s]
         et[4, kk_], et[5, kk_] = par[E_KC, e, s], par[E_SQ0, e, s]
-        if par[N_A0, e, s] != par[E_A0, e, s] or par[N_B, e, s] != par[E_B, e, s]:
-            n_tap += 1
-    tapered = np.empty(n_tap, np.int64)
-    n_tap = 0
-    for kk_ in range(ends):
-        s, e = kk_ // 2, kk_ % 2
-        if par[N_A0, e, s] != par[E_A0, e, s] or par[N_B, e, s] != par[E_B, e, s]:
-            tapered[n_tap] = kk_
-            n_tap += 1
+        is_tap[kk_] = par[N_A0, e, s] != par[E_A0, e, s] or par[N_B, e, s] != par[E_B, e, s]
+    tapered = np.flatnonzero(is_tap)
     speed = np.empty(A.shape[0])                # |u| + c per node (the CFL step's scan)
     f2w, sw = np.empty(A.shape[0]), np.empty(A.shape[0])   # the sweep's work arrays
     traces = np.zeros(ends)
